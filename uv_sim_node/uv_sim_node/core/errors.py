@@ -1,0 +1,46 @@
+"""Error classes of the simulator cores.
+
+Every error a user can cause with a file or a parameter is a :class:`ConfigError` that names the
+field and the offending value; the command-line shells turn it into one line and exit code 2.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+
+class UvError(Exception):
+    """Base class of all errors raised by the uv cores."""
+
+
+class ConfigError(UvError, ValueError):
+    """A vehicle, terrain or scenario file, or a parameter, has a bad field.
+
+    Args:
+        field: dotted path of the field, e.g. ``thrusters[1].time_constant``.
+        problem: what is wrong, e.g. ``must be > 0``.
+        value: the offending value (omitted from the message when ``_MISSING``).
+        source: the file or parameter set the field came from, if known.
+    """
+
+    def __init__(self, field: str, problem: str, value: Any = None, *, source: str = "") -> None:
+        self.field = field
+        self.problem = problem
+        self.value = value
+        self.source = source
+        where = f"{source}: " if source else ""
+        shown = "" if value is _MISSING else f" (got {value!r})"
+        super().__init__(f"{where}{field}: {problem}{shown}")
+
+
+class ModelError(UvError):
+    """The model cannot be evaluated at this state (e.g. pitch at +-90 deg makes T singular)."""
+
+
+class _Missing:
+    def __repr__(self) -> str:
+        return "<missing>"
+
+
+_MISSING: Any = _Missing()
+MISSING: Any = _MISSING

@@ -1,0 +1,1 @@
+"""ROS 2 nodes: thin shells that translate messages and parameters to the cores."""
