@@ -1,0 +1,81 @@
+#!/usr/bin/env bash
+# Set up everything on a fresh machine: a venv with the pinned ROS 2 Jazzy wheels, colcon and
+# the Python dependencies, then a colcon build of uv_msgs, uv_sim_node and uv_control_nodes in
+# ros_ws/. Idempotent: with nothing changed a second run only checks a digest.
+set -euo pipefail
+. "$(dirname "${BASH_SOURCE[0]}")/_common.sh"
+
+if uv_is_set_up; then
+  uv_log "already set up (venv $UV_VENV, build $UV_WS/install)"
+  exit 0
+fi
+
+find_python() {
+  local candidate
+  for candidate in python3.11 python3; do
+    if command -v "$candidate" >/dev/null &&
+      "$candidate" -c 'import sys; sys.exit(sys.version_info[:2] != (3, 11))' 2>/dev/null; then
+      command -v "$candidate"
+      return 0
+    fi
+  done
+  return 1
+}
+
+PYTHON="$(find_python)" || {
+  uv_log "error: Python 3.11 is required (the ROS 2 Jazzy wheels are cp311); none found"
+  exit 1
+}
+
+if [ ! -x "$UV_VENV/bin/python" ]; then
+  uv_log "creating venv $UV_VENV with $PYTHON"
+  "$PYTHON" -m venv "$UV_VENV"
+fi
+
+lock_digest="$(sha256sum "$UV_ROOT/requirements.lock" | cut -d' ' -f1)"
+if [ "$(cat "$UV_VENV/.lock-digest" 2>/dev/null)" != "$lock_digest" ]; then
+  uv_log "installing pinned packages (requirements.lock; ~40 s on a fresh machine)"
+  "$UV_VENV/bin/python" -m pip install --quiet --disable-pip-version-check \
+    -r "$UV_ROOT/requirements.lock"
+  printf '%s\n' "$lock_digest" > "$UV_VENV/.lock-digest"
+fi
+
+# The wheels' exported CMake files name the wheel build machine's Python and numpy include
+# folders; CMake refuses imported targets with missing include paths, so point them here.
+py_include="$("$UV_VENV/bin/python" -c 'import sysconfig; print(sysconfig.get_paths()["include"])')"
+np_include="$("$UV_VENV/bin/python" -c 'import numpy; print(numpy.get_include())')"
+{ grep -rlE '/opt/python/cp311-cp311' "$UV_VENV/share" --include='*.cmake' 2>/dev/null || true; } |
+  while IFS= read -r file; do
+    sed -i \
+      -e "s#/opt/python/cp311-cp311/lib/python3.11/site-packages/numpy/_core/include#$np_include#g" \
+      -e "s#/opt/python/cp311-cp311/include/python3.11#$py_include#g" "$file"
+  done
+if grep -rqE '/opt/python/cp311-cp311' "$UV_VENV/share" --include='*.cmake' 2>/dev/null; then
+  uv_log "error: wheel CMake files still name /opt/python/cp311-cp311 after the rewrite"
+  exit 1
+fi
+
+uv_log "building the workspace (colcon, ~15 s)"
+(
+  # shellcheck disable=SC1091
+  . "$UV_VENV/bin/activate"
+  export AMENT_PREFIX_PATH="$UV_VENV" CMAKE_PREFIX_PATH="$UV_VENV" COLCON_HOME="$UV_WS/.colcon"
+  cd "$UV_WS"
+  # A tree built in the other install mode cannot be switched in place: start clean then.
+  if [ -d install/uv_sim_node ] &&
+    ! compgen -G 'install/uv_sim_node/lib/python3.11/site-packages/*.egg-link' >/dev/null; then
+    rm -rf build install log
+  fi
+  colcon --log-base log build --symlink-install \
+    --base-paths "$UV_ROOT/uv_msgs" "$UV_ROOT/uv_sim_node" "$UV_ROOT/uv_control_nodes" \
+    --event-handlers console_start_end+ \
+    --cmake-args -DBUILD_TESTING=OFF -DPython3_EXECUTABLE="$UV_VENV/bin/python" \
+    >"$UV_WS/build.log" 2>&1 || {
+      tail -n 40 "$UV_WS/build.log" >&2
+      uv_log "error: colcon build failed (full log: $UV_WS/build.log)"
+      exit 1
+    }
+)
+
+uv_inputs_digest > "$UV_STAMP"
+uv_log "set up: venv $UV_VENV, workspace $UV_WS/install"

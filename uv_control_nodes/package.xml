@@ -1,0 +1,21 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>uv_control_nodes</name>
+  <version>0.1.0</version>
+  <description>Surface-side controllers and supervisor, and the vehicle-side thruster
+    interpreter, of the underwater vehicle graph.</description>
+  <maintainer email="maintainers@uv-sim.example.org">uv-sim maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>uv_msgs</exec_depend>
+  <exec_depend>uv_sim_node</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,25 @@
+from setuptools import find_packages, setup
+
+package_name = "uv_control_nodes"
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
+        ("share/" + package_name, ["package.xml"]),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="uv-sim maintainers",
+    maintainer_email="maintainers@uv-sim.example.org",
+    description="Controllers, supervisor and thruster interpreter of the underwater vehicle graph.",
+    license="Apache-2.0",
+    entry_points={
+        "console_scripts": [
+            "thruster_interpreter = uv_control_nodes.nodes.thruster_interpreter:main",
+            "command_player = uv_control_nodes.nodes.command_player:main",
+        ],
+    },
+)

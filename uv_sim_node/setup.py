@@ -1,0 +1,27 @@
+from setuptools import find_packages, setup
+
+package_name = "uv_sim_node"
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    package_data={package_name: ["data/*/*.yaml"]},
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
+        ("share/" + package_name, ["package.xml"]),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="uv-sim maintainers",
+    maintainer_email="maintainers@uv-sim.example.org",
+    description="Underwater vehicle simulator, link and batch runner.",
+    license="Apache-2.0",
+    entry_points={
+        "console_scripts": [
+            "simulator = uv_sim_node.nodes.simulator:main",
+            "link = uv_sim_node.nodes.link:main",
+            "batch = uv_sim_node.nodes.batch:main",
+        ],
+    },
+)
