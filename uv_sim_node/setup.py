@@ -21,7 +21,7 @@ setup(
         "console_scripts": [
             "simulator = uv_sim_node.nodes.simulator:main",
             "link = uv_sim_node.nodes.link:main",
-            "batch = uv_sim_node.nodes.batch:main",
+            "batch = uv_sim_node.tools.batch:main",
         ],
     },
 )

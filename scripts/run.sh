@@ -1,0 +1,114 @@
+#!/usr/bin/env bash
+# Run a scenario through the whole node graph, one process per node, as `ros2 run` would.
+#
+#   scripts/run.sh [SCENARIO] [--bag DIR] [--realtime-factor X] [--duration S] [--out DIR]
+#
+# SCENARIO is a shipped name (uv_sim_node/uv_sim_node/data/scenarios/NAME.yaml) or a file; the
+# default is "default". The simulator stops at the scenario's duration; every node is then
+# stopped with SIGINT (Ctrl-C or SIGTERM to this script does the same). Exit code: 0 when every
+# node ended cleanly, 1 when a node died, 2 for a bad scenario or argument.
+set -euo pipefail
+. "$(dirname "${BASH_SOURCE[0]}")/_common.sh"
+
+usage() { sed -n '2,9p' "$0" | sed 's/^# \{0,1\}//'; }
+
+scenario="default" bag="" rtf="" duration="" out=""
+positional=0
+while [ $# -gt 0 ]; do
+  case "$1" in
+    -h|--help) usage; exit 0 ;;
+    --bag) bag="${2:?--bag needs a directory}"; shift 2 ;;
+    --realtime-factor) rtf="${2:?--realtime-factor needs a number}"; shift 2 ;;
+    --duration) duration="${2:?--duration needs seconds}"; shift 2 ;;
+    --out) out="${2:?--out needs a directory}"; shift 2 ;;
+    -*) uv_log "error: unknown option $1"; usage >&2; exit 2 ;;
+    *) if [ "$positional" -eq 1 ]; then uv_log "error: one scenario only (got $1)"; exit 2; fi
+       scenario="$1"; positional=1; shift ;;
+  esac
+done
+
+uv_ensure_set_up
+if [ -n "$bag" ]; then
+  uv_log "note: --bag is not implemented yet (bag recording is its own issue); running without"
+fi
+
+summary="$("$(uv_exe uv_sim_node batch)" --check "$scenario")" || exit 2
+field() { python -c "import json,sys; print(json.load(sys.stdin)['$1'])" <<<"$summary"; }
+name="$(field name)"; source_file="$(field source)"
+[ -n "$rtf" ] || rtf="$(field realtime_factor)"
+[ -n "$duration" ] || duration="$(field duration)"
+
+out="${out:-$UV_ROOT/runs/$name-$(date +%Y%m%d-%H%M%S)}"
+mkdir -p "$out/logs"
+export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
+export RCUTILS_LOGGING_BUFFERED_STREAM=0
+
+# Start a node as `ros2 run PKG EXE ARGS` where the ROS 2 command line exists, else the same
+# installed executable directly.
+declare -a pids=() names=()
+start_node() {
+  local pkg="$1" exe="$2"; shift 2
+  if command -v ros2 >/dev/null 2>&1; then
+    ros2 run "$pkg" "$exe" "$@" >"$out/logs/$exe.log" 2>&1 &
+  else
+    "$(uv_exe "$pkg" "$exe")" "$@" >"$out/logs/$exe.log" 2>&1 &
+  fi
+  pids+=("$!"); names+=("$exe")
+}
+
+stopping=0
+stop_all() {
+  stopping=1
+  local i
+  for i in "${!pids[@]}"; do kill -INT "${pids[$i]}" 2>/dev/null || true; done
+  for _ in $(seq 50); do
+    local alive=0
+    for i in "${!pids[@]}"; do kill -0 "${pids[$i]}" 2>/dev/null && alive=1; done
+    [ "$alive" -eq 0 ] && return 0
+    sleep 0.1
+  done
+  for i in "${!pids[@]}"; do
+    if kill -0 "${pids[$i]}" 2>/dev/null; then
+      uv_log "${names[$i]} did not stop in 5 s after SIGINT: killing it"
+      kill -KILL "${pids[$i]}" 2>/dev/null || true
+    fi
+  done
+}
+trap 'uv_log "interrupted: stopping the graph"; stop_all' INT TERM
+
+ros_args=(--ros-args -p "scenario:=$source_file")
+sim_args=(-p "realtime_factor:=$rtf" -p "duration:=$duration")
+uv_log "scenario $name ($source_file): ${duration} s at ${rtf}x real time; logs in $out/logs"
+start_node uv_sim_node link "${ros_args[@]}" -p use_sim_time:=true
+start_node uv_control_nodes thruster_interpreter "${ros_args[@]}" -p use_sim_time:=true
+start_node uv_control_nodes command_player "${ros_args[@]}" -p use_sim_time:=true
+sleep 1  # let discovery settle so the first commands and clock ticks are not missed
+start_node uv_sim_node simulator "${ros_args[@]}" "${sim_args[@]}"
+sim_pid="${pids[-1]}"
+
+# Wait for the simulator to finish its scenario, or for any node to die.
+died=""
+while [ "$stopping" -eq 0 ]; do
+  if ! kill -0 "$sim_pid" 2>/dev/null; then break; fi
+  for i in "${!pids[@]}"; do
+    if ! kill -0 "${pids[$i]}" 2>/dev/null; then died="${names[$i]}"; break 2; fi
+  done
+  sleep 0.2
+done
+[ -n "$died" ] && uv_log "error: ${died} stopped unexpectedly; stopping the graph"
+stop_all
+
+status=0
+for i in "${!pids[@]}"; do
+  code=0; wait "${pids[$i]}" 2>/dev/null || code=$?
+  if [ "$code" -ne 0 ]; then
+    uv_log "error: ${names[$i]} exited with code $code (log: $out/logs/${names[$i]}.log)"
+    tail -n 5 "$out/logs/${names[$i]}.log" | sed 's/^/    /' >&2
+    status=1
+  fi
+done
+grep -h "scenario finished\|final" "$out/logs/simulator.log" 2>/dev/null | sed 's/^/  /' >&2 || true
+if [ "$status" -eq 0 ]; then
+  uv_log "done: every node stopped cleanly; logs in $out/logs"
+fi
+exit "$status"

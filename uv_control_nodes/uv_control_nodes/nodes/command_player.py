@@ -1,0 +1,81 @@
+"""The ``command_player`` node: plays a scenario's open-loop body-wrench schedule.
+
+Stands on the surface side where a controller will stand: it sends ``inputs.body_wrench`` of the
+scenario as uv_msgs/BodyCommand at ``command_rate`` (Hz of sim time). Paced by ``/clock``
+messages rather than a sim-time timer, which falls behind above real time.
+
+Topics:
+    sub /clock
+    pub /surface/body_command (uv_msgs/BodyCommand)
+"""
+
+from __future__ import annotations
+
+import sys
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+
+from uv_msgs.msg import BodyCommand
+from uv_sim_node.core.errors import ConfigError
+from uv_sim_node.nodes.common import RELIABLE, declare_scenario
+
+
+class CommandPlayerNode(Node):
+    """Publishes the scheduled wrench each 1/command_rate of sim time."""
+
+    def __init__(self) -> None:
+        super().__init__("command_player")
+        scenario = declare_scenario(self)
+        rate = float(self.declare_parameter("command_rate", scenario.graph.command_rate).value)
+        if not rate > 0.0:
+            raise ConfigError("command_rate", "must be > 0 Hz", rate)
+        self.schedule = scenario.body_wrench
+        self.period_ns = round(1e9 / rate)
+        self.next_ns = 0
+        self.seq = 0
+        self.pub = self.create_publisher(BodyCommand, "/surface/body_command", RELIABLE)
+        self.create_subscription(Clock, "/clock", self._on_clock, RELIABLE)
+
+    def _on_clock(self, msg: Clock) -> None:
+        now_ns = msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
+        if now_ns < self.next_ns:
+            return
+        # Stay on the grid of the schedule: k * period, whatever the clock's jitter.
+        self.next_ns = (now_ns // self.period_ns + 1) * self.period_ns
+        wrench = self.schedule.at(now_ns * 1e-9)
+        self.seq = (self.seq + 1) & 0xFFFFFFFF
+        cmd = BodyCommand()
+        cmd.header.stamp = msg.clock
+        cmd.header.frame_id = "base_link_frd"
+        cmd.seq = self.seq
+        cmd.source = "command_player"
+        f, m = cmd.wrench.force, cmd.wrench.torque
+        f.x, f.y, f.z, m.x, m.y, m.z = (float(v) for v in wrench)
+        self.pub.publish(cmd)
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run until stopped."""
+    rclpy.init(args=args)
+    node: CommandPlayerNode | None = None
+    code = 0
+    try:
+        node = CommandPlayerNode()
+        rclpy.spin(node)
+    except ConfigError as exc:
+        print(f"command_player: error: {exc}", file=sys.stderr)
+        code = 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

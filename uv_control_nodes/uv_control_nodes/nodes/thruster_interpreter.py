@@ -1,0 +1,136 @@
+"""The ``thruster_interpreter`` node: the vehicle's own computer (the report's remote micro).
+
+Takes body-axis demands that came down the link, allocates them to the vehicle's thrusters,
+saturates keeping the demanded direction, rejects bad commands, and stops the thrusters when the
+command stream is lost for longer than ``watchdog_timeout`` (s of sim time).
+
+Topics:
+    sub /vehicle/body_command (uv_msgs/BodyCommand)
+    pub /vehicle/thruster_command (uv_msgs/ThrusterCommand),
+        /vehicle/interpreter/status (uv_msgs/InterpreterStatus, on every change and at 5 Hz)
+"""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+
+from uv_control_nodes.core.allocation import Allocation, Allocator
+from uv_control_nodes.core.interpreter import InterpreterConfig, ThrusterInterpreter
+from uv_msgs.msg import BodyCommand, InterpreterStatus, ThrusterCommand
+from uv_sim_node.core.errors import ConfigError
+from uv_sim_node.core.vehicle import load_vehicle
+from uv_sim_node.nodes.common import RELIABLE, declare_scenario
+
+TICK_PERIOD = 0.05  # s of sim time: watchdog resolution and the status rate's base
+STATUS_EVERY = 4  # ticks: 5 Hz of sim time
+
+
+def _seconds(stamp) -> float:  # type: ignore[no-untyped-def]
+    return float(stamp.sec) + float(stamp.nanosec) * 1e-9
+
+
+class ThrusterInterpreterNode(Node):
+    """Thin shell around :class:`ThrusterInterpreter`."""
+
+    def __init__(self) -> None:
+        super().__init__("thruster_interpreter")
+        scenario = declare_scenario(self)
+        vehicle_name = str(self.declare_parameter("vehicle", scenario.vehicle).value)
+        timeout = float(self.declare_parameter(
+            "watchdog_timeout", scenario.graph.watchdog_timeout).value)
+        vehicle = load_vehicle(vehicle_name)
+        self.names = [t.name for t in vehicle.thrusters]
+        self.core = ThrusterInterpreter(Allocator(vehicle),
+                                        InterpreterConfig(watchdog_timeout=timeout))
+        self.pub_cmd = self.create_publisher(ThrusterCommand, "/vehicle/thruster_command",
+                                             RELIABLE)
+        self.pub_status = self.create_publisher(InterpreterStatus, "/vehicle/interpreter/status",
+                                                RELIABLE)
+        self.create_subscription(BodyCommand, "/vehicle/body_command", self._on_command,
+                                 RELIABLE)
+        self.ticks = 0
+        self.last_state = self.core.status().state
+        self.create_timer(TICK_PERIOD, self._tick)
+        self.get_logger().info(
+            f"interpreting for {vehicle.name}: thrusters {self.names}, watchdog {timeout:g} s")
+
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _on_command(self, msg: BodyCommand) -> None:
+        f, m = msg.wrench.force, msg.wrench.torque
+        demand = np.array([f.x, f.y, f.z, m.x, m.y, m.z])
+        result = self.core.on_command(self._now(), int(msg.seq), demand)
+        if result.accepted:
+            self._publish_output(int(msg.seq))
+        else:
+            self.get_logger().warning(f"rejected body_command {msg.seq} from "
+                                      f"'{msg.source}': {result.reason}",
+                                      throttle_duration_sec=2.0)
+        self._publish_status()
+
+    def _tick(self) -> None:
+        self.core.tick(self._now())
+        state = self.core.status().state
+        self.ticks += 1
+        if state != self.last_state:
+            self.last_state = state
+            if self.core.status().reason:
+                self.get_logger().warning(f"{state.name}: {self.core.status().reason}")
+            self._publish_output(0)
+            self._publish_status()
+        elif self.ticks % STATUS_EVERY == 0:
+            self._publish_status()
+
+    def _publish_output(self, seq: int) -> None:
+        out: Allocation = self.core.output()
+        msg = ThrusterCommand()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.body_seq = seq
+        msg.name = self.names
+        msg.thrust = [float(v) for v in out.thrust]
+        msg.angle = [float(v) for v in out.angle]
+        self.pub_cmd.publish(msg)
+
+    def _publish_status(self) -> None:
+        s = self.core.status()
+        msg = InterpreterStatus()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.state = s.state.name
+        msg.reason = s.reason
+        msg.last_seq = int(s.last_seq) & 0xFFFFFFFF
+        msg.accepted = int(s.accepted)
+        msg.rejected = int(s.rejected)
+        msg.command_age = float(s.command_age) if np.isfinite(s.command_age) else -1.0
+        msg.saturated = bool(s.saturated)
+        msg.scale = float(s.scale)
+        self.pub_status.publish(msg)
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the interpreter until stopped."""
+    rclpy.init(args=args)
+    node: ThrusterInterpreterNode | None = None
+    code = 0
+    try:
+        node = ThrusterInterpreterNode()
+        rclpy.spin(node)
+    except ConfigError as exc:
+        print(f"thruster_interpreter: error: {exc}", file=sys.stderr)
+        code = 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,237 @@
+"""Scenario files: what a run simulates and how (DESIGN §8).
+
+A scenario names the vehicle, terrain, current, link, initial state, inputs, duration and rates.
+Shipped scenarios live in ``uv_sim_node/uv_sim_node/data/scenarios/``; a scenario is named by
+its file stem (``orientation_step``) or by a path.
+
+Only the fields of the open-loop foundation are read here; later modes (controllers, bottom
+following, the ALVIN autopilot) add their own sections to ``ALLOWED_KEYS`` and to
+:class:`Scenario`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from uv_sim_node.core.config import (
+    FloatArray,
+    get_float,
+    get_mapping,
+    get_str,
+    get_vector,
+    load_yaml_mapping,
+    reject_unknown,
+)
+from uv_sim_node.core.current import CurrentSpec, current_from_mapping
+from uv_sim_node.core.disturbance import WrenchSchedule, wrench_schedule_from_rows
+from uv_sim_node.core.errors import MISSING, ConfigError
+from uv_sim_node.core.link_model import LinkSpec, link_from_mapping
+
+SCENARIO_DIR = Path(__file__).resolve().parent.parent / "data" / "scenarios"
+
+ALLOWED_KEYS = (
+    "name", "description", "vehicle", "terrain", "duration", "dt", "seed", "initial",
+    "current", "link", "inputs", "graph",
+)
+MAX_DT = 0.1  # s; RK4 at larger steps is not accurate for the fastest vehicle modes here
+
+
+@dataclass(frozen=True)
+class InitialState:
+    """Initial pose and velocity.
+
+    Args:
+        position: m, NED (z = depth, positive down).
+        euler: rad, [phi, theta, psi].
+        velocity: body FRD [u, v, w] m/s and [p, q, r] rad/s.
+    """
+
+    position: FloatArray
+    euler: FloatArray
+    velocity: FloatArray
+
+    def state_vector(self) -> FloatArray:
+        """The 12-state vector [x y z phi theta psi u v w p q r] of the dynamics core."""
+        return np.concatenate([self.position, self.euler, self.velocity])
+
+
+@dataclass(frozen=True)
+class GraphSettings:
+    """How the node graph runs the scenario (ignored by batch runs).
+
+    Args:
+        realtime_factor: sim seconds per wall second (> 0).
+        command_rate: Hz, rate of the open-loop body commands from the surface.
+        imu_rate: Hz, attitude and body rates.
+        depth_rate: Hz.
+        position_fix_rate: Hz, the surface tracking fix (ch. 5.4: "roughly").
+        position_fix_noise: m, standard deviation of the fix per axis.
+        state_rate: Hz, the true state on /sim/state.
+        watchdog_timeout: s of sim time without commands before the interpreter stops.
+    """
+
+    realtime_factor: float = 1.0
+    command_rate: float = 20.0
+    imu_rate: float = 50.0
+    depth_rate: float = 20.0
+    position_fix_rate: float = 1.0
+    position_fix_noise: float = 0.3
+    state_rate: float = 50.0
+    watchdog_timeout: float = 1.0
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario.
+
+    Args:
+        name: the scenario's name (file stem unless given).
+        source: the file it came from.
+        vehicle: a shipped vehicle name or a path (resolved by ``load_vehicle``).
+        terrain: a shipped terrain name or a path, or "" for none.
+        duration: s of sim time.
+        dt: s, physics step.
+        seed: seeds every random process of the run that has no seed of its own.
+        initial: the initial state.
+        current: the water current.
+        link: the surface-vehicle link (graph only).
+        body_wrench: demanded body wrench to the vehicle's thrusters over time.
+        disturbance: external body wrench over time (manipulator reaction, ch. 4.5).
+        graph: node-graph settings.
+    """
+
+    name: str
+    source: str
+    vehicle: str
+    terrain: str
+    duration: float
+    dt: float
+    seed: int
+    initial: InitialState
+    current: CurrentSpec
+    link: LinkSpec
+    body_wrench: WrenchSchedule
+    disturbance: WrenchSchedule
+    graph: GraphSettings = field(default_factory=GraphSettings)
+    description: str = ""
+
+    @property
+    def steps(self) -> int:
+        """Physics steps in the run (the CSV has ``steps + 1`` rows, from t = 0)."""
+        return int(math.floor(self.duration / self.dt + 1e-9))
+
+
+def shipped_scenarios() -> list[str]:
+    """Names of the scenarios that ship with the project."""
+    return sorted(p.stem for p in SCENARIO_DIR.glob("*.yaml"))
+
+
+def resolve_scenario_path(name_or_path: str | Path) -> Path:
+    """A shipped name (``orientation_step``) or a path to a scenario file.
+
+    Raises:
+        ConfigError: neither a file nor a shipped name.
+    """
+    text = str(name_or_path)
+    path = Path(text)
+    if path.is_file():
+        return path
+    shipped = SCENARIO_DIR / f"{text}.yaml"
+    if "/" not in text and not text.endswith((".yaml", ".yml")) and shipped.is_file():
+        return shipped
+    raise ConfigError("scenario", f"no such file or shipped scenario; shipped: "
+                      f"{', '.join(shipped_scenarios())}", text)
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """Read and validate a scenario file.
+
+    Raises:
+        ConfigError: the first bad field, named with its value.
+    """
+    path = resolve_scenario_path(name_or_path)
+    return scenario_from_mapping(load_yaml_mapping(path, what="scenario"), source=str(path),
+                                 default_name=path.stem)
+
+
+def scenario_from_mapping(data: Mapping[str, Any], *, source: str = "",
+                          default_name: str = "scenario") -> Scenario:
+    """Validate a scenario given as a mapping (the parsed YAML)."""
+    reject_unknown(data, ALLOWED_KEYS, "", source)
+    vehicle = get_str(data, "vehicle", "", source)
+    if not vehicle:
+        raise ConfigError("vehicle", "must not be empty", vehicle, source=source)
+    duration = get_float(data, "duration", "", source, minimum=0.0, strict_minimum=True)
+    dt = get_float(data, "dt", "", source, default=0.01, minimum=0.0, strict_minimum=True,
+                   maximum=MAX_DT)
+    if dt > duration:
+        raise ConfigError("dt", f"must not exceed duration ({duration:g} s)", dt, source=source)
+    seed = _get_int(data, "seed", "", source, default=0)
+    inputs = get_mapping(data, "inputs", "", source, default={})
+    reject_unknown(inputs, ("body_wrench", "disturbance"), "inputs", source)
+    return Scenario(
+        name=get_str(data, "name", "", source, default=default_name),
+        source=source,
+        vehicle=vehicle,
+        terrain=get_str(data, "terrain", "", source, default=""),
+        duration=duration,
+        dt=dt,
+        seed=seed,
+        initial=_initial(get_mapping(data, "initial", "", source, default={}), source),
+        current=current_from_mapping(get_mapping(data, "current", "", source, default={}),
+                                     "current", source),
+        link=link_from_mapping(get_mapping(data, "link", "", source, default={}), "link",
+                               source),
+        body_wrench=wrench_schedule_from_rows(inputs.get("body_wrench", []),
+                                              "inputs.body_wrench", source),
+        disturbance=wrench_schedule_from_rows(inputs.get("disturbance", []),
+                                              "inputs.disturbance", source),
+        graph=_graph(get_mapping(data, "graph", "", source, default={}), source),
+        description=get_str(data, "description", "", source, default=""),
+    )
+
+
+def _initial(data: Mapping[str, Any], source: str) -> InitialState:
+    reject_unknown(data, ("position", "euler_deg", "velocity"), "initial", source)
+    euler_deg = get_vector(data, "euler_deg", "initial", source, 3, default=[0.0, 0.0, 0.0])
+    if abs(euler_deg[1]) >= 89.0:
+        # T(Theta) is singular at pitch +-90 deg (DESIGN §3): refuse to start next to it.
+        raise ConfigError("initial.euler_deg[1]", "pitch must be within +-89 deg",
+                          float(euler_deg[1]), source=source)
+    return InitialState(
+        position=get_vector(data, "position", "initial", source, 3, default=[0.0, 0.0, 0.0]),
+        euler=np.radians(euler_deg),
+        velocity=get_vector(data, "velocity", "initial", source, 6, default=[0.0] * 6),
+    )
+
+
+def _graph(data: Mapping[str, Any], source: str) -> GraphSettings:
+    defaults = GraphSettings()
+    names = tuple(GraphSettings.__dataclass_fields__)
+    reject_unknown(data, names, "graph", source)
+    values: dict[str, float] = {}
+    for name in names:
+        default = getattr(defaults, name)
+        minimum_zero_ok = name == "position_fix_noise"
+        values[name] = get_float(data, name, "graph", source, default=default, minimum=0.0,
+                                 strict_minimum=not minimum_zero_ok)
+    return GraphSettings(**values)
+
+
+def _get_int(data: Mapping[str, Any], key: str, field_path: str, source: str, *,
+             default: Any = MISSING) -> int:
+    name = f"{field_path}.{key}" if field_path else key
+    if key not in data:
+        if default is MISSING:
+            raise ConfigError(name, "is required", MISSING, source=source)
+        return int(default)
+    value = data[key]
+    if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+        raise ConfigError(name, "must be a non-negative integer", value, source=source)
+    return value

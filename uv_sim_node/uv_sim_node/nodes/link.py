@@ -1,0 +1,162 @@
+"""The ``link`` node: the tether or acoustic channel between the two computers (DESIGN §7).
+
+Surface and vehicle nodes meet only here. Every relayed message is carried as its serialised
+bytes (so its size is what the bit-rate budget charges) through :class:`LinkModel`, and
+released when the model says it arrives. Time is the simulator's ``/clock``: each clock tick
+releases what is due, so the delay is exact to one physics step.
+
+Topics:
+    down (``/surface/<t>`` -> ``/vehicle/<t>``): body_command, sonar_angle/<name>
+    up (``/vehicle/<t>`` -> ``/surface/<t>``): imu, depth, sonar/<name>, sonar_ping/<name>,
+        interpreter/status
+    sub /clock, /sim/state (the vehicle's position gives the acoustic range)
+    pub /link/status (uv_msgs/LinkStatus, 2 Hz of sim time)
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+
+import numpy as np
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+
+from uv_msgs.msg import LinkStatus, VehicleState
+from uv_sim_node.core.errors import ConfigError
+from uv_sim_node.core.link_model import LinkModel, LinkSpec
+from uv_sim_node.core.vehicle import load_vehicle
+from uv_sim_node.nodes.common import RELIABLE, declare_scenario
+
+STATUS_PERIOD = 0.5  # s of sim time
+DIRECTIONS = ("down", "up")
+
+
+def message_class(type_name: str) -> type:
+    """``pkg/msg/Name`` to the generated Python class.
+
+    Raises:
+        ConfigError: not of that form or no such message.
+    """
+    parts = type_name.split("/")
+    if len(parts) != 3 or parts[1] != "msg":
+        raise ConfigError("topics", "a type must look like pkg/msg/Name", type_name)
+    try:
+        return getattr(importlib.import_module(f"{parts[0]}.msg"), parts[2])  # type: ignore[no-any-return]
+    except (ImportError, AttributeError):
+        raise ConfigError("topics", "no such message type", type_name) from None
+
+
+def relayed_topics(vehicle_name: str) -> dict[str, list[tuple[str, str]]]:
+    """The topics the link carries for a vehicle, per direction: (relative name, type)."""
+    vehicle = load_vehicle(vehicle_name)
+    down = [("body_command", "uv_msgs/msg/BodyCommand")]
+    up = [("imu", "sensor_msgs/msg/Imu"), ("depth", "uv_msgs/msg/Depth"),
+          ("interpreter/status", "uv_msgs/msg/InterpreterStatus")]
+    for sonar in vehicle.sonars:
+        if sonar.steerable:
+            down.append((f"sonar_angle/{sonar.name}", "std_msgs/msg/Float64"))
+            up.append((f"sonar_ping/{sonar.name}", "uv_msgs/msg/SonarPing"))
+        else:
+            up.append((f"sonar/{sonar.name}", "sensor_msgs/msg/Range"))
+    return {"down": down, "up": up}
+
+
+class LinkNode(Node):
+    """Thin shell around :class:`LinkModel`."""
+
+    def __init__(self) -> None:
+        super().__init__("link")
+        scenario = declare_scenario(self)
+        spec: LinkSpec = scenario.link
+        ship = np.array(self.declare_parameter("ship_position", [0.0, 0.0, 0.0]).value,
+                        dtype=np.float64)
+        if ship.shape != (3,) or not np.all(np.isfinite(ship)):
+            raise ConfigError("ship_position", "must be 3 finite numbers (NED, m)", ship.tolist())
+        self.ship = ship
+        self.model = LinkModel(spec)
+        self.spec = spec
+        self.t = 0.0
+        self.range = 0.0
+        self.next_status = 0.0
+        self.publishers_: dict[tuple[str, str], object] = {}
+        topics = relayed_topics(scenario.vehicle)
+        sides = {"down": ("/surface", "/vehicle"), "up": ("/vehicle", "/surface")}
+        for direction in DIRECTIONS:
+            src, dst = sides[direction]
+            for name, type_name in topics[direction]:
+                cls = message_class(type_name)
+                self.publishers_[(direction, name)] = self.create_publisher(
+                    cls, f"{dst}/{name}", RELIABLE)
+                self.create_subscription(
+                    cls, f"{src}/{name}",
+                    lambda data, d=direction, n=name: self._on_message(d, n, data),
+                    RELIABLE, raw=True)
+        self.pub_status = self.create_publisher(LinkStatus, "/link/status", RELIABLE)
+        self.create_subscription(VehicleState, "/sim/state", self._on_state, RELIABLE)
+        self.create_subscription(Clock, "/clock", self._on_clock, RELIABLE)
+        self.get_logger().info(
+            f"link {spec.mode.value}: {sum(len(v) for v in topics.values())} topics, "
+            f"bit rate {spec.bit_rate:g} bit/s, loss {spec.loss_probability:g}")
+
+    def _on_message(self, direction: str, name: str, data: bytes) -> None:
+        self.model.submit(self.t, direction, (name, data), len(data), self.range)
+        # A tether has no delay: release at once rather than at the next clock tick.
+        self._release()
+
+    def _on_state(self, msg: VehicleState) -> None:
+        self.range = float(np.linalg.norm(np.asarray(msg.position) - self.ship))
+
+    def _on_clock(self, msg: Clock) -> None:
+        self.t = msg.clock.sec + msg.clock.nanosec * 1e-9
+        self._release()
+        if self.t >= self.next_status:
+            self.next_status = self.t + STATUS_PERIOD
+            self._publish_status(msg)
+
+    def _release(self) -> None:
+        for direction, payload in self.model.poll(self.t):
+            name, data = payload  # type: ignore[misc]
+            self.publishers_[(direction, name)].publish(data)  # type: ignore[attr-defined]
+
+    def _publish_status(self, clock: Clock) -> None:
+        stats = self.model.stats
+        msg = LinkStatus()
+        msg.header.stamp = clock.clock
+        msg.mode = self.spec.mode.value
+        msg.delay = float(stats.delay)
+        msg.range = float(self.range)
+        msg.bit_rate = float(self.spec.bit_rate)
+        per = [stats.down, stats.up]
+        msg.sent = [int(s.sent) for s in per]
+        msg.delivered = [int(s.delivered) for s in per]
+        msg.lost = [int(s.lost) for s in per]
+        msg.dropped_queue = [int(s.dropped_queue) for s in per]
+        msg.queued = [int(s.queued) for s in per]
+        self.pub_status.publish(msg)
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the link until stopped."""
+    rclpy.init(args=args)
+    node: LinkNode | None = None
+    code = 0
+    try:
+        node = LinkNode()
+        rclpy.spin(node)
+    except ConfigError as exc:
+        print(f"link: error: {exc}", file=sys.stderr)
+        code = 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,251 @@
+"""The ``simulator`` node: the world (report's STERN / MODEL).
+
+Steps the vehicle's physics at a fixed dt, paced against the wall clock at ``realtime_factor``,
+publishes ``/clock`` after every step and the sensors at their rates; applies the thruster
+commands of the vehicle's interpreter.
+
+Topics (namespaces: ``/vehicle`` is what the vehicle's own computer sees, ``/surface`` what the
+surface ship measures, ``/sim`` ground truth):
+    pub /clock (rosgraph_msgs/Clock), /sim/state (uv_msgs/VehicleState),
+        /vehicle/imu (sensor_msgs/Imu: attitude NED->FRD and body rates),
+        /vehicle/depth (uv_msgs/Depth), /vehicle/sonar/<name> (sensor_msgs/Range, fixed beams),
+        /vehicle/sonar_ping/<name> (uv_msgs/SonarPing, steerable beams),
+        /surface/position_fix (geometry_msgs/PointStamped, map_ned, noisy, low rate)
+    sub /vehicle/thruster_command (uv_msgs/ThrusterCommand),
+        /vehicle/sonar_angle/<name> (std_msgs/Float64, rad, steerable beams)
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import PointStamped
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Imu, Range
+from std_msgs.msg import Float64
+
+from uv_msgs.msg import Depth, SonarPing, ThrusterCommand, VehicleState
+from uv_sim_node.core.errors import ConfigError, ModelError
+from uv_sim_node.core.kinematics import euler_to_quaternion
+from uv_sim_node.core.simulation import Simulation, simulation_from_scenario
+from uv_sim_node.core.vehicle import SonarSpec
+from uv_sim_node.nodes.common import RELIABLE, SENSOR, declare_scenario
+
+MAX_CATCH_UP_STEPS = 50  # per tick: after a VM freeze, catch up gradually, don't burst
+
+
+def _every(rate: float, dt: float) -> int:
+    """Steps between two publications at ``rate`` Hz (at least every step)."""
+    return max(1, round(1.0 / (rate * dt)))
+
+
+class SimulatorNode(Node):
+    """Thin shell around :class:`Simulation`."""
+
+    def __init__(self) -> None:
+        super().__init__("simulator")
+        scenario = declare_scenario(self)
+        rtf = float(self.declare_parameter("realtime_factor",
+                                           scenario.graph.realtime_factor).value)
+        duration = float(self.declare_parameter("duration", scenario.duration).value)
+        if not (math.isfinite(rtf) and rtf > 0.0):
+            raise ConfigError("realtime_factor", "must be > 0", rtf)
+        self.sim: Simulation = simulation_from_scenario(scenario)
+        self.scenario = scenario
+        self.duration = duration
+        self.rtf = rtf
+        self.rng = np.random.default_rng(scenario.seed + 7919)  # own stream for sensor noise
+        dt = scenario.dt
+        g = scenario.graph
+        self.every_imu = _every(g.imu_rate, dt)
+        self.every_depth = _every(g.depth_rate, dt)
+        self.every_fix = _every(g.position_fix_rate, dt)
+        self.every_state = _every(g.state_rate, dt)
+        self.fix_noise = g.position_fix_noise
+        self.applied_seq = 0
+        self.rejected_commands = 0
+
+        self.pub_clock = self.create_publisher(Clock, "/clock", RELIABLE)
+        self.pub_state = self.create_publisher(VehicleState, "/sim/state", RELIABLE)
+        self.pub_imu = self.create_publisher(Imu, "/vehicle/imu", SENSOR)
+        self.pub_depth = self.create_publisher(Depth, "/vehicle/depth", SENSOR)
+        self.pub_fix = self.create_publisher(PointStamped, "/surface/position_fix", SENSOR)
+        self.sonars: list[tuple[SonarSpec, int, object]] = []
+        self.sonar_angle: dict[str, float] = {}
+        for spec in self.sim.vehicle.sonars:
+            every = _every(spec.rate, dt)
+            if spec.steerable:
+                pub = self.create_publisher(SonarPing, f"/vehicle/sonar_ping/{spec.name}", SENSOR)
+                self.sonar_angle[spec.name] = spec.pitch
+                self.create_subscription(
+                    Float64, f"/vehicle/sonar_angle/{spec.name}",
+                    lambda msg, name=spec.name: self._on_sonar_angle(name, msg), RELIABLE)
+            else:
+                pub = self.create_publisher(Range, f"/vehicle/sonar/{spec.name}", SENSOR)
+            self.sonars.append((spec, every, pub))
+        self.create_subscription(ThrusterCommand, "/vehicle/thruster_command",
+                                 self._on_thruster_command, RELIABLE)
+
+        self.wall_start = time.monotonic()
+        self.finished = False
+        self.timer = self.create_timer(dt / rtf, self._tick)
+        self._publish_clock()
+        self.get_logger().info(
+            f"simulating {self.sim.vehicle.name} ({scenario.name}) dt={dt:g} s at "
+            f"{rtf:g}x real time for {duration:g} s")
+
+    # -- callbacks: translate, call the core, publish ---------------------------------------
+
+    def _on_thruster_command(self, msg: ThrusterCommand) -> None:
+        if tuple(msg.name) != self.sim.thruster_names:
+            self.rejected_commands += 1
+            self.get_logger().warning(
+                f"thruster_command.name: expected {list(self.sim.thruster_names)}, got "
+                f"{list(msg.name)}; ignored", throttle_duration_sec=5.0)
+            return
+        try:
+            self.sim.command_thrusters(np.asarray(msg.thrust), np.asarray(msg.angle))
+        except ConfigError as exc:
+            self.rejected_commands += 1
+            self.get_logger().warning(f"{exc}; ignored", throttle_duration_sec=5.0)
+            return
+        self.applied_seq = msg.body_seq
+
+    def _on_sonar_angle(self, name: str, msg: Float64) -> None:
+        if math.isfinite(msg.data):
+            self.sonar_angle[name] = float(msg.data)
+
+    def _tick(self) -> None:
+        target = int((time.monotonic() - self.wall_start) * self.rtf / self.sim.dt)
+        for _ in range(min(MAX_CATCH_UP_STEPS, target - self.sim.step_count)):
+            if self.duration > 0.0 and self.sim.t >= self.duration - 1e-9:
+                self.finished = True
+                return
+            self.sim.step()
+            self._publish_clock()
+            self._publish_sensors()
+
+    # -- publishing --------------------------------------------------------------------------
+
+    def _stamp(self):  # type: ignore[no-untyped-def]
+        t_ns = self.sim.step_count * round(self.sim.dt * 1e9)
+        return rclpy.time.Time(nanoseconds=t_ns).to_msg()
+
+    def _publish_clock(self) -> None:
+        msg = Clock()
+        msg.clock = self._stamp()
+        self.pub_clock.publish(msg)
+
+    def _publish_sensors(self) -> None:
+        k = self.sim.step_count
+        state = self.sim.state
+        stamp = self._stamp()
+        if k % self.every_imu == 0:
+            imu = Imu()
+            imu.header.stamp = stamp
+            imu.header.frame_id = "base_link_frd"
+            qx, qy, qz, qw = euler_to_quaternion(state[3:6])
+            imu.orientation.x, imu.orientation.y = float(qx), float(qy)
+            imu.orientation.z, imu.orientation.w = float(qz), float(qw)
+            imu.angular_velocity.x = float(state[9])
+            imu.angular_velocity.y = float(state[10])
+            imu.angular_velocity.z = float(state[11])
+            imu.linear_acceleration_covariance[0] = -1.0  # not measured
+            self.pub_imu.publish(imu)
+        if k % self.every_depth == 0:
+            depth = Depth()
+            depth.header.stamp = stamp
+            depth.header.frame_id = "map_ned"
+            depth.depth = float(state[2])
+            self.pub_depth.publish(depth)
+        if k % self.every_fix == 0:
+            fix = PointStamped()
+            fix.header.stamp = stamp
+            fix.header.frame_id = "map_ned"
+            noisy = state[0:3] + self.rng.normal(0.0, self.fix_noise, 3)
+            fix.point.x, fix.point.y, fix.point.z = (float(v) for v in noisy)
+            self.pub_fix.publish(fix)
+        for spec, every, pub in self.sonars:
+            if k % every == 0:
+                self._publish_sonar(spec, pub, stamp)
+        if k % self.every_state == 0:
+            self._publish_state(stamp)
+
+    def _publish_sonar(self, spec: SonarSpec, pub: object, stamp: object) -> None:
+        if spec.steerable:
+            angle = self.sonar_angle[spec.name]
+            reading = self.sim.sonar(spec, angle=angle)
+            ping = SonarPing()
+            ping.header.stamp = stamp
+            ping.header.frame_id = "base_link_frd"
+            ping.sonar = spec.name
+            ping.angle = float(reading.angle)
+            ping.range = float(reading.range)
+            ping.max_range = float(spec.max_range)
+            ping.valid = bool(reading.valid)
+            ping.trusted = bool(reading.trusted)
+            pub.publish(ping)  # type: ignore[attr-defined]
+            return
+        reading = self.sim.sonar(spec)
+        msg = Range()
+        msg.header.stamp = stamp
+        msg.header.frame_id = f"sonar_{spec.name}"
+        msg.radiation_type = Range.ULTRASOUND
+        msg.field_of_view = float(spec.field_of_view)
+        msg.min_range = float(spec.min_range)
+        msg.max_range = float(spec.max_range)
+        # sensor_msgs/Range: +Inf means nothing detected within max_range.
+        msg.range = float(reading.range) if reading.valid else math.inf
+        pub.publish(msg)  # type: ignore[attr-defined]
+
+    def _publish_state(self, stamp: object) -> None:
+        sample = self.sim.sample()
+        msg = VehicleState()
+        msg.header.stamp = stamp
+        msg.header.frame_id = "map_ned"
+        msg.position = [float(v) for v in sample.state[0:3]]
+        msg.euler = [float(v) for v in sample.state[3:6]]
+        msg.velocity = [float(v) for v in sample.state[6:12]]
+        msg.thrust_wrench = [float(v) for v in sample.thrust_wrench]
+        msg.thrust = [float(v) for v in self.sim.thrusters.thrust]
+        msg.angle = [float(v) for v in self.sim.thrusters.angle]
+        msg.applied_body_seq = int(self.applied_seq)
+        msg.altitude = self.sim.altitude()
+        msg.current = [float(v) for v in sample.current]
+        self.pub_state.publish(msg)
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the simulator until its scenario's duration (0: until stopped)."""
+    rclpy.init(args=args)
+    node: SimulatorNode | None = None
+    code = 0
+    try:
+        node = SimulatorNode()
+        while rclpy.ok() and not node.finished:
+            rclpy.spin_once(node, timeout_sec=0.1)
+        if node.finished:
+            node.get_logger().info(f"scenario finished at t={node.sim.t:.3f} s")
+    except ConfigError as exc:
+        print(f"simulator: error: {exc}", file=sys.stderr)
+        code = 2
+    except ModelError as exc:
+        print(f"simulator: model error: {exc}", file=sys.stderr)
+        code = 3
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

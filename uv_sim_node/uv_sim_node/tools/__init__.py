@@ -1,0 +1,1 @@
+"""Command-line tools (no DDS): batch runs, vehicle description, scenario checks."""

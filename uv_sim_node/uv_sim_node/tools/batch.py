@@ -1,0 +1,87 @@
+"""``batch``: run a scenario in-process (no DDS), describe a vehicle, check a scenario.
+
+    batch SCENARIO --csv OUT            simulate and write the trajectory
+    batch --describe-vehicle NAME|FILE  print the resolved SI parameters as JSON
+    batch --check SCENARIO              validate and print the scenario's summary as JSON
+
+Errors in files or arguments print one line naming the field and value and exit with code 2;
+a model failure (e.g. pitch reaching 90 deg) exits with code 3.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+from uv_sim_node.core.batch import run_open_loop, write_csv
+from uv_sim_node.core.errors import ConfigError, ModelError
+from uv_sim_node.core.scenario import load_scenario
+from uv_sim_node.core.vehicle import describe_vehicle, load_vehicle
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="batch", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("scenario", nargs="?", help="a shipped scenario name or a file")
+    parser.add_argument("--csv", type=Path, help="write the trajectory here")
+    parser.add_argument("--describe-vehicle", metavar="NAME_OR_FILE",
+                        help="print a vehicle's resolved SI parameters as JSON")
+    parser.add_argument("--check", action="store_true",
+                        help="validate the scenario and print its summary as JSON")
+    return parser
+
+
+def _summary(scenario_name: str) -> dict[str, object]:
+    sc = load_scenario(scenario_name)
+    load_vehicle(sc.vehicle)
+    return {"name": sc.name, "source": sc.source, "vehicle": sc.vehicle,
+            "terrain": sc.terrain, "duration": sc.duration, "dt": sc.dt,
+            "realtime_factor": sc.graph.realtime_factor, "link": sc.link.mode.value}
+
+
+def run(argv: list[str]) -> int:
+    """The command; returns the exit code."""
+    args = _parser().parse_args(argv)
+    if args.describe_vehicle:
+        print(json.dumps(describe_vehicle(load_vehicle(args.describe_vehicle)), indent=2))
+        return 0
+    if not args.scenario:
+        raise ConfigError("scenario", "is required (a shipped name or a file)", None)
+    if args.check:
+        print(json.dumps(_summary(args.scenario), indent=2))
+        return 0
+    scenario = load_scenario(args.scenario)
+    wall = time.perf_counter()
+    result = run_open_loop(scenario)
+    wall = time.perf_counter() - wall
+    if args.csv:
+        write_csv(result, args.csv)
+    final = result.states[-1]
+    print(f"batch: {scenario.name}: {scenario.steps} steps of {scenario.dt:g} s on "
+          f"{scenario.vehicle} in {wall:.3f} s ({scenario.duration / wall:.0f}x real time)",
+          file=sys.stderr)
+    print(f"batch: final position NED [{final[0]:.3f}, {final[1]:.3f}, {final[2]:.3f}] m, "
+          f"velocity [{final[6]:.3f}, {final[7]:.3f}, {final[8]:.3f}] m/s"
+          + (f"; wrote {args.csv}" if args.csv else ""), file=sys.stderr)
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point: errors become one line and an exit code, never a traceback."""
+    try:
+        return run(sys.argv[1:] if argv is None else argv)
+    except ConfigError as exc:
+        print(f"batch: error: {exc}", file=sys.stderr)
+        return 2
+    except ModelError as exc:
+        print(f"batch: model error: {exc}", file=sys.stderr)
+        return 3
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
