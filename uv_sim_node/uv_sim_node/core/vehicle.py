@@ -145,6 +145,8 @@ class VehicleParams:
         drag_quadratic_reverse: 6 coefficients used when nu_r,i < 0 (ALVIN: up 0.33 vs down
             0.26); None means the same as ``drag_quadratic``.
         source: the file the parameters were read from ("" when built in code).
+        drag_speed_coupled: translational quadratic drag as C_i |V_r| u_r,i (|V_r| the
+            water-relative speed, as the report's MDL6) instead of C_i |u_r,i| u_r,i.
     """
 
     name: str
@@ -163,6 +165,7 @@ class VehicleParams:
     extra: dict[str, object] = field(default_factory=dict)
     drag_quadratic_reverse: FloatArray | None = None
     source: str = ""
+    drag_speed_coupled: bool = False
 
     @property
     def weight(self) -> float:
@@ -197,6 +200,7 @@ _TOP_FIELDS = (
     "inertia_about",
     "drag_quadratic",
     "drag_quadratic_reverse",
+    "drag_speed_coupled",
     "drag_linear",
     "added_mass",
     "thrusters",
@@ -301,6 +305,7 @@ def parse_vehicle(data: Mapping[str, Any], *, source: str = "") -> VehicleParams
         if "drag_quadratic_reverse" in data
         else None
     )
+    coupled = _get_bool(data, "drag_speed_coupled", "", source, default=False)
     drag_l = _get_nonnegative_6(data, "drag_linear", source, required=False)
     added = _get_nonnegative_6(data, "added_mass", source, required=False)
     thrusters = _get_list(data, "thrusters", source, required=True)
@@ -327,6 +332,7 @@ def parse_vehicle(data: Mapping[str, Any], *, source: str = "") -> VehicleParams
         description=description,
         drag_quadratic_reverse=None if drag_q_rev is None else _frozen(drag_q_rev),
         source=source,
+        drag_speed_coupled=coupled,
     )
 
 
@@ -354,6 +360,7 @@ def describe_vehicle(p: VehicleParams) -> dict[str, Any]:
         "inertia_cg": inertia_cg.tolist(),
         "drag_quadratic": p.drag_quadratic.tolist(),
         "drag_quadratic_reverse": p.drag_quadratic_negative.tolist(),
+        "drag_speed_coupled": p.drag_speed_coupled,
         "drag_linear": p.drag_linear.tolist(),
         "added_mass": p.added_mass.tolist(),
         "thrusters": [_describe_thruster(t) for t in p.thrusters],

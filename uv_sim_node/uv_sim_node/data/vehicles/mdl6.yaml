@@ -22,11 +22,11 @@ buoyancy: 58.8399           # N, = m g = 6 * 9.80665: neutral (MDL6 has no resto
 r_g: [0.0, 0.0, 0.0]        # m, no CG offset (MDL6 has none)
 r_b: [0.0, 0.0, 0.0]        # m
 inertia: [4.0, 4.0, 4.0]    # kg m^2 about the origin (AIX, AIY, AIZ = 4.0)
-# MDL6 couples the translational drag through the total speed, DRX*u*|V|. This file format has
-# per-axis drag C_i*|u_i|*u_i (report ch. 5.2: "drag force in any direction virtually independent
-# of the speed in another direction"); both are identical for motion along one axis, which is
-# what the report's orientation and position runs do.
+# MDL6 couples the translational drag through the total speed: DRX*u*|V|, |V| = sqrt(u^2 + v^2
+# + w^2) (TV in the Fortran). drag_speed_coupled reproduces that exactly; for motion along one
+# axis it equals the per-axis form C_i*|u_i|*u_i.
 drag_quadratic: [3.14, 3.14, 3.14, 0.0, 0.0, 0.0]   # N/(m/s)^2 (DRX, DRY, DRZ)
+drag_speed_coupled: true
 drag_linear: [0.0, 0.0, 0.0, 24.0, 24.0, 24.0]      # N m/(rad/s) (DRXX, DRYY, DRZZ)
 added_mass: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]          # the report has no added mass
 
