@@ -18,7 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from uv_sim_node.core.terrain import Terrain
+from uv_sim_node.core.kinematics import rotation_entries, rotation_matrix
+from uv_sim_node.core.terrain import Terrain, Vec3
 from uv_sim_node.core.vehicle import SonarSpec
 
 FloatArray = npt.NDArray[np.float64]
@@ -39,29 +40,6 @@ class SonarReading:
     valid: bool
     trusted: bool
     angle: float
-
-
-def _rotation_matrix(euler: FloatArray) -> FloatArray:
-    """R(Theta) = Rz(psi) Ry(theta) Rx(phi): body FRD to NED (DESIGN §2-3).
-
-    Kept local so this module depends on nothing but the terrain; the dynamics' kinematics
-    module computes the same matrix.
-
-    Args:
-        euler: (3,) rad, [phi, theta, psi] (roll, pitch, yaw; zyx order).
-    """
-    phi, theta, psi = float(euler[0]), float(euler[1]), float(euler[2])
-    cf, sf = math.cos(phi), math.sin(phi)
-    ct, st = math.cos(theta), math.sin(theta)
-    cp, sp = math.cos(psi), math.sin(psi)
-    return np.array(
-        [
-            [cp * ct, cp * st * sf - sp * cf, cp * st * cf + sp * sf],
-            [sp * ct, sp * st * sf + cp * cf, sp * st * cf - cp * sf],
-            [-st, ct * sf, ct * cf],
-        ],
-        dtype=np.float64,
-    )
 
 
 def beam_direction_body(beam_pitch_body: float) -> FloatArray:
@@ -88,7 +66,7 @@ def beam_direction_ned(euler: FloatArray, beam_pitch_body: float) -> FloatArray:
 
     References: report ch. 3.3-3.4 (the zyx rotation), DESIGN §2.
     """
-    return _rotation_matrix(euler) @ beam_direction_body(beam_pitch_body)
+    return rotation_matrix(euler) @ beam_direction_body(beam_pitch_body)
 
 
 def measure(
@@ -136,11 +114,7 @@ def measure(
     if noise_std > 0.0 and rng is None:
         raise ValueError("noise_std > 0 needs an rng (randomness is injected, never global)")
     beam = spec.pitch if angle is None else float(angle)
-    rot = _rotation_matrix(euler)
-    origin = np.asarray(position_ned, dtype=np.float64) + rot @ np.asarray(
-        spec.position, dtype=np.float64
-    )
-    direction = rot @ beam_direction_body(beam)
+    origin, direction = _beam_ray(position_ned, euler, spec.position, beam)
     # Look a little past max_range so that noise can bring a far echo back inside the window.
     reach = spec.max_range + 4.0 * noise_std
     hit = terrain.ray_range(origin, direction, reach)
@@ -152,6 +126,27 @@ def measure(
     if resolution > 0.0:
         value = round(value / resolution) * resolution
     return _limited(value, spec, beam)
+
+
+def _beam_ray(
+    position_ned: FloatArray, euler: FloatArray, mount: tuple[float, float, float], beam: float
+) -> tuple[Vec3, Vec3]:
+    """NED origin and unit direction of a body-mounted beam, in plain floats.
+
+    Scalar arithmetic on R's entries instead of numpy 3-vectors: a ping is computed up to a few
+    thousand times per second of wall time in batch runs, and small numpy arrays cost ~1 us each.
+    """
+    phi, theta, psi = (float(v) for v in euler[:3])
+    r = rotation_entries(phi, theta, psi)
+    mx, my, mz = mount
+    origin = (
+        float(position_ned[0]) + r[0] * mx + r[1] * my + r[2] * mz,
+        float(position_ned[1]) + r[3] * mx + r[4] * my + r[5] * mz,
+        float(position_ned[2]) + r[6] * mx + r[7] * my + r[8] * mz,
+    )
+    cb, sb = math.cos(beam), math.sin(beam)  # body direction (cb, 0, -sb)
+    direction = (r[0] * cb - r[2] * sb, r[3] * cb - r[5] * sb, r[6] * cb - r[8] * sb)
+    return origin, direction
 
 
 def _limited(value: float, spec: SonarSpec, beam: float) -> SonarReading:

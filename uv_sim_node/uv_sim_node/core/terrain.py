@@ -43,6 +43,8 @@ from uv_sim_node.core.config import load_yaml_mapping, reject_unknown, to_float
 from uv_sim_node.core.errors import MISSING, ConfigError
 
 FloatArray = npt.NDArray[np.float64]
+Vec3 = FloatArray | Sequence[float]
+"""A 3-vector: a (3,) array or any sequence of 3 floats (tuples are cheaper per ping)."""
 
 TERRAIN_DIR = Path(__file__).resolve().parent.parent / "data" / "terrains"
 """Where the shipped terrain files live (``<name>.yaml``)."""
@@ -73,9 +75,7 @@ class Terrain(Protocol):
         """m, NED x: the first and last x the terrain covers."""
         ...
 
-    def ray_range(
-        self, origin_ned: FloatArray, direction_ned: FloatArray, max_range: float
-    ) -> float | None:
+    def ray_range(self, origin_ned: Vec3, direction_ned: Vec3, max_range: float) -> float | None:
         """m: distance to the first contact along a unit ray, None if none within max_range."""
         ...
 
@@ -83,7 +83,7 @@ class Terrain(Protocol):
         """m, NED z: bottom depth straight below x, None outside the terrain."""
         ...
 
-    def clearance(self, point_ned: FloatArray) -> float:
+    def clearance(self, point_ned: Vec3) -> float:
         """m: signed shortest distance to the bottom, negative inside the ground."""
         ...
 
@@ -192,9 +192,7 @@ class ProfileTerrain:
             i = lo - 1
         return math.degrees(math.atan2(-self._ezl[i], self._exl[i]))
 
-    def ray_range(
-        self, origin_ned: FloatArray, direction_ned: FloatArray, max_range: float
-    ) -> float | None:
+    def ray_range(self, origin_ned: Vec3, direction_ned: Vec3, max_range: float) -> float | None:
         """Distance along a ray to the first contact with the bottom.
 
         Args:
@@ -228,7 +226,7 @@ class ProfileTerrain:
             return self._scan_numpy(i0, i1, ox=ox, oz=oz, dx=dx, dz=dz, max_range=max_range)
         return self._scan_loop(i0, i1, ox=ox, oz=oz, dx=dx, dz=dz, max_range=max_range)
 
-    def clearance(self, point_ned: FloatArray) -> float:
+    def clearance(self, point_ned: Vec3) -> float:
         """Signed shortest distance from a point to the bottom profile.
 
         Args:
