@@ -9,13 +9,16 @@ One method covers the three shipped vehicles:
 * Every thruster contributes its unit wrench ``w0`` (a column of ``B``, DESIGN §4). A thruster
   with a steering angle ``d`` about an axis ``k`` perpendicular to its direction ``u`` gives
   ``T (cos(d) w0 + sin(d) w1)`` with ``w1 = [k x u, r x (k x u)]``; it is split into two
-  *virtual* thrusts ``a = T cos(d)`` and ``b = T sin(d)``, which enter linearly.
+  *virtual* thrusts ``a = T cos(d)`` and ``b = T sin(d)``, which enter linearly. By default
+  only rudders are steered: a steering angle that gives surge, heave or heading the fixed
+  directions cannot (ALVIN's stern prop); other steerable thrusters stay at zero angle.
 * The actuated axes are picked greedily, in the order X, Z, N, Y, M, K, as those rows of the
   extended matrix that raise its rank. The pseudo-inverse of ``B`` restricted to those rows is
   computed once; each demand then costs one small matrix product.
 * A steered thruster's ``(a, b)`` becomes ``T = hypot(a, b)`` (negative when ``a < 0``) and
   ``d = atan(b / a)``; beyond the angle limit ``d`` is clamped and ``T`` is the projection
-  ``a cos(d) + b sin(d)`` of the wanted thrust vector onto the reachable one.
+  ``a cos(d) + b sin(d)`` of the wanted thrust vector onto the reachable one; the fixed
+  thrusters are then re-solved for what remains (ALVIN's props still hold heave and roll).
 * If a thruster would exceed its limit on the side of its sign, every thrust is multiplied by
   one common factor, so the achieved wrench keeps the demanded direction.
 
