@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import math
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -392,3 +395,17 @@ def test_terrain_dir_is_next_to_module() -> None:
     """Shipped names resolve inside the package's data/terrains."""
     assert (TERRAIN_DIR / "flat.yaml").is_file()
     assert TERRAIN_DIR.parts[-3:] == ("uv_sim_node", "data", "terrains")
+
+
+def test_environment_cores_do_not_import_rclpy() -> None:
+    """Importing the environment cores in a fresh interpreter loads no rclpy."""
+    modules = ["terrain", "sonar", "current", "disturbance", "link_model"]
+    code = (
+        "import sys\n"
+        + "".join(f"import uv_sim_node.core.{m}\n" for m in modules)
+        + "sys.exit(1 if 'rclpy' in sys.modules else 0)\n"
+    )
+    root = Path(__file__).resolve().parents[3]
+    env = {**os.environ, "PYTHONPATH": str(root / "uv_sim_node")}
+    done = subprocess.run([sys.executable, "-c", code], env=env, check=False, timeout=120)
+    assert done.returncode == 0
