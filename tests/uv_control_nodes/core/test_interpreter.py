@@ -8,7 +8,7 @@ import re
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
-from uv_control_nodes.core.allocation import Allocator
+from uv_sim_node.core.allocation import Allocator
 from uv_control_nodes.core.interpreter import (
     SEQ_MODULUS,
     InterpreterConfig,

@@ -28,9 +28,9 @@ from enum import Enum
 from typing import Any
 
 import numpy as np
-from uv_sim_node.core.errors import ConfigError, UvError
 
-from uv_control_nodes.core.allocation import AXIS_NAMES, Allocation, AllocationError, Allocator
+from uv_sim_node.core.allocation import AXIS_NAMES, Allocation, AllocationError, Allocator
+from uv_sim_node.core.errors import ConfigError, UvError
 
 SEQ_MODULUS = 2**32
 """Sequence numbers are uint32 and wrap around."""

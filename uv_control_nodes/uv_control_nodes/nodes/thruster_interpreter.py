@@ -19,9 +19,9 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
-from uv_control_nodes.core.allocation import Allocation, Allocator
 from uv_control_nodes.core.interpreter import InterpreterConfig, ThrusterInterpreter
 from uv_msgs.msg import BodyCommand, InterpreterStatus, ThrusterCommand
+from uv_sim_node.core.allocation import Allocation, Allocator
 from uv_sim_node.core.errors import ConfigError
 from uv_sim_node.core.vehicle import load_vehicle
 from uv_sim_node.nodes.common import RELIABLE, declare_scenario

@@ -124,7 +124,7 @@ class Scenario:
     @property
     def steps(self) -> int:
         """Physics steps in the run (the CSV has ``steps + 1`` rows, from t = 0)."""
-        return int(math.floor(self.duration / self.dt + 1e-9))
+        return math.floor(self.duration / self.dt + 1e-9)
 
 
 def shipped_scenarios() -> list[str]:

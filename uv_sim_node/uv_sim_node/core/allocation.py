@@ -38,6 +38,7 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
+
 from uv_sim_node.core.errors import ConfigError, UvError
 from uv_sim_node.core.vehicle import ThrusterSpec, VehicleParams
 

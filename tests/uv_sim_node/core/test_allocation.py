@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
-from uv_control_nodes.core.allocation import AXIS_NAMES, Allocation, AllocationError, Allocator
+from uv_sim_node.core.allocation import AXIS_NAMES, Allocation, AllocationError, Allocator
 from uv_sim_node.core import vehicle as vehicle_module
 from uv_sim_node.core.errors import ConfigError
 from uv_sim_node.core.vehicle import SteeringSpec, ThrusterSpec, VehicleParams

@@ -1,0 +1,167 @@
+"""Benchmarks printed as ratios (x real time) and latency percentiles; run by scripts/bench.sh.
+
+Not a test: numbers depend on the machine; the README quotes a run on the project's 2-core VM.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from uv_sim_node.core.batch import run_open_loop
+from uv_sim_node.core.current import CurrentModel, CurrentSpec
+from uv_sim_node.core.disturbance import wrench_schedule_from_rows
+from uv_sim_node.core.scenario import scenario_from_mapping
+from uv_sim_node.core.simulation import Simulation
+from uv_sim_node.core.vehicle import load_vehicle, shipped_vehicles
+
+ROOT = Path(__file__).resolve().parents[1]
+INSTALL = ROOT / "ros_ws" / "install"
+DT = 0.01
+
+
+def bench_physics(name: str, seconds: float) -> None:
+    """RK4 steps per second of the rigid body alone and of the whole simulation step."""
+    vehicle = load_vehicle(name)
+    state = np.zeros(12)
+    state[2] = 10.0
+    tau = np.zeros(6)
+    tau[0] = 0.3 * sum(t.max_forward for t in vehicle.thrusters)
+    current = np.array([0.2, 0.0, 0.0])
+    sim = Simulation(vehicle, DT, state, CurrentModel(CurrentSpec(np.zeros(3))),
+                     wrench_schedule_from_rows([], "inputs.disturbance", "bench"))
+    model = sim.model
+    model.step(state, tau, current, DT)  # compile / warm up
+    n = 0
+    start = time.perf_counter()
+    x = state
+    while time.perf_counter() - start < seconds:
+        for _ in range(1000):
+            x = model.step(x, tau, current, DT)
+        n += 1000
+    rk4 = (time.perf_counter() - start) / n
+    thrust = np.array([0.3 * t.max_forward for t in vehicle.thrusters])
+    sim.command_thrusters(thrust, np.zeros(len(thrust)))
+    n = 0
+    start = time.perf_counter()
+    while time.perf_counter() - start < seconds:
+        for _ in range(1000):
+            sim.step()
+        n += 1000
+    step = (time.perf_counter() - start) / n
+    print(f"  {name:7s} RK4 step {rk4 * 1e6:6.2f} us ({1 / rk4:9.0f} steps/s)   "
+          f"simulation step (thrusters+current+RK4) {step * 1e6:6.2f} us "
+          f"({DT / step:7.0f}x real time at dt={DT})")
+
+
+def bench_batch(name: str) -> None:
+    """The open-loop batch runner end to end (allocation, thrusters, RK4, recording)."""
+    rows = [[0.0, 200.0, 0.0, 0.0, 0.0, 0.0, 0.0], [30.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]]
+    scenario = scenario_from_mapping(
+        {"vehicle": name, "duration": 60.0, "dt": DT, "initial": {"position": [0, 0, 10]},
+         "current": {"velocity_ned": [0.2, 0.0, 0.0]}, "inputs": {"body_wrench": rows}},
+        source="bench")
+    run_open_loop(scenario)  # warm up
+    start = time.perf_counter()
+    run_open_loop(scenario)
+    wall = time.perf_counter() - start
+    print(f"  {name:7s} batch open loop, {scenario.duration:g} s: {wall * 1e3:7.1f} ms "
+          f"= {scenario.duration / wall:6.0f}x real time "
+          f"({wall / scenario.steps * 1e6:.2f} us/step)")
+
+
+def _percentiles(values: list[float]) -> str:
+    a = np.array(values) * 1e3
+    return f"p50 {np.percentile(a, 50):6.3f} ms  p99 {np.percentile(a, 99):6.3f} ms  (n={len(a)})"
+
+
+def bench_graph(samples: int) -> None:
+    """Body command on the surface side -> thruster command arriving at the simulator."""
+    import rclpy  # noqa: PLC0415  (only this part needs ROS)
+    from rclpy.executors import SingleThreadedExecutor  # noqa: PLC0415
+    from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: PLC0415
+
+    from uv_msgs.msg import BodyCommand, ThrusterCommand  # noqa: PLC0415
+
+    scenario = ROOT / "tests" / "graph" / "scenarios" / "hold_tether.yaml"
+    logs = Path(tempfile.mkdtemp(prefix="uv-bench-"))
+    procs = []
+    for pkg, exe, extra in (("uv_sim_node", "link", ["-p", "use_sim_time:=true"]),
+                            ("uv_control_nodes", "thruster_interpreter",
+                             ["-p", "use_sim_time:=true"]),
+                            ("uv_sim_node", "simulator", [])):
+        cmd = [str(INSTALL / pkg / "lib" / pkg / exe), "--ros-args", "-p",
+               f"scenario:={scenario}", *extra]
+        with (logs / f"{exe}.log").open("wb") as log:
+            procs.append(subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT))
+    rclpy.init()
+    node = rclpy.create_node("bench")
+    qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+    sent: dict[int, float] = {}
+    hop: dict[int, float] = {}
+    chain: dict[int, float] = {}
+    node.create_subscription(BodyCommand, "/surface/body_command",
+                             lambda m: hop.setdefault(m.seq, time.perf_counter()), qos)
+    node.create_subscription(ThrusterCommand, "/vehicle/thruster_command",
+                             lambda m: chain.setdefault(m.body_seq, time.perf_counter()), qos)
+    pub = node.create_publisher(BodyCommand, "/surface/body_command", qos)
+    ex = SingleThreadedExecutor()
+    ex.add_node(node)
+    try:
+        end = time.monotonic() + 5.0
+        while time.monotonic() < end:  # discovery and start-up
+            ex.spin_once(timeout_sec=0.05)
+        for seq in range(1, samples + 1):
+            msg = BodyCommand()
+            msg.seq = seq
+            msg.wrench.force.x = 100.0 + seq % 7
+            sent[seq] = time.perf_counter()
+            pub.publish(msg)
+            deadline = time.perf_counter() + 0.05
+            while time.perf_counter() < deadline and seq not in chain:
+                ex.spin_once(timeout_sec=0.005)
+            while time.perf_counter() < sent[seq] + 0.02:  # 50 Hz, like a controller
+                ex.spin_once(timeout_sec=0.005)
+        one_way = [hop[s] - sent[s] for s in sent if s in hop]
+        through = [chain[s] - sent[s] for s in sent if s in chain]
+        print(f"  one-way DDS hop (same run)          {_percentiles(one_way)}")
+        print(f"  surface -> link -> interpreter -> simulator's thruster_command "
+              f"{_percentiles(through)}")
+        print(f"  lost: {samples - len(through)} of {samples}; the thrust is then applied at the "
+              f"next physics step (<= dt = {DT * 1e3:g} ms of sim time later)")
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+        for p in procs:
+            p.send_signal(signal.SIGINT)
+        for p in procs:
+            p.wait(timeout=10)
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--quick", action="store_true", help="shorter runs")
+    args = parser.parse_args()
+    seconds = 0.3 if args.quick else 1.0
+    print(f"machine: {os.cpu_count()} cores, python {sys.version.split()[0]}")
+    print("physics (in-process, numba-compiled RK4):")
+    for name in shipped_vehicles():
+        bench_physics(name, seconds)
+    print("batch (in-process, no DDS):")
+    for name in shipped_vehicles():
+        bench_batch(name)
+    print("graph latency (tether, 3 processes over Fast DDS on loopback):")
+    bench_graph(200 if args.quick else 1000)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

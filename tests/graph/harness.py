@@ -1,0 +1,142 @@
+"""Start real node processes over DDS, isolated per test, and watch them from the test.
+
+Every graph gets its own ROS_DOMAIN_ID and ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, so tests
+never hear each other (or a user's graph).
+"""
+
+from __future__ import annotations
+
+import itertools
+import os
+import signal
+import subprocess
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+ROOT = Path(__file__).resolve().parents[2]
+INSTALL = ROOT / "ros_ws" / "install"
+QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                 reliability=ReliabilityPolicy.RELIABLE)
+_domains = itertools.count((os.getpid() % 50) * 2 + 110)
+
+
+def next_domain() -> int:
+    """A domain id no other test of this run uses (110-232, valid for Fast DDS)."""
+    return 110 + (next(_domains) - 110) % 120
+
+
+def executable(pkg: str, exe: str) -> Path:
+    """The installed executable, what `ros2 run PKG EXE` runs."""
+    path = INSTALL / pkg / "lib" / pkg / exe
+    if not path.exists():
+        raise FileNotFoundError(f"{path} missing: run scripts/setup.sh")
+    return path
+
+
+@dataclass
+class Graph:
+    """Node processes of one test, plus an in-test rclpy node on the same domain."""
+
+    domain: int
+    logdir: Path
+    procs: dict[str, subprocess.Popen[bytes]] = field(default_factory=dict)
+    context: Context | None = None
+    node: Node | None = None
+    executor: SingleThreadedExecutor | None = None
+
+    def env(self) -> dict[str, str]:
+        env = dict(os.environ)
+        env["ROS_DOMAIN_ID"] = str(self.domain)
+        env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+        env["PYTHONUNBUFFERED"] = "1"
+        return env
+
+    def start(self, pkg: str, exe: str, *params: str, sim_time: bool = True) -> None:
+        """Start ``exe`` with ``-p`` parameters (``name:=value``)."""
+        args = [str(executable(pkg, exe)), "--ros-args"]
+        for p in params:
+            args += ["-p", p]
+        if sim_time:
+            args += ["-p", "use_sim_time:=true"]
+        log = (self.logdir / f"{exe}.log").open("wb")
+        self.procs[exe] = subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT,
+                                           env=self.env())
+
+    def observer(self) -> Node:
+        """The in-test node (created once)."""
+        if self.node is None:
+            self.context = Context()
+            rclpy.init(context=self.context, domain_id=self.domain)
+            self.node = rclpy.create_node("test_observer", context=self.context)
+            self.executor = SingleThreadedExecutor(context=self.context)
+            self.executor.add_node(self.node)
+        return self.node
+
+    def collect(self, msg_type: Any, topic: str) -> list[Any]:
+        """Subscribe and return the list the messages are appended to."""
+        got: list[Any] = []
+        self.observer().create_subscription(msg_type, topic, got.append, QOS)
+        return got
+
+    def spin_until(self, predicate: Callable[[], bool], timeout: float) -> bool:
+        """Spin the in-test node until ``predicate()`` or ``timeout`` (s, wall)."""
+        assert self.executor is not None
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=0.02)
+            if predicate():
+                return True
+            self.check_alive()
+        return predicate()
+
+    def spin_for(self, seconds: float) -> None:
+        self.spin_until(lambda: False, seconds)
+
+    def check_alive(self, allow: tuple[str, ...] = ()) -> None:
+        for name, proc in self.procs.items():
+            if name not in allow and proc.poll() is not None:
+                raise AssertionError(f"{name} died with code {proc.returncode}:\n"
+                                     f"{self.log(name)[-3000:]}")
+
+    def log(self, name: str) -> str:
+        path = self.logdir / f"{name}.log"
+        return path.read_text(errors="replace") if path.exists() else ""
+
+    def stop(self) -> dict[str, int]:
+        """SIGINT every process; return the exit codes (killing any that hang)."""
+        for proc in self.procs.values():
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGINT)
+        codes: dict[str, int] = {}
+        for name, proc in self.procs.items():
+            try:
+                codes[name] = proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                codes[name] = -9
+        if self.node is not None:
+            self.node.destroy_node()
+        if self.context is not None:
+            rclpy.try_shutdown(context=self.context)
+        return codes
+
+
+def graph_fixture(tmp_path: Path) -> Iterator[Graph]:
+    """Body of the ``graph`` fixture: stops everything and checks clean exits."""
+    graph = Graph(domain=next_domain(), logdir=tmp_path)
+    try:
+        yield graph
+    finally:
+        codes = graph.stop()
+    bad = {n: c for n, c in codes.items() if c != 0}
+    assert not bad, f"nodes did not exit cleanly: {bad}\n" + "\n".join(
+        f"--- {n}\n{graph.log(n)[-2000:]}" for n in bad)

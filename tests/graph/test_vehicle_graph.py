@@ -1,0 +1,135 @@
+"""The vehicle side of the graph over real DDS: simulator + link + thruster_interpreter."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from rclpy.serialization import serialize_message
+from rosgraph_msgs.msg import Clock
+
+from tests.graph.harness import QOS, Graph
+from uv_msgs.msg import BodyCommand, InterpreterStatus, ThrusterCommand, VehicleState
+from uv_sim_node.core.scenario import load_scenario
+
+pytestmark = pytest.mark.ros
+SCENARIOS = Path(__file__).parent / "scenarios"
+
+
+def _t(stamp: Any) -> float:
+    return float(stamp.sec) + float(stamp.nanosec) * 1e-9
+
+
+def _start_vehicle_graph(graph: Graph, scenario: Path, *extra: str) -> None:
+    params = (f"scenario:={scenario}", *extra)
+    graph.start("uv_sim_node", "link", *params)
+    graph.start("uv_control_nodes", "thruster_interpreter", *params)
+    graph.start("uv_sim_node", "simulator", *params, sim_time=False)
+
+
+class Commander:
+    """Publishes body commands on the surface side, stamped with the latest sim time."""
+
+    def __init__(self, graph: Graph) -> None:
+        self.graph = graph
+        node = graph.observer()
+        self.pub = node.create_publisher(BodyCommand, "/surface/body_command", QOS)
+        self.clock: list[Clock] = graph.collect(Clock, "/clock")
+        self.seq = 0
+        self.sent: list[tuple[int, float]] = []
+
+    def now(self) -> float:
+        return _t(self.clock[-1].clock) if self.clock else 0.0
+
+    def send(self, wrench: tuple[float, ...]) -> BodyCommand:
+        self.seq += 1
+        msg = BodyCommand()
+        msg.seq = self.seq
+        msg.source = "test"
+        f, m = msg.wrench.force, msg.wrench.torque
+        f.x, f.y, f.z, m.x, m.y, m.z = wrench
+        self.pub.publish(msg)
+        self.sent.append((self.seq, self.now()))
+        return msg
+
+    def stream(self, wrench: tuple[float, ...], sim_seconds: float, rate: float = 20.0) -> None:
+        """Send at ``rate`` Hz of sim time for ``sim_seconds`` of sim time."""
+        start = self.now()
+        next_t = start
+        while self.now() < start + sim_seconds:
+            if self.now() >= next_t:
+                self.send(wrench)
+                next_t += 1.0 / rate
+            self.graph.spin_until(lambda: False, 0.005)
+
+
+def test_surface_command_reaches_the_thrusters(graph: Graph) -> None:
+    """A surge demand on the surface side becomes the demanded thrust on the simulated body."""
+    _start_vehicle_graph(graph, SCENARIOS / "hold_tether.yaml")
+    states: list[VehicleState] = graph.collect(VehicleState, "/sim/state")
+    cmd = Commander(graph)
+    assert graph.spin_until(lambda: len(cmd.clock) > 10, 20.0), "no /clock from the simulator"
+    cmd.stream((500.0, 0.0, 0.0, 0.0, 0.0, 0.0), sim_seconds=3.0)
+    last = states[-1]
+    # Thruster lag 0.3 s: after >= 2.5 s of demand the thrust is within exp(-8) of it.
+    np.testing.assert_allclose(last.thrust_wrench[0], 500.0, rtol=0.01)
+    np.testing.assert_allclose(last.thrust_wrench[1:], 0.0, atol=1.0)
+    assert last.velocity[0] > 0.2, f"surge speed {last.velocity[0]} m/s: the body did not move"
+    assert last.applied_body_seq >= cmd.seq - 5
+
+
+def test_watchdog_stops_thrusters_after_timeout(graph: Graph) -> None:
+    """When commands stop, the interpreter zeroes the thrusters after its timeout, not before."""
+    _start_vehicle_graph(graph, SCENARIOS / "hold_tether.yaml")
+    arrived: list[tuple[float, BodyCommand]] = []
+    cmd = Commander(graph)
+    graph.observer().create_subscription(
+        BodyCommand, "/vehicle/body_command", lambda m: arrived.append((cmd.now(), m)), QOS)
+    statuses: list[InterpreterStatus] = graph.collect(InterpreterStatus,
+                                                      "/vehicle/interpreter/status")
+    thruster_cmds: list[ThrusterCommand] = graph.collect(ThrusterCommand,
+                                                         "/vehicle/thruster_command")
+    assert graph.spin_until(lambda: len(cmd.clock) > 10, 20.0)
+    cmd.stream((300.0, 0.0, 0.0, 0.0, 0.0, 100.0), sim_seconds=1.5)
+    t_last = arrived[-1][0]
+    assert graph.spin_until(lambda: any(s.state == "WATCHDOG" for s in statuses), 10.0)
+    fired = next(s for s in statuses if s.state == "WATCHDOG")
+    delay = _t(fired.header.stamp) - t_last
+    # Timeout 1.0 s; the watchdog ticks every 0.05 s of sim time and the test reads the clock
+    # up to a few steps late, so it must fire in [1.0 - 0.03, 1.0 + 0.05 + 0.05] s.
+    assert 0.97 <= delay <= 1.10, f"watchdog fired {delay:.3f} s after the last command"
+    zero = [c for c in thruster_cmds if _t(c.header.stamp) >= _t(fired.header.stamp) - 1e-6]
+    assert zero, "no thruster command after the watchdog fired"
+    np.testing.assert_allclose(zero[0].thrust, 0.0, atol=0.0)
+    assert "1" in fired.reason or "timeout" in fired.reason.lower()
+
+
+def test_acoustic_link_delays_by_range_over_sound_speed(graph: Graph) -> None:
+    """Commands arrive range / c (+ serialisation at the bit rate) later, within one step."""
+    path = SCENARIOS / "hold_acoustic.yaml"
+    scenario = load_scenario(path)
+    _start_vehicle_graph(graph, path)
+    cmd = Commander(graph)
+    arrived: dict[int, float] = {}
+    graph.observer().create_subscription(
+        BodyCommand, "/vehicle/body_command",
+        lambda m: arrived.setdefault(m.seq, cmd.now()), QOS)
+    states: list[VehicleState] = graph.collect(VehicleState, "/sim/state")
+    assert graph.spin_until(lambda: len(cmd.clock) > 10 and len(states) > 2, 20.0)
+    delays = []
+    for _ in range(5):
+        msg = cmd.send((0.0, 0.0, 0.0, 0.0, 0.0, 0.0))
+        seq, t_sent = cmd.sent[-1]
+        assert graph.spin_until(lambda s=seq: s in arrived, 10.0), "command never arrived"
+        depth = states[-1].position[2]
+        size = len(serialize_message(msg)) + scenario.link.overhead_bytes
+        expected = depth / scenario.link.sound_speed + 8.0 * size / scenario.link.bit_rate
+        delays.append((arrived[seq] - t_sent, expected))
+        graph.spin_for(0.3)
+    for measured, expected in delays:
+        # Released at the first physics step after it is due; the test's clock readings at
+        # send and arrival may each lag by a step: +-2 dt.
+        assert abs(measured - expected) <= 2 * scenario.dt + 1e-9, (measured, expected)
+    assert delays[0][1] > 0.45, "the scenario should put the vehicle ~750 m from the ship"
