@@ -16,6 +16,7 @@ import numpy as np
 
 from uv_sim_node.core.allocation import Allocator
 from uv_sim_node.core.config import FloatArray
+from uv_sim_node.core.errors import ConfigError
 from uv_sim_node.core.scenario import Scenario
 from uv_sim_node.core.simulation import simulation_from_scenario
 
@@ -37,8 +38,14 @@ class BatchResult:
     thrust: FloatArray
 
 
-def run_open_loop(scenario: Scenario) -> BatchResult:
+def run_open_loop(scenario: Scenario, *, command_delay_steps: int = 0) -> BatchResult:
     """Simulate a scenario's open-loop inputs.
+
+    Args:
+        scenario: the scenario.
+        command_delay_steps: physics steps between a command leaving the surface and its
+            thrust demand reaching the thrusters (0: the ideal graph; > 0 models transport
+            latency, e.g. to bound what the graph's latency can change).
 
     Raises:
         ConfigError: bad vehicle or terrain file.
@@ -53,9 +60,12 @@ def run_open_loop(scenario: Scenario) -> BatchResult:
     states[0] = sim.state
     thrust[0] = sim.thrusters.thrust
     schedule = scenario.body_wrench
+    if command_delay_steps < 0:
+        raise ConfigError("command_delay_steps", "must be >= 0", command_delay_steps)
     for k in range(n):
-        if k % every_cmd == 0:
-            out = allocator.allocate(schedule.at(sim.t))
+        sent = k - command_delay_steps
+        if sent >= 0 and sent % every_cmd == 0:
+            out = allocator.allocate(schedule.at(sent * scenario.dt))
             sim.command_thrusters(out.thrust, out.angle)
         sim.step()
         states[k + 1] = sim.state
