@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose, assert_array_equal
+
 from uv_sim_node.core.current import CurrentModel, CurrentSpec, current_from_mapping
 from uv_sim_node.core.errors import ConfigError
 

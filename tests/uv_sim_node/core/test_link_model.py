@@ -6,6 +6,7 @@ import math
 
 import pytest
 from numpy.testing import assert_allclose
+
 from uv_sim_node.core.errors import ConfigError
 from uv_sim_node.core.link_model import LinkMode, LinkModel, LinkSpec, link_from_mapping
 

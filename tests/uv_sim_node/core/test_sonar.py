@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
+
 from uv_sim_node.core.sonar import (
     SonarReading,
     beam_direction_ned,

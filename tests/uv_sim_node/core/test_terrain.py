@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
+
 from uv_sim_node.core.errors import ConfigError
 from uv_sim_node.core.terrain import (
     TERRAIN_DIR,

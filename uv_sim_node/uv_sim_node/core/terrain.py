@@ -325,8 +325,7 @@ def _parallel_tol(dx: float, dz: float, ex: FloatArray, ez: FloatArray) -> Float
     return np.asarray(1e-12 * math.hypot(dx, dz) * np.hypot(ex, ez), dtype=np.float64)
 
 
-# Positional floats on purpose: this is the hot path of every ping.
-def _hit(  # noqa: PLR0917
+def _hit(
     wx: float,
     wz: float,
     ex: float,
