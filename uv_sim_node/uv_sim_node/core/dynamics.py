@@ -114,7 +114,7 @@ def pack_params(p: VehicleParams) -> FloatArray:
 
 
 @njit(cache=True)
-def _cross(  # noqa: PLR0917 (numba kernels take positional arrays)
+def _cross(
     a0: float, a1: float, a2: float, b0: float, b1: float, b2: float
 ) -> tuple[float, float, float]:
     return (a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0)
@@ -122,12 +122,17 @@ def _cross(  # noqa: PLR0917 (numba kernels take positional arrays)
 
 @njit(cache=True)
 def _rhs(x: FloatArray, tau: FloatArray, cur: FloatArray, P: FloatArray, out: FloatArray) -> int:
-    """x_dot into ``out``; returns a status code (SINGULAR_PITCH, else OK)."""
+    """x_dot into ``out``; returns a status code (BAD_STATE + i, SINGULAR_PITCH, else OK)."""
+    for i in range(12):
+        if not math.isfinite(x[i]):  # an RK4 stage state overflowed
+            return BAD_STATE + i
     phi, theta, psi = x[3], x[4], x[5]
     u, v, w, p, q, r = x[6], x[7], x[8], x[9], x[10], x[11]
     ct, st = math.cos(theta), math.sin(theta)
     cf, sf = math.cos(phi), math.sin(phi)
-    if not abs(ct) >= COS_PITCH_MIN:  # also catches NaN
+    # Pitch must stay in the canonical (-90, 90) deg by a margin: T(Theta) is singular at +-90,
+    # and a step that jumps over the window would leave cos(theta) < 0. Also catches NaN.
+    if not ct >= COS_PITCH_MIN:
         return SINGULAR_PITCH
     r11, r12, r13, r21, r22, r23, r31, r32, r33 = rotation_entries(phi, theta, psi)
     _, t12, t13, _, t22, t23, _, t32, t33 = euler_rate_entries(phi, theta)
@@ -233,7 +238,7 @@ def _check_inputs(tau: FloatArray, cur: FloatArray) -> int:
 
 
 @njit(cache=True)
-def _rk4(  # noqa: PLR0917 (numba kernels take positional arrays)
+def _rk4(
     x: FloatArray, tau: FloatArray, cur: FloatArray, dt: float, P: FloatArray, out: FloatArray
 ) -> int:
     """One classical RK4 step (report: "Runge-Kutta of order four"; input held over the step).
@@ -252,32 +257,38 @@ def _rk4(  # noqa: PLR0917 (numba kernels take positional arrays)
     k3 = np.empty(12)
     k4 = np.empty(12)
     xt = np.empty(12)
-    if _rhs(x, tau, cur, P, k1) != OK:
-        return SINGULAR_PITCH
+    status = _rhs(x, tau, cur, P, k1)
+    if status != OK:
+        return status
     for i in range(12):
         xt[i] = x[i] + 0.5 * dt * k1[i]
-    if _rhs(xt, tau, cur, P, k2) != OK:
-        return SINGULAR_PITCH
+    status = _rhs(xt, tau, cur, P, k2)
+    if status != OK:
+        return status
     for i in range(12):
         xt[i] = x[i] + 0.5 * dt * k2[i]
-    if _rhs(xt, tau, cur, P, k3) != OK:
-        return SINGULAR_PITCH
+    status = _rhs(xt, tau, cur, P, k3)
+    if status != OK:
+        return status
     for i in range(12):
         xt[i] = x[i] + dt * k3[i]
-    if _rhs(xt, tau, cur, P, k4) != OK:
-        return SINGULAR_PITCH
+    status = _rhs(xt, tau, cur, P, k4)
+    if status != OK:
+        return status
     for i in range(12):
         out[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
     for i in range(12):
         if not math.isfinite(out[i]):
             return BAD_STATE + i
+    if not math.cos(out[4]) >= COS_PITCH_MIN:
+        return SINGULAR_PITCH
     out[3] = wrap_angle(out[3])
     out[5] = wrap_angle(out[5])
     return OK
 
 
 @njit(cache=True)
-def _simulate(  # noqa: PLR0917 (numba kernels take positional arrays)
+def _simulate(
     x0: FloatArray, taus: FloatArray, curs: FloatArray, dt: float, P: FloatArray, traj: FloatArray
 ) -> tuple[int, int]:
     """RK4 over all rows of ``taus``/``curs`` into ``traj`` (n+1, 12); (status, failing step)."""
@@ -425,10 +436,10 @@ class RigidBodyModel:
         name = self.params.name
         if status == SINGULAR_PITCH:
             return ModelError(
-                f"{name}: pitch theta = {math.degrees(float(x[4])):.3f} deg{at} is within "
-                f"{90.0 - math.degrees(math.acos(COS_PITCH_MIN)):.3g} deg of +-90 deg (or "
-                "reaches it within the step): T(Theta) is singular; Euler angles cannot "
-                "represent this attitude"
+                f"{name}: pitch theta = {math.degrees(float(x[4])):.3f} deg{at} reaches (within "
+                f"{90.0 - math.degrees(math.acos(COS_PITCH_MIN)):.3g} deg) or passes +-90 deg "
+                "during the step: T(Theta) is singular there and zyx Euler angles cannot carry "
+                "the attitude through it (pitch must stay inside (-90, 90) deg)"
             )
         if status == BAD_TAU:
             return ModelError(f"{name}: body wrench tau{at} is not finite: {tau.tolist()}")
@@ -440,7 +451,7 @@ class RigidBodyModel:
             )
         i = status - BAD_STATE
         return ModelError(
-            f"{name}: state {STATE_NAMES[i]} is not finite after the RK4 step{at} "
+            f"{name}: state {STATE_NAMES[i]} became non-finite in the RK4 step{at} "
             f"(the step started from {x.tolist()}); the step may be too large for this vehicle"
         )
 

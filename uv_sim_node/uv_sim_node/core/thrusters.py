@@ -35,7 +35,7 @@ _N_COLUMNS = 7
 
 
 @njit(cache=True)
-def _step_kernel(  # noqa: PLR0917 (numba kernels take positional arrays)
+def _step_kernel(
     thrust: FloatArray,
     angle: FloatArray,
     thrust_cmd: FloatArray,
@@ -71,7 +71,7 @@ def _step_kernel(  # noqa: PLR0917 (numba kernels take positional arrays)
 
 
 @njit(cache=True)
-def _wrench_kernel(  # noqa: PLR0917 (numba kernels take positional arrays)
+def _wrench_kernel(
     thrust: FloatArray,
     angle: FloatArray,
     unit_wrench: FloatArray,
