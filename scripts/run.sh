@@ -82,8 +82,10 @@ uv_log "scenario $name ($source_file): ${duration} s at ${rtf}x real time; logs 
 start_node uv_sim_node link "${ros_args[@]}" -p use_sim_time:=true
 start_node uv_control_nodes thruster_interpreter "${ros_args[@]}" -p use_sim_time:=true
 start_node uv_control_nodes command_player "${ros_args[@]}" -p use_sim_time:=true
-sleep 1  # let discovery settle so the first commands and clock ticks are not missed
-start_node uv_sim_node simulator "${ros_args[@]}" "${sim_args[@]}"
+# The simulator holds the world at t = 0 until the three nodes above listen to its clock and the
+# first thruster command has come back through the link and the interpreter.
+start_node uv_sim_node simulator "${ros_args[@]}" "${sim_args[@]}" \
+  -p wait_for_clock_subscribers:=3 -p wait_for_command:=true
 sim_pid="${pids[-1]}"
 
 # Wait for the simulator to finish its scenario, or for any node to die.

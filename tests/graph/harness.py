@@ -6,8 +6,10 @@ never hear each other (or a user's graph).
 
 from __future__ import annotations
 
+import atexit
 import itertools
 import os
+import random
 import signal
 import subprocess
 import time
@@ -26,12 +28,24 @@ ROOT = Path(__file__).resolve().parents[2]
 INSTALL = ROOT / "ros_ws" / "install"
 QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                  reliability=ReliabilityPolicy.RELIABLE)
-_domains = itertools.count((os.getpid() % 50) * 2 + 110)
+# Consecutive ids from a random start, so that leftovers of an earlier, killed run are unlikely
+# to share a domain with this one.
+LATEST = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                    reliability=ReliabilityPolicy.RELIABLE)
+_domains = itertools.count(random.SystemRandom().randrange(120))
+_live: list[subprocess.Popen[bytes]] = []
 
 
 def next_domain() -> int:
-    """A domain id no other test of this run uses (110-232, valid for Fast DDS)."""
-    return 110 + (next(_domains) - 110) % 120
+    """A domain id no other test of this run uses (110-229, valid for Fast DDS)."""
+    return 110 + next(_domains) % 120
+
+
+@atexit.register
+def _kill_leftovers() -> None:
+    for proc in _live:
+        if proc.poll() is None:
+            proc.kill()
 
 
 def executable(pkg: str, exe: str) -> Path:
@@ -67,9 +81,10 @@ class Graph:
             args += ["-p", p]
         if sim_time:
             args += ["-p", "use_sim_time:=true"]
-        log = (self.logdir / f"{exe}.log").open("wb")
-        self.procs[exe] = subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT,
-                                           env=self.env())
+        with (self.logdir / f"{exe}.log").open("wb") as log:
+            self.procs[exe] = subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT,
+                                               env=self.env())
+        _live.append(self.procs[exe])
 
     def observer(self) -> Node:
         """The in-test node (created once)."""
@@ -87,19 +102,23 @@ class Graph:
         self.observer().create_subscription(msg_type, topic, got.append, QOS)
         return got
 
-    def spin_until(self, predicate: Callable[[], bool], timeout: float) -> bool:
-        """Spin the in-test node until ``predicate()`` or ``timeout`` (s, wall)."""
+    def spin_until(self, predicate: Callable[[], bool], timeout: float,
+                   allow_exit: tuple[str, ...] = ()) -> bool:
+        """Spin the in-test node until ``predicate()`` or ``timeout`` (s, wall).
+
+        Raises AssertionError as soon as a node that is not in ``allow_exit`` has exited.
+        """
         assert self.executor is not None
         end = time.monotonic() + timeout
         while time.monotonic() < end:
             self.executor.spin_once(timeout_sec=0.02)
             if predicate():
                 return True
-            self.check_alive()
+            self.check_alive(allow_exit)
         return predicate()
 
-    def spin_for(self, seconds: float) -> None:
-        self.spin_until(lambda: False, seconds)
+    def spin_for(self, seconds: float, allow_exit: tuple[str, ...] = ()) -> None:
+        self.spin_until(lambda: False, seconds, allow_exit)
 
     def check_alive(self, allow: tuple[str, ...] = ()) -> None:
         for name, proc in self.procs.items():

@@ -10,7 +10,7 @@ import pytest
 from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 
-from tests.graph.harness import QOS, Graph
+from tests.graph.harness import LATEST, QOS, Graph
 from uv_msgs.msg import BodyCommand, InterpreterStatus, ThrusterCommand, VehicleState
 from uv_sim_node.core.scenario import load_scenario
 
@@ -36,9 +36,22 @@ class Commander:
         self.graph = graph
         node = graph.observer()
         self.pub = node.create_publisher(BodyCommand, "/surface/body_command", QOS)
-        self.clock: list[Clock] = graph.collect(Clock, "/clock")
+        # Depth 1: the test must read the newest sim time, never a queued old one.
+        self.clock: list[Clock] = []
+        node.create_subscription(Clock, "/clock", self.clock.append, LATEST)
         self.seq = 0
         self.sent: list[tuple[int, float]] = []
+
+    def wait_ready(self, vehicle_side_listeners: int = 1) -> None:
+        """Wait for /clock and for discovery along the whole command path."""
+        node = self.graph.observer()
+        ok = self.graph.spin_until(
+            lambda: len(self.clock) > 10
+            and self.pub.get_subscription_count() >= 1
+            and node.count_subscribers("/vehicle/body_command") >= vehicle_side_listeners
+            and node.count_subscribers("/vehicle/thruster_command") >= 1, 30.0)
+        assert ok, "graph not ready: no /clock or the command path was not discovered"
+        self.graph.spin_for(0.5)
 
     def now(self) -> float:
         return _t(self.clock[-1].clock) if self.clock else 0.0
@@ -70,7 +83,7 @@ def test_surface_command_reaches_the_thrusters(graph: Graph) -> None:
     _start_vehicle_graph(graph, SCENARIOS / "hold_tether.yaml")
     states: list[VehicleState] = graph.collect(VehicleState, "/sim/state")
     cmd = Commander(graph)
-    assert graph.spin_until(lambda: len(cmd.clock) > 10, 20.0), "no /clock from the simulator"
+    cmd.wait_ready()
     cmd.stream((500.0, 0.0, 0.0, 0.0, 0.0, 0.0), sim_seconds=3.0)
     last = states[-1]
     # Thruster lag 0.3 s: after >= 2.5 s of demand the thrust is within exp(-8) of it.
@@ -91,7 +104,7 @@ def test_watchdog_stops_thrusters_after_timeout(graph: Graph) -> None:
                                                       "/vehicle/interpreter/status")
     thruster_cmds: list[ThrusterCommand] = graph.collect(ThrusterCommand,
                                                          "/vehicle/thruster_command")
-    assert graph.spin_until(lambda: len(cmd.clock) > 10, 20.0)
+    cmd.wait_ready(vehicle_side_listeners=2)
     cmd.stream((300.0, 0.0, 0.0, 0.0, 0.0, 100.0), sim_seconds=1.5)
     t_last = arrived[-1][0]
     assert graph.spin_until(lambda: any(s.state == "WATCHDOG" for s in statuses), 10.0)
@@ -100,9 +113,11 @@ def test_watchdog_stops_thrusters_after_timeout(graph: Graph) -> None:
     # Timeout 1.0 s; the watchdog ticks every 0.05 s of sim time and the test reads the clock
     # up to a few steps late, so it must fire in [1.0 - 0.03, 1.0 + 0.05 + 0.05] s.
     assert 0.97 <= delay <= 1.10, f"watchdog fired {delay:.3f} s after the last command"
-    zero = [c for c in thruster_cmds if _t(c.header.stamp) >= _t(fired.header.stamp) - 1e-6]
-    assert zero, "no thruster command after the watchdog fired"
-    np.testing.assert_allclose(zero[0].thrust, 0.0, atol=0.0)
+    graph.spin_for(0.3)
+    after = [c for c in thruster_cmds if _t(c.header.stamp) > t_last + 0.5]
+    assert after, "no thruster command after the watchdog fired"
+    for c in after:
+        np.testing.assert_allclose(c.thrust, 0.0, atol=0.0)
     assert "1" in fired.reason or "timeout" in fired.reason.lower()
 
 
@@ -117,7 +132,8 @@ def test_acoustic_link_delays_by_range_over_sound_speed(graph: Graph) -> None:
         BodyCommand, "/vehicle/body_command",
         lambda m: arrived.setdefault(m.seq, cmd.now()), QOS)
     states: list[VehicleState] = graph.collect(VehicleState, "/sim/state")
-    assert graph.spin_until(lambda: len(cmd.clock) > 10 and len(states) > 2, 20.0)
+    cmd.wait_ready(vehicle_side_listeners=2)
+    assert graph.spin_until(lambda: len(states) > 2, 20.0)
     delays = []
     for _ in range(5):
         msg = cmd.send((0.0, 0.0, 0.0, 0.0, 0.0, 0.0))

@@ -20,7 +20,7 @@ from rosgraph_msgs.msg import Clock
 
 from uv_msgs.msg import BodyCommand
 from uv_sim_node.core.errors import ConfigError
-from uv_sim_node.nodes.common import RELIABLE, declare_scenario
+from uv_sim_node.nodes.common import LATEST, RELIABLE, declare_float, declare_scenario, spin
 
 
 class CommandPlayerNode(Node):
@@ -29,15 +29,14 @@ class CommandPlayerNode(Node):
     def __init__(self) -> None:
         super().__init__("command_player")
         scenario = declare_scenario(self)
-        rate = float(self.declare_parameter("command_rate", scenario.graph.command_rate).value)
-        if not rate > 0.0:
-            raise ConfigError("command_rate", "must be > 0 Hz", rate)
+        rate = declare_float(self, "command_rate", scenario.graph.command_rate, minimum=0.0,
+                             strict=True)
         self.schedule = scenario.body_wrench
         self.period_ns = round(1e9 / rate)
         self.next_ns = 0
         self.seq = 0
         self.pub = self.create_publisher(BodyCommand, "/surface/body_command", RELIABLE)
-        self.create_subscription(Clock, "/clock", self._on_clock, RELIABLE)
+        self.create_subscription(Clock, "/clock", self._on_clock, LATEST)
 
     def _on_clock(self, msg: Clock) -> None:
         now_ns = msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
@@ -64,7 +63,7 @@ def main(args: list[str] | None = None) -> int:
     code = 0
     try:
         node = CommandPlayerNode()
-        rclpy.spin(node)
+        spin(node)
     except ConfigError as exc:
         print(f"command_player: error: {exc}", file=sys.stderr)
         code = 2

@@ -18,16 +18,16 @@ import numpy as np
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
 
 from uv_control_nodes.core.interpreter import InterpreterConfig, ThrusterInterpreter
 from uv_msgs.msg import BodyCommand, InterpreterStatus, ThrusterCommand
 from uv_sim_node.core.allocation import Allocation, Allocator
 from uv_sim_node.core.errors import ConfigError
 from uv_sim_node.core.vehicle import load_vehicle
-from uv_sim_node.nodes.common import RELIABLE, declare_scenario
+from uv_sim_node.nodes.common import LATEST, RELIABLE, declare_float, declare_scenario, spin
 
-TICK_PERIOD = 0.05  # s of sim time: watchdog resolution and the status rate's base
-STATUS_EVERY = 4  # ticks: 5 Hz of sim time
+STATUS_PERIOD = 0.2  # s of sim time: 5 Hz
 
 
 def _seconds(stamp) -> float:  # type: ignore[no-untyped-def]
@@ -41,8 +41,8 @@ class ThrusterInterpreterNode(Node):
         super().__init__("thruster_interpreter")
         scenario = declare_scenario(self)
         vehicle_name = str(self.declare_parameter("vehicle", scenario.vehicle).value)
-        timeout = float(self.declare_parameter(
-            "watchdog_timeout", scenario.graph.watchdog_timeout).value)
+        timeout = declare_float(self, "watchdog_timeout", scenario.graph.watchdog_timeout,
+                                minimum=0.0, strict=True)
         vehicle = load_vehicle(vehicle_name)
         self.names = [t.name for t in vehicle.thrusters]
         self.core = ThrusterInterpreter(Allocator(vehicle),
@@ -53,9 +53,11 @@ class ThrusterInterpreterNode(Node):
                                                 RELIABLE)
         self.create_subscription(BodyCommand, "/vehicle/body_command", self._on_command,
                                  RELIABLE)
-        self.ticks = 0
+        self.next_status = 0.0
         self.last_state = self.core.status().state
-        self.create_timer(TICK_PERIOD, self._tick)
+        # The watchdog ticks on every /clock message (every physics step, or a few above real
+        # time), not on a sim-time timer, which falls behind above real time.
+        self.create_subscription(Clock, "/clock", self._tick, LATEST)
         self.get_logger().info(
             f"interpreting for {vehicle.name}: thrusters {self.names}, watchdog {timeout:g} s")
 
@@ -74,17 +76,19 @@ class ThrusterInterpreterNode(Node):
                                       throttle_duration_sec=2.0)
         self._publish_status()
 
-    def _tick(self) -> None:
-        self.core.tick(self._now())
+    def _tick(self, _clock: Clock) -> None:
+        # One time base for commands and ticks (the node's sim-time clock): a tick must never
+        # see an older time than the command before it, or the core reads a clock reset.
+        now = self._now()
+        self.core.tick(now)
         state = self.core.status().state
-        self.ticks += 1
         if state != self.last_state:
             self.last_state = state
             if self.core.status().reason:
                 self.get_logger().warning(f"{state.name}: {self.core.status().reason}")
             self._publish_output(0)
             self._publish_status()
-        elif self.ticks % STATUS_EVERY == 0:
+        elif now >= self.next_status:
             self._publish_status()
 
     def _publish_output(self, seq: int) -> None:
@@ -98,6 +102,7 @@ class ThrusterInterpreterNode(Node):
         self.pub_cmd.publish(msg)
 
     def _publish_status(self) -> None:
+        self.next_status = self._now() + STATUS_PERIOD
         s = self.core.status()
         msg = InterpreterStatus()
         msg.header.stamp = self.get_clock().now().to_msg()
@@ -119,7 +124,7 @@ def main(args: list[str] | None = None) -> int:
     code = 0
     try:
         node = ThrusterInterpreterNode()
-        rclpy.spin(node)
+        spin(node)
     except ConfigError as exc:
         print(f"thruster_interpreter: error: {exc}", file=sys.stderr)
         code = 2

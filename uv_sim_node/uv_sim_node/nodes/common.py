@@ -2,15 +2,27 @@
 
 from __future__ import annotations
 
+import math
+from collections.abc import Callable
+
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.executors import Executor, SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from uv_sim_node.core.errors import ConfigError
 from uv_sim_node.core.scenario import Scenario, load_scenario
 
 # Deep queues: this shared VM freezes for up to ~110 ms; a depth of 10 lost bursts of messages
 # at 200 msg/s and up, a depth of 1000 did not (notes/ros2-from-wheels.md).
 RELIABLE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200,
                       reliability=ReliabilityPolicy.RELIABLE)
+# Depth 1 for state where only the newest value matters (/clock, the newest thruster command):
+# a backlog of old values would only make the reader act on the past.
+LATEST = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                    reliability=ReliabilityPolicy.RELIABLE)
 LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                      reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -31,3 +43,67 @@ def declare_scenario(node: Node) -> Scenario:
 def stamp(node: Node):  # type: ignore[no-untyped-def]
     """The node clock's now as a message stamp (sim time under use_sim_time)."""
     return node.get_clock().now().to_msg()
+
+
+def declare_float(node: Node, name: str, default: float, *, minimum: float | None = None,
+                  strict: bool = False) -> float:
+    """Declare a number parameter that accepts ``10`` as well as ``10.0`` from the command line.
+
+    Raises:
+        ConfigError: not a finite number, or below ``minimum`` (``strict``: not above it).
+    """
+    value = node.declare_parameter(
+        name, float(default), ParameterDescriptor(dynamic_typing=True)).value
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(name, "must be a number", value)
+    out = float(value)
+    if not math.isfinite(out):
+        raise ConfigError(name, "must be finite", value)
+    if minimum is not None and (out <= minimum if strict else out < minimum):
+        raise ConfigError(name, f"must be {'>' if strict else '>='} {minimum:g}", value)
+    return out
+
+
+def declare_int(node: Node, name: str, default: int, *, minimum: int = 0) -> int:
+    """Declare an integer parameter (``3`` or ``3.0``), at least ``minimum``.
+
+    Raises:
+        ConfigError: not a whole number, or below ``minimum``.
+    """
+    value = node.declare_parameter(
+        name, int(default), ParameterDescriptor(dynamic_typing=True)).value
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or value != int(value):
+        raise ConfigError(name, "must be a whole number", value)
+    if int(value) < minimum:
+        raise ConfigError(name, f"must be >= {minimum}", value)
+    return int(value)
+
+
+def make_executor(node: Node, *, events: bool = True) -> Executor:
+    """The executor every node of the graph runs on.
+
+    rclpy's EventsExecutor does the same work for about half the CPU of the
+    SingleThreadedExecutor (measured here), which matters at real-time factors > 1 on 2 cores.
+    Its ``spin()`` never runs a callback in these wheels, so nodes loop on ``spin_once``; and
+    nodes use no sim-time timers (they fall behind above real time): they tick on ``/clock``.
+    Its ``spin_once`` does not return on time for a short timeout, though, so a node that
+    paces itself (the simulator) takes ``events=False``.
+    """
+    executor: Executor = (EventsExecutor(context=node.context) if events
+                          else SingleThreadedExecutor(context=node.context))
+    executor.add_node(node)
+    return executor
+
+
+def spin(node: Node, *, done: Callable[[], bool] = lambda: False,
+         timeout: Callable[[], float] = lambda: 0.1, events: bool = False) -> None:
+    """Serve callbacks until shutdown (Ctrl-C, SIGTERM) or ``done()``.
+
+    Args:
+        done: checked between callbacks.
+        timeout: s, how long one wait for a callback may take (a node with its own pacing,
+            like the simulator, returns the time to its next step).
+    """
+    executor = make_executor(node, events=events)
+    while rclpy.ok(context=node.context) and not done():
+        executor.spin_once(timeout_sec=timeout())

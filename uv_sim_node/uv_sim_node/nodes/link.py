@@ -9,7 +9,7 @@ Topics:
     down (``/surface/<t>`` -> ``/vehicle/<t>``): body_command, sonar_angle/<name>
     up (``/vehicle/<t>`` -> ``/surface/<t>``): imu, depth, sonar/<name>, sonar_ping/<name>,
         interpreter/status
-    sub /clock, /sim/state (the vehicle's position gives the acoustic range)
+    sub /clock, /surface/position_fix (the ship's tracking fix gives the acoustic range)
     pub /link/status (uv_msgs/LinkStatus, 2 Hz of sim time)
 """
 
@@ -20,15 +20,16 @@ import sys
 
 import numpy as np
 import rclpy
+from geometry_msgs.msg import PointStamped
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
-from uv_msgs.msg import LinkStatus, VehicleState
+from uv_msgs.msg import LinkStatus
 from uv_sim_node.core.errors import ConfigError
-from uv_sim_node.core.link_model import LinkModel, LinkSpec
+from uv_sim_node.core.link_model import LinkMode, LinkModel, LinkSpec
 from uv_sim_node.core.vehicle import load_vehicle
-from uv_sim_node.nodes.common import RELIABLE, declare_scenario
+from uv_sim_node.nodes.common import LATEST, RELIABLE, declare_scenario, spin
 
 STATUS_PERIOD = 0.5  # s of sim time
 DIRECTIONS = ("down", "up")
@@ -95,19 +96,26 @@ class LinkNode(Node):
                     lambda data, d=direction, n=name: self._on_message(d, n, data),
                     RELIABLE, raw=True)
         self.pub_status = self.create_publisher(LinkStatus, "/link/status", RELIABLE)
-        self.create_subscription(VehicleState, "/sim/state", self._on_state, RELIABLE)
-        self.create_subscription(Clock, "/clock", self._on_clock, RELIABLE)
+        # The range from the ship's own tracking fix (1 Hz, ~0.3 m noise: ~0.2 ms of delay), as
+        # an acoustic modem would know it; the true state at 50 Hz would cost more CPU than the
+        # rest of the link at high real-time factors.
+        self.create_subscription(PointStamped, "/surface/position_fix", self._on_fix, RELIABLE)
+        self.create_subscription(Clock, "/clock", self._on_clock, LATEST)
         self.get_logger().info(
             f"link {spec.mode.value}: {sum(len(v) for v in topics.values())} topics, "
             f"bit rate {spec.bit_rate:g} bit/s, loss {spec.loss_probability:g}")
 
     def _on_message(self, direction: str, name: str, data: bytes) -> None:
+        if self.spec.mode is LinkMode.TETHER and (
+                self.publishers_[(direction, name)].get_subscription_count() == 0):  # type: ignore[attr-defined]
+            return  # a tether has no budget to spend: nobody listens, nothing to carry
         self.model.submit(self.t, direction, (name, data), len(data), self.range)
         # A tether has no delay: release at once rather than at the next clock tick.
         self._release()
 
-    def _on_state(self, msg: VehicleState) -> None:
-        self.range = float(np.linalg.norm(np.asarray(msg.position) - self.ship))
+    def _on_fix(self, msg: PointStamped) -> None:
+        p = msg.point
+        self.range = float(np.linalg.norm(np.array([p.x, p.y, p.z]) - self.ship))
 
     def _on_clock(self, msg: Clock) -> None:
         self.t = msg.clock.sec + msg.clock.nanosec * 1e-9
@@ -145,7 +153,7 @@ def main(args: list[str] | None = None) -> int:
     code = 0
     try:
         node = LinkNode()
-        rclpy.spin(node)
+        spin(node)
     except ConfigError as exc:
         print(f"link: error: {exc}", file=sys.stderr)
         code = 2

@@ -35,9 +35,21 @@ from uv_sim_node.core.errors import ConfigError, ModelError
 from uv_sim_node.core.kinematics import euler_to_quaternion
 from uv_sim_node.core.simulation import Simulation, simulation_from_scenario
 from uv_sim_node.core.vehicle import SonarSpec
-from uv_sim_node.nodes.common import RELIABLE, SENSOR, declare_scenario
+from uv_sim_node.nodes.common import (
+    LATEST,
+    RELIABLE,
+    SENSOR,
+    declare_float,
+    declare_int,
+    declare_scenario,
+    spin,
+)
 
-MAX_CATCH_UP_STEPS = 50  # per tick: after a VM freeze, catch up gradually, don't burst
+# Steps run back to back before incoming messages are served again: after a VM freeze the world
+# catches up a few steps at a time, so that commands are applied within a few steps.
+MAX_CATCH_UP_STEPS = 5
+SLIP_STEPS = 20  # steps behind the wall clock beyond which the world slips instead (see advance)
+WAIT_POLL = 0.05  # s wall, while waiting for the graph at start-up
 
 
 def _every(rate: float, dt: float) -> int:
@@ -51,11 +63,9 @@ class SimulatorNode(Node):
     def __init__(self) -> None:
         super().__init__("simulator")
         scenario = declare_scenario(self)
-        rtf = float(self.declare_parameter("realtime_factor",
-                                           scenario.graph.realtime_factor).value)
-        duration = float(self.declare_parameter("duration", scenario.duration).value)
-        if not (math.isfinite(rtf) and rtf > 0.0):
-            raise ConfigError("realtime_factor", "must be > 0", rtf)
+        rtf = declare_float(self, "realtime_factor", scenario.graph.realtime_factor,
+                            minimum=0.0, strict=True)
+        duration = declare_float(self, "duration", scenario.duration, minimum=0.0)
         self.sim: Simulation = simulation_from_scenario(scenario)
         self.scenario = scenario
         self.duration = duration
@@ -68,6 +78,10 @@ class SimulatorNode(Node):
         self.every_fix = _every(g.position_fix_rate, dt)
         self.every_state = _every(g.state_rate, dt)
         self.fix_noise = g.position_fix_noise
+        # Every node of the graph wakes on each /clock message; above real time, cap its wall
+        # rate so that the clock does not eat the CPU the graph needs (2 cores here).
+        max_clock_rate = declare_float(self, "max_clock_rate", 250.0, minimum=0.0, strict=True)
+        self.every_clock = max(1, math.ceil(rtf / (dt * max_clock_rate) - 1e-9))
         self.applied_seq = 0
         self.rejected_commands = 0
 
@@ -89,16 +103,29 @@ class SimulatorNode(Node):
             else:
                 pub = self.create_publisher(Range, f"/vehicle/sonar/{spec.name}", SENSOR)
             self.sonars.append((spec, every, pub))
+        # Depth 1: only the newest command matters; when the world is busy catching up, a queue
+        # of stale commands would only delay the newest one.
         self.create_subscription(ThrusterCommand, "/vehicle/thruster_command",
-                                 self._on_thruster_command, RELIABLE)
+                                 self._on_thruster_command, LATEST)
 
-        self.wall_start = time.monotonic()
+        # Don't start the world before the graph can hear it: commands sent before discovery
+        # completes would be lost, and the run would not be the scenario. While waiting, the
+        # world stands at t = 0 and says so on /clock (and its sensors), so that the command
+        # path can prove itself end to end: with wait_for_command, the first thruster command
+        # that comes back (the answer to t = 0) starts the clock.
+        self.wait_for_clock_subscribers = declare_int(self, "wait_for_clock_subscribers", 0)
+        self.wait_for_command = bool(self.declare_parameter("wait_for_command", False).value)
+        self.startup_timeout = declare_float(self, "startup_timeout", 20.0, minimum=0.0)
+        self.got_command = False
+        self.slips = 0
+        self.slipped = 0.0
+        self.wall_start = 0.0
+        self.started = False
         self.finished = False
-        self.timer = self.create_timer(dt / rtf, self._tick)
         self._publish_clock()
         self.get_logger().info(
             f"simulating {self.sim.vehicle.name} ({scenario.name}) dt={dt:g} s at "
-            f"{rtf:g}x real time for {duration:g} s")
+            f"{rtf:g}x real time for {duration:g} s; /clock every {self.every_clock} step(s)")
 
     # -- callbacks: translate, call the core, publish ---------------------------------------
 
@@ -116,20 +143,66 @@ class SimulatorNode(Node):
             self.get_logger().warning(f"{exc}; ignored", throttle_duration_sec=5.0)
             return
         self.applied_seq = msg.body_seq
+        self.got_command = True
 
     def _on_sonar_angle(self, name: str, msg: Float64) -> None:
         if math.isfinite(msg.data):
             self.sonar_angle[name] = float(msg.data)
 
-    def _tick(self) -> None:
-        target = int((time.monotonic() - self.wall_start) * self.rtf / self.sim.dt)
-        for _ in range(min(MAX_CATCH_UP_STEPS, target - self.sim.step_count)):
-            if self.duration > 0.0 and self.sim.t >= self.duration - 1e-9:
-                self.finished = True
-                return
-            self.sim.step()
+    def _ready(self) -> bool:
+        """True once the graph is listening (or the wait timed out); holds the world at t=0."""
+        if self.started:
+            return True
+        now = time.monotonic()
+        if self.wall_start == 0.0:
+            self.wall_start = now
+        want = self.wait_for_clock_subscribers
+        ready = self.count_subscribers("/clock") >= want and (
+            self.got_command or not self.wait_for_command)
+        if not ready and now - self.wall_start > self.startup_timeout:
+            self.get_logger().warning(
+                f"starting without the graph after {self.startup_timeout:g} s: "
+                f"{self.count_subscribers('/clock')} of {want} /clock subscribers, "
+                f"{'a' if self.got_command else 'no'} thruster command")
+            ready = True
+        if not ready:
             self._publish_clock()
             self._publish_sensors()
+            return False
+        self.started = True
+        self.wall_start = time.monotonic()
+        return True
+
+    def advance(self) -> float:
+        """Run the physics steps that are due by the wall clock; seconds until the next one.
+
+        Not a timer callback: an always-ready timer (the world behind schedule at a high
+        real-time factor) is served before subscriptions by rclpy's executor and would starve
+        the thruster commands. ``main`` alternates this with serving callbacks instead.
+        """
+        if not self._ready():
+            return WAIT_POLL
+        target = int((time.monotonic() - self.wall_start) * self.rtf / self.sim.dt)
+        behind = target - self.sim.step_count
+        if behind > SLIP_STEPS:
+            # Far behind means the process (or the whole VM) was frozen; so were the other
+            # nodes. Racing to catch up would run the world ahead of its commands, so slip:
+            # the lost wall time is dropped and the real-time factor is a target, not a debt.
+            slip = (behind - 1) * self.sim.dt / self.rtf
+            self.wall_start += slip
+            self.slipped += slip
+            self.slips += 1
+            behind = 1
+        for _ in range(min(MAX_CATCH_UP_STEPS, behind)):
+            if self.duration > 0.0 and self.sim.t >= self.duration - 1e-9:
+                self.finished = True
+                return 0.0
+            self.sim.step()
+            if self.sim.step_count % self.every_clock == 0:
+                self._publish_clock()
+            self._publish_sensors()
+        due = self.wall_start + (self.sim.step_count + 1) * self.sim.dt / self.rtf
+        return max(0.0, due - time.monotonic())
 
     # -- publishing --------------------------------------------------------------------------
 
@@ -228,10 +301,16 @@ def main(args: list[str] | None = None) -> int:
     code = 0
     try:
         node = SimulatorNode()
-        while rclpy.ok() and not node.finished:
-            rclpy.spin_once(node, timeout_sec=0.1)
+        sim = node
+        spin(node, done=lambda: sim.finished, timeout=sim.advance, events=False)
         if node.finished:
-            node.get_logger().info(f"scenario finished at t={node.sim.t:.3f} s")
+            x = node.sim.state
+            node.get_logger().info(
+                f"scenario finished at t={node.sim.t:.3f} s: position NED "
+                f"[{x[0]:.3f}, {x[1]:.3f}, {x[2]:.3f}] m, euler "
+                f"[{math.degrees(x[3]):.2f}, {math.degrees(x[4]):.2f}, "
+                f"{math.degrees(x[5]):.2f}] deg; slipped {node.slipped:.3f} s of wall time "
+                f"in {node.slips} stall(s)")
     except ConfigError as exc:
         print(f"simulator: error: {exc}", file=sys.stderr)
         code = 2
