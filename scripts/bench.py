@@ -36,8 +36,13 @@ def bench_physics(name: str, seconds: float) -> None:
     tau = np.zeros(6)
     tau[0] = 0.3 * sum(t.max_forward for t in vehicle.thrusters)
     current = np.array([0.2, 0.0, 0.0])
-    sim = Simulation(vehicle, DT, state, CurrentModel(CurrentSpec(np.zeros(3))),
-                     wrench_schedule_from_rows([], "inputs.disturbance", "bench"))
+    sim = Simulation(
+        vehicle,
+        DT,
+        state,
+        CurrentModel(CurrentSpec(np.zeros(3))),
+        wrench_schedule_from_rows([], "inputs.disturbance", "bench"),
+    )
     model = sim.model
     model.step(state, tau, current, DT)  # compile / warm up
     n = 0
@@ -57,25 +62,36 @@ def bench_physics(name: str, seconds: float) -> None:
             sim.step()
         n += 1000
     step = (time.perf_counter() - start) / n
-    print(f"  {name:7s} RK4 step {rk4 * 1e6:6.2f} us ({1 / rk4:9.0f} steps/s)   "
-          f"simulation step (thrusters+current+RK4) {step * 1e6:6.2f} us "
-          f"({DT / step:7.0f}x real time at dt={DT})")
+    print(
+        f"  {name:7s} RK4 step {rk4 * 1e6:6.2f} us ({1 / rk4:9.0f} steps/s)   "
+        f"simulation step (thrusters+current+RK4) {step * 1e6:6.2f} us "
+        f"({DT / step:7.0f}x real time at dt={DT})"
+    )
 
 
 def bench_batch(name: str) -> None:
     """The open-loop batch runner end to end (allocation, thrusters, RK4, recording)."""
     rows = [[0.0, 200.0, 0.0, 0.0, 0.0, 0.0, 0.0], [30.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]]
     scenario = scenario_from_mapping(
-        {"vehicle": name, "duration": 60.0, "dt": DT, "initial": {"position": [0, 0, 10]},
-         "current": {"velocity_ned": [0.2, 0.0, 0.0]}, "inputs": {"body_wrench": rows}},
-        source="bench")
+        {
+            "vehicle": name,
+            "duration": 60.0,
+            "dt": DT,
+            "initial": {"position": [0, 0, 10]},
+            "current": {"velocity_ned": [0.2, 0.0, 0.0]},
+            "inputs": {"body_wrench": rows},
+        },
+        source="bench",
+    )
     run_open_loop(scenario)  # warm up
     start = time.perf_counter()
     run_open_loop(scenario)
     wall = time.perf_counter() - start
-    print(f"  {name:7s} batch open loop, {scenario.duration:g} s: {wall * 1e3:7.1f} ms "
-          f"= {scenario.duration / wall:6.0f}x real time "
-          f"({wall / scenario.steps * 1e6:.2f} us/step)")
+    print(
+        f"  {name:7s} batch open loop, {scenario.duration:g} s: {wall * 1e3:7.1f} ms "
+        f"= {scenario.duration / wall:6.0f}x real time "
+        f"({wall / scenario.steps * 1e6:.2f} us/step)"
+    )
 
 
 def _percentiles(values: list[float]) -> str:
@@ -94,12 +110,18 @@ def bench_graph(samples: int) -> None:
     scenario = ROOT / "tests" / "graph" / "scenarios" / "hold_tether.yaml"
     logs = Path(tempfile.mkdtemp(prefix="uv-bench-"))
     procs = []
-    for pkg, exe, extra in (("uv_sim_node", "link", ["-p", "use_sim_time:=true"]),
-                            ("uv_control_nodes", "thruster_interpreter",
-                             ["-p", "use_sim_time:=true"]),
-                            ("uv_sim_node", "simulator", [])):
-        cmd = [str(INSTALL / pkg / "lib" / pkg / exe), "--ros-args", "-p",
-               f"scenario:={scenario}", *extra]
+    for pkg, exe, extra in (
+        ("uv_sim_node", "link", ["-p", "use_sim_time:=true"]),
+        ("uv_control_nodes", "thruster_interpreter", ["-p", "use_sim_time:=true"]),
+        ("uv_sim_node", "simulator", []),
+    ):
+        cmd = [
+            str(INSTALL / pkg / "lib" / pkg / exe),
+            "--ros-args",
+            "-p",
+            f"scenario:={scenario}",
+            *extra,
+        ]
         with (logs / f"{exe}.log").open("wb") as log:
             procs.append(subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT))
     rclpy.init()
@@ -108,10 +130,18 @@ def bench_graph(samples: int) -> None:
     sent: dict[int, float] = {}
     hop: dict[int, float] = {}
     chain: dict[int, float] = {}
-    node.create_subscription(BodyCommand, "/surface/body_command",
-                             lambda m: hop.setdefault(m.seq, time.perf_counter()), qos)
-    node.create_subscription(ThrusterCommand, "/vehicle/thruster_command",
-                             lambda m: chain.setdefault(m.body_seq, time.perf_counter()), qos)
+    node.create_subscription(
+        BodyCommand,
+        "/surface/body_command",
+        lambda m: hop.setdefault(m.seq, time.perf_counter()),
+        qos,
+    )
+    node.create_subscription(
+        ThrusterCommand,
+        "/vehicle/thruster_command",
+        lambda m: chain.setdefault(m.body_seq, time.perf_counter()),
+        qos,
+    )
     pub = node.create_publisher(BodyCommand, "/surface/body_command", qos)
     ex = SingleThreadedExecutor()
     ex.add_node(node)
@@ -133,10 +163,14 @@ def bench_graph(samples: int) -> None:
         one_way = [hop[s] - sent[s] for s in sent if s in hop]
         through = [chain[s] - sent[s] for s in sent if s in chain]
         print(f"  one-way DDS hop (same run)          {_percentiles(one_way)}")
-        print(f"  surface -> link -> interpreter -> simulator's thruster_command "
-              f"{_percentiles(through)}")
-        print(f"  lost: {samples - len(through)} of {samples}; the thrust is then applied at the "
-              f"next physics step (<= dt = {DT * 1e3:g} ms of sim time later)")
+        print(
+            f"  surface -> link -> interpreter -> simulator's thruster_command "
+            f"{_percentiles(through)}"
+        )
+        print(
+            f"  lost: {samples - len(through)} of {samples}; the thrust is then applied at the "
+            f"next physics step (<= dt = {DT * 1e3:g} ms of sim time later)"
+        )
     finally:
         node.destroy_node()
         rclpy.try_shutdown()

@@ -85,7 +85,7 @@ start_node uv_control_nodes command_player "${ros_args[@]}" -p use_sim_time:=tru
 # The simulator holds the world at t = 0 until the three nodes above listen to its clock and the
 # first thruster command has come back through the link and the interpreter.
 start_node uv_sim_node simulator "${ros_args[@]}" "${sim_args[@]}" \
-  -p wait_for_clock_subscribers:=3 -p wait_for_command:=true
+  -p "wait_for_subscribers:=['/clock=3']" -p wait_for_command:=true
 sim_pid="${pids[-1]}"
 
 # Wait for the simulator to finish its scenario, or for any node to die.

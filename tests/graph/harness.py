@@ -26,12 +26,14 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 ROOT = Path(__file__).resolve().parents[2]
 INSTALL = ROOT / "ros_ws" / "install"
-QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
-                 reliability=ReliabilityPolicy.RELIABLE)
+QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE
+)
 # Consecutive ids from a random start, so that leftovers of an earlier, killed run are unlikely
 # to share a domain with this one.
-LATEST = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                    reliability=ReliabilityPolicy.RELIABLE)
+LATEST = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE
+)
 _domains = itertools.count(random.SystemRandom().randrange(120))
 _live: list[subprocess.Popen[bytes]] = []
 
@@ -82,8 +84,9 @@ class Graph:
         if sim_time:
             args += ["-p", "use_sim_time:=true"]
         with (self.logdir / f"{exe}.log").open("wb") as log:
-            self.procs[exe] = subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT,
-                                               env=self.env())
+            self.procs[exe] = subprocess.Popen(
+                args, stdout=log, stderr=subprocess.STDOUT, env=self.env()
+            )
         _live.append(self.procs[exe])
 
     def observer(self) -> Node:
@@ -102,8 +105,9 @@ class Graph:
         self.observer().create_subscription(msg_type, topic, got.append, QOS)
         return got
 
-    def spin_until(self, predicate: Callable[[], bool], timeout: float,
-                   allow_exit: tuple[str, ...] = ()) -> bool:
+    def spin_until(
+        self, predicate: Callable[[], bool], timeout: float, allow_exit: tuple[str, ...] = ()
+    ) -> bool:
         """Spin the in-test node until ``predicate()`` or ``timeout`` (s, wall).
 
         Raises AssertionError as soon as a node that is not in ``allow_exit`` has exited.
@@ -123,8 +127,9 @@ class Graph:
     def check_alive(self, allow: tuple[str, ...] = ()) -> None:
         for name, proc in self.procs.items():
             if name not in allow and proc.poll() is not None:
-                raise AssertionError(f"{name} died with code {proc.returncode}:\n"
-                                     f"{self.log(name)[-3000:]}")
+                raise AssertionError(
+                    f"{name} died with code {proc.returncode}:\n{self.log(name)[-3000:]}"
+                )
 
     def log(self, name: str) -> str:
         path = self.logdir / f"{name}.log"
@@ -158,4 +163,5 @@ def graph_fixture(tmp_path: Path) -> Iterator[Graph]:
         codes = graph.stop()
     bad = {n: c for n, c in codes.items() if c != 0}
     assert not bad, f"nodes did not exit cleanly: {bad}\n" + "\n".join(
-        f"--- {n}\n{graph.log(n)[-2000:]}" for n in bad)
+        f"--- {n}\n{graph.log(n)[-2000:]}" for n in bad
+    )

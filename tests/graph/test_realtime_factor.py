@@ -19,7 +19,6 @@ from typing import Any
 
 import numpy as np
 import pytest
-from rosgraph_msgs.msg import Clock
 
 from tests.graph.harness import Graph, graph_fixture
 from uv_msgs.msg import VehicleState
@@ -39,12 +38,18 @@ def _t(stamp: Any) -> float:
 def _run(graph: Graph, rtf: float) -> tuple[np.ndarray, np.ndarray]:
     params = (f"scenario:={SCENARIO}",)
     states: list[VehicleState] = graph.collect(VehicleState, "/sim/state")
-    graph.collect(Clock, "/clock")  # so that the simulator also waits for this observer
     graph.start("uv_sim_node", "link", *params)
     graph.start("uv_control_nodes", "thruster_interpreter", *params)
     graph.start("uv_control_nodes", "command_player", *params)
-    graph.start("uv_sim_node", "simulator", *params, f"realtime_factor:={rtf}",
-                "wait_for_clock_subscribers:=4", "wait_for_command:=true", sim_time=False)
+    graph.start(
+        "uv_sim_node",
+        "simulator",
+        *params,
+        f"realtime_factor:={rtf}",
+        "wait_for_subscribers:=['/clock=3', '/sim/state=1']",
+        "wait_for_command:=true",
+        sim_time=False,
+    )
     sim = graph.procs["simulator"]
     graph.spin_until(lambda: sim.poll() is not None, 8.0 / rtf + 30.0, ("simulator",))
     graph.spin_for(0.5, ("simulator",))
@@ -90,8 +95,8 @@ def test_10x_run_matches_1x_run(tmp_path: Path) -> None:
     for rtf, (t, x) in runs.items():
         err = np.max(np.abs(x - _at(t, t_ref, x_ref)), axis=0)
         assert np.all(err <= envelopes[rtf]), (
-            f"{rtf:g}x vs batch: error {err.round(4)} beyond envelope "
-            f"{envelopes[rtf].round(4)}")
+            f"{rtf:g}x vs batch: error {err.round(4)} beyond envelope {envelopes[rtf].round(4)}"
+        )
     (t1, x1), (t10, x10) = runs[1.0], runs[10.0]
     common = t10[(t10 >= max(t1[0], t10[0])) & (t10 <= min(t1[-1], t10[-1]))]
     diff = np.max(np.abs(_at(common, t10, x10) - _at(common, t1, x1)), axis=0)

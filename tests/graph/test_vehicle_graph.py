@@ -46,10 +46,14 @@ class Commander:
         """Wait for /clock and for discovery along the whole command path."""
         node = self.graph.observer()
         ok = self.graph.spin_until(
-            lambda: len(self.clock) > 10
-            and self.pub.get_subscription_count() >= 1
-            and node.count_subscribers("/vehicle/body_command") >= vehicle_side_listeners
-            and node.count_subscribers("/vehicle/thruster_command") >= 1, 30.0)
+            lambda: (
+                len(self.clock) > 10
+                and self.pub.get_subscription_count() >= 1
+                and node.count_subscribers("/vehicle/body_command") >= vehicle_side_listeners
+                and node.count_subscribers("/vehicle/thruster_command") >= 1
+            ),
+            30.0,
+        )
         assert ok, "graph not ready: no /clock or the command path was not discovered"
         self.graph.spin_for(0.5)
 
@@ -99,11 +103,14 @@ def test_watchdog_stops_thrusters_after_timeout(graph: Graph) -> None:
     arrived: list[tuple[float, BodyCommand]] = []
     cmd = Commander(graph)
     graph.observer().create_subscription(
-        BodyCommand, "/vehicle/body_command", lambda m: arrived.append((cmd.now(), m)), QOS)
-    statuses: list[InterpreterStatus] = graph.collect(InterpreterStatus,
-                                                      "/vehicle/interpreter/status")
-    thruster_cmds: list[ThrusterCommand] = graph.collect(ThrusterCommand,
-                                                         "/vehicle/thruster_command")
+        BodyCommand, "/vehicle/body_command", lambda m: arrived.append((cmd.now(), m)), QOS
+    )
+    statuses: list[InterpreterStatus] = graph.collect(
+        InterpreterStatus, "/vehicle/interpreter/status"
+    )
+    thruster_cmds: list[ThrusterCommand] = graph.collect(
+        ThrusterCommand, "/vehicle/thruster_command"
+    )
     cmd.wait_ready(vehicle_side_listeners=2)
     cmd.stream((300.0, 0.0, 0.0, 0.0, 0.0, 100.0), sim_seconds=1.5)
     t_last = arrived[-1][0]
@@ -129,8 +136,8 @@ def test_acoustic_link_delays_by_range_over_sound_speed(graph: Graph) -> None:
     cmd = Commander(graph)
     arrived: dict[int, float] = {}
     graph.observer().create_subscription(
-        BodyCommand, "/vehicle/body_command",
-        lambda m: arrived.setdefault(m.seq, cmd.now()), QOS)
+        BodyCommand, "/vehicle/body_command", lambda m: arrived.setdefault(m.seq, cmd.now()), QOS
+    )
     states: list[VehicleState] = graph.collect(VehicleState, "/sim/state")
     cmd.wait_ready(vehicle_side_listeners=2)
     assert graph.spin_until(lambda: len(states) > 2, 20.0)

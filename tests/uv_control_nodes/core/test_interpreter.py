@@ -8,7 +8,7 @@ import re
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
-from uv_sim_node.core.allocation import Allocator
+
 from uv_control_nodes.core.interpreter import (
     SEQ_MODULUS,
     InterpreterConfig,
@@ -17,6 +17,7 @@ from uv_control_nodes.core.interpreter import (
     ThrusterInterpreter,
     is_newer,
 )
+from uv_sim_node.core.allocation import Allocator
 from uv_sim_node.core.errors import ConfigError
 from uv_sim_node.core.vehicle import ThrusterSpec, VehicleParams
 

@@ -9,8 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
-from uv_sim_node.core.allocation import AXIS_NAMES, Allocation, AllocationError, Allocator
+
 from uv_sim_node.core import vehicle as vehicle_module
+from uv_sim_node.core.allocation import AXIS_NAMES, Allocation, AllocationError, Allocator
 from uv_sim_node.core.errors import ConfigError
 from uv_sim_node.core.vehicle import SteeringSpec, ThrusterSpec, VehicleParams
 
@@ -22,7 +23,7 @@ RTOL = 1e-9
 ATOL = 1e-9
 
 
-def _thruster(  # noqa: PLR0917 (a test builder, read positionally like a table row)
+def _thruster(
     name: str,
     position: tuple[float, float, float],
     direction: tuple[float, float, float],

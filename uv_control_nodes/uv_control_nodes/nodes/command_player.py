@@ -29,8 +29,9 @@ class CommandPlayerNode(Node):
     def __init__(self) -> None:
         super().__init__("command_player")
         scenario = declare_scenario(self)
-        rate = declare_float(self, "command_rate", scenario.graph.command_rate, minimum=0.0,
-                             strict=True)
+        rate = declare_float(
+            self, "command_rate", scenario.graph.command_rate, minimum=0.0, strict=True
+        )
         self.schedule = scenario.body_wrench
         self.period_ns = round(1e9 / rate)
         self.next_ns = 0
@@ -40,7 +41,9 @@ class CommandPlayerNode(Node):
 
     def _on_clock(self, msg: Clock) -> None:
         now_ns = msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
-        if now_ns < self.next_ns:
+        # While the simulator holds the world at t = 0 waiting for the graph, answer every
+        # clock tick: the first command may be lost to discovery, and its answer starts the run.
+        if now_ns < self.next_ns and now_ns > 0:
             return
         # Stay on the grid of the schedule: k * period, whatever the clock's jitter.
         self.next_ns = (now_ns // self.period_ns + 1) * self.period_ns

@@ -41,25 +41,27 @@ class ThrusterInterpreterNode(Node):
         super().__init__("thruster_interpreter")
         scenario = declare_scenario(self)
         vehicle_name = str(self.declare_parameter("vehicle", scenario.vehicle).value)
-        timeout = declare_float(self, "watchdog_timeout", scenario.graph.watchdog_timeout,
-                                minimum=0.0, strict=True)
+        timeout = declare_float(
+            self, "watchdog_timeout", scenario.graph.watchdog_timeout, minimum=0.0, strict=True
+        )
         vehicle = load_vehicle(vehicle_name)
         self.names = [t.name for t in vehicle.thrusters]
-        self.core = ThrusterInterpreter(Allocator(vehicle),
-                                        InterpreterConfig(watchdog_timeout=timeout))
-        self.pub_cmd = self.create_publisher(ThrusterCommand, "/vehicle/thruster_command",
-                                             RELIABLE)
-        self.pub_status = self.create_publisher(InterpreterStatus, "/vehicle/interpreter/status",
-                                                RELIABLE)
-        self.create_subscription(BodyCommand, "/vehicle/body_command", self._on_command,
-                                 RELIABLE)
+        self.core = ThrusterInterpreter(
+            Allocator(vehicle), InterpreterConfig(watchdog_timeout=timeout)
+        )
+        self.pub_cmd = self.create_publisher(ThrusterCommand, "/vehicle/thruster_command", RELIABLE)
+        self.pub_status = self.create_publisher(
+            InterpreterStatus, "/vehicle/interpreter/status", RELIABLE
+        )
+        self.create_subscription(BodyCommand, "/vehicle/body_command", self._on_command, RELIABLE)
         self.next_status = 0.0
         self.last_state = self.core.status().state
         # The watchdog ticks on every /clock message (every physics step, or a few above real
         # time), not on a sim-time timer, which falls behind above real time.
         self.create_subscription(Clock, "/clock", self._tick, LATEST)
         self.get_logger().info(
-            f"interpreting for {vehicle.name}: thrusters {self.names}, watchdog {timeout:g} s")
+            f"interpreting for {vehicle.name}: thrusters {self.names}, watchdog {timeout:g} s"
+        )
 
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
@@ -71,9 +73,10 @@ class ThrusterInterpreterNode(Node):
         if result.accepted:
             self._publish_output(int(msg.seq))
         else:
-            self.get_logger().warning(f"rejected body_command {msg.seq} from "
-                                      f"'{msg.source}': {result.reason}",
-                                      throttle_duration_sec=2.0)
+            self.get_logger().warning(
+                f"rejected body_command {msg.seq} from '{msg.source}': {result.reason}",
+                throttle_duration_sec=2.0,
+            )
         self._publish_status()
 
     def _tick(self, _clock: Clock) -> None:

@@ -70,7 +70,7 @@ def run_open_loop(scenario: Scenario, *, command_delay_steps: int = 0) -> BatchR
         sim.step()
         states[k + 1] = sim.state
         thrust[k + 1] = sim.thrusters.thrust
-    t = np.arange(n + 1) * scenario.dt
+    t = np.arange(n + 1, dtype=np.float64) * scenario.dt
     return BatchResult(t=t, states=states, thrust=thrust)
 
 

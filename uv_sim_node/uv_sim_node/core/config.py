@@ -45,17 +45,21 @@ def load_yaml_mapping(path: Path, *, what: str) -> dict[str, Any]:
     return data
 
 
-def reject_unknown(data: Mapping[str, Any], allowed: Sequence[str], field: str, source: str) -> None:
+def reject_unknown(
+    data: Mapping[str, Any], allowed: Sequence[str], field: str, source: str
+) -> None:
     """Refuse keys that are not in ``allowed`` (a typo must not be silently ignored)."""
     for key in data:
         if key not in allowed:
             name = f"{field}.{key}" if field else str(key)
-            raise ConfigError(name, f"unknown field; allowed: {', '.join(allowed)}", MISSING,
-                              source=source)
+            raise ConfigError(
+                name, f"unknown field; allowed: {', '.join(allowed)}", MISSING, source=source
+            )
 
 
-def get_mapping(data: Mapping[str, Any], key: str, field: str, source: str,
-                *, default: Any = MISSING) -> dict[str, Any]:
+def get_mapping(
+    data: Mapping[str, Any], key: str, field: str, source: str, *, default: Any = MISSING
+) -> dict[str, Any]:
     """Read a nested mapping ``data[key]``; ``default`` if absent (an error when no default)."""
     name = f"{field}.{key}" if field else key
     if key not in data or data[key] is None:
@@ -68,8 +72,15 @@ def get_mapping(data: Mapping[str, Any], key: str, field: str, source: str,
     return value
 
 
-def to_float(value: Any, field: str, source: str, *, minimum: float | None = None,
-             strict_minimum: bool = False, maximum: float | None = None) -> float:
+def to_float(
+    value: Any,
+    field: str,
+    source: str,
+    *,
+    minimum: float | None = None,
+    strict_minimum: bool = False,
+    maximum: float | None = None,
+) -> float:
     """Convert to a finite float and check the bounds.
 
     Args:
@@ -91,17 +102,26 @@ def to_float(value: Any, field: str, source: str, *, minimum: float | None = Non
     return out
 
 
-def get_float(data: Mapping[str, Any], key: str, field: str, source: str, *,
-              default: Any = MISSING, minimum: float | None = None,
-              strict_minimum: bool = False, maximum: float | None = None) -> float:
+def get_float(
+    data: Mapping[str, Any],
+    key: str,
+    field: str,
+    source: str,
+    *,
+    default: Any = MISSING,
+    minimum: float | None = None,
+    strict_minimum: bool = False,
+    maximum: float | None = None,
+) -> float:
     """Read ``data[key]`` as a bounded finite float (``default`` if absent and given)."""
     name = f"{field}.{key}" if field else key
     if key not in data:
         if default is MISSING:
             raise ConfigError(name, "is required", MISSING, source=source)
         return float(default)
-    return to_float(data[key], name, source, minimum=minimum, strict_minimum=strict_minimum,
-                    maximum=maximum)
+    return to_float(
+        data[key], name, source, minimum=minimum, strict_minimum=strict_minimum, maximum=maximum
+    )
 
 
 def to_vector(value: Any, field: str, source: str, length: int | None = None) -> FloatArray:
@@ -110,12 +130,20 @@ def to_vector(value: Any, field: str, source: str, length: int | None = None) ->
         raise ConfigError(field, "must be a list of numbers", value, source=source)
     if length is not None and len(value) != length:
         raise ConfigError(field, f"must have {length} numbers", value, source=source)
-    return np.array([to_float(v, f"{field}[{i}]", source) for i, v in enumerate(value)],
-                    dtype=np.float64)
+    return np.array(
+        [to_float(v, f"{field}[{i}]", source) for i, v in enumerate(value)], dtype=np.float64
+    )
 
 
-def get_vector(data: Mapping[str, Any], key: str, field: str, source: str, length: int, *,
-               default: Any = MISSING) -> FloatArray:
+def get_vector(
+    data: Mapping[str, Any],
+    key: str,
+    field: str,
+    source: str,
+    length: int,
+    *,
+    default: Any = MISSING,
+) -> FloatArray:
     """Read ``data[key]`` as a finite float vector of ``length`` (``default`` if absent)."""
     name = f"{field}.{key}" if field else key
     if key not in data:
@@ -125,8 +153,15 @@ def get_vector(data: Mapping[str, Any], key: str, field: str, source: str, lengt
     return to_vector(data[key], name, source, length)
 
 
-def get_str(data: Mapping[str, Any], key: str, field: str, source: str, *,
-            default: Any = MISSING, choices: Sequence[str] | None = None) -> str:
+def get_str(
+    data: Mapping[str, Any],
+    key: str,
+    field: str,
+    source: str,
+    *,
+    default: Any = MISSING,
+    choices: Sequence[str] | None = None,
+) -> str:
     """Read ``data[key]`` as a string, optionally one of ``choices``."""
     name = f"{field}.{key}" if field else key
     if key not in data:

@@ -36,8 +36,18 @@ from uv_sim_node.core.link_model import LinkSpec, link_from_mapping
 SCENARIO_DIR = Path(__file__).resolve().parent.parent / "data" / "scenarios"
 
 ALLOWED_KEYS = (
-    "name", "description", "vehicle", "terrain", "duration", "dt", "seed", "initial",
-    "current", "link", "inputs", "graph",
+    "name",
+    "description",
+    "vehicle",
+    "terrain",
+    "duration",
+    "dt",
+    "seed",
+    "initial",
+    "current",
+    "link",
+    "inputs",
+    "graph",
 )
 MAX_DT = 0.1  # s; RK4 at larger steps is not accurate for the fastest vehicle modes here
 
@@ -145,8 +155,11 @@ def resolve_scenario_path(name_or_path: str | Path) -> Path:
     shipped = SCENARIO_DIR / f"{text}.yaml"
     if "/" not in text and not text.endswith((".yaml", ".yml")) and shipped.is_file():
         return shipped
-    raise ConfigError("scenario", f"no such file or shipped scenario; shipped: "
-                      f"{', '.join(shipped_scenarios())}", text)
+    raise ConfigError(
+        "scenario",
+        f"no such file or shipped scenario; shipped: {', '.join(shipped_scenarios())}",
+        text,
+    )
 
 
 def load_scenario(name_or_path: str | Path) -> Scenario:
@@ -156,20 +169,23 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         ConfigError: the first bad field, named with its value.
     """
     path = resolve_scenario_path(name_or_path)
-    return scenario_from_mapping(load_yaml_mapping(path, what="scenario"), source=str(path),
-                                 default_name=path.stem)
+    return scenario_from_mapping(
+        load_yaml_mapping(path, what="scenario"), source=str(path), default_name=path.stem
+    )
 
 
-def scenario_from_mapping(data: Mapping[str, Any], *, source: str = "",
-                          default_name: str = "scenario") -> Scenario:
+def scenario_from_mapping(
+    data: Mapping[str, Any], *, source: str = "", default_name: str = "scenario"
+) -> Scenario:
     """Validate a scenario given as a mapping (the parsed YAML)."""
     reject_unknown(data, ALLOWED_KEYS, "", source)
     vehicle = get_str(data, "vehicle", "", source)
     if not vehicle:
         raise ConfigError("vehicle", "must not be empty", vehicle, source=source)
     duration = get_float(data, "duration", "", source, minimum=0.0, strict_minimum=True)
-    dt = get_float(data, "dt", "", source, default=0.01, minimum=0.0, strict_minimum=True,
-                   maximum=MAX_DT)
+    dt = get_float(
+        data, "dt", "", source, default=0.01, minimum=0.0, strict_minimum=True, maximum=MAX_DT
+    )
     if dt > duration:
         raise ConfigError("dt", f"must not exceed duration ({duration:g} s)", dt, source=source)
     seed = _get_int(data, "seed", "", source, default=0)
@@ -184,14 +200,16 @@ def scenario_from_mapping(data: Mapping[str, Any], *, source: str = "",
         dt=dt,
         seed=seed,
         initial=_initial(get_mapping(data, "initial", "", source, default={}), source),
-        current=current_from_mapping(get_mapping(data, "current", "", source, default={}),
-                                     "current", source),
-        link=link_from_mapping(get_mapping(data, "link", "", source, default={}), "link",
-                               source),
-        body_wrench=wrench_schedule_from_rows(inputs.get("body_wrench", []),
-                                              "inputs.body_wrench", source),
-        disturbance=wrench_schedule_from_rows(inputs.get("disturbance", []),
-                                              "inputs.disturbance", source),
+        current=current_from_mapping(
+            get_mapping(data, "current", "", source, default={}), "current", source
+        ),
+        link=link_from_mapping(get_mapping(data, "link", "", source, default={}), "link", source),
+        body_wrench=wrench_schedule_from_rows(
+            inputs.get("body_wrench", []), "inputs.body_wrench", source
+        ),
+        disturbance=wrench_schedule_from_rows(
+            inputs.get("disturbance", []), "inputs.disturbance", source
+        ),
         graph=_graph(get_mapping(data, "graph", "", source, default={}), source),
         description=get_str(data, "description", "", source, default=""),
     )
@@ -202,8 +220,12 @@ def _initial(data: Mapping[str, Any], source: str) -> InitialState:
     euler_deg = get_vector(data, "euler_deg", "initial", source, 3, default=[0.0, 0.0, 0.0])
     if abs(euler_deg[1]) >= 89.0:
         # T(Theta) is singular at pitch +-90 deg (DESIGN §3): refuse to start next to it.
-        raise ConfigError("initial.euler_deg[1]", "pitch must be within +-89 deg",
-                          float(euler_deg[1]), source=source)
+        raise ConfigError(
+            "initial.euler_deg[1]",
+            "pitch must be within +-89 deg",
+            float(euler_deg[1]),
+            source=source,
+        )
     return InitialState(
         position=get_vector(data, "position", "initial", source, 3, default=[0.0, 0.0, 0.0]),
         euler=np.radians(euler_deg),
@@ -219,13 +241,21 @@ def _graph(data: Mapping[str, Any], source: str) -> GraphSettings:
     for name in names:
         default = getattr(defaults, name)
         minimum_zero_ok = name == "position_fix_noise"
-        values[name] = get_float(data, name, "graph", source, default=default, minimum=0.0,
-                                 strict_minimum=not minimum_zero_ok)
+        values[name] = get_float(
+            data,
+            name,
+            "graph",
+            source,
+            default=default,
+            minimum=0.0,
+            strict_minimum=not minimum_zero_ok,
+        )
     return GraphSettings(**values)
 
 
-def _get_int(data: Mapping[str, Any], key: str, field_path: str, source: str, *,
-             default: Any = MISSING) -> int:
+def _get_int(
+    data: Mapping[str, Any], key: str, field_path: str, source: str, *, default: Any = MISSING
+) -> int:
     name = f"{field_path}.{key}" if field_path else key
     if key not in data:
         if default is MISSING:

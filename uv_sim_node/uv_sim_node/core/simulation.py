@@ -54,9 +54,15 @@ class Simulation:
         terrain: the bottom, or None.
     """
 
-    def __init__(self, vehicle: VehicleParams, dt: float, state0: FloatArray,
-                 current: CurrentModel, disturbance: WrenchSchedule,
-                 terrain: Terrain | None = None) -> None:
+    def __init__(
+        self,
+        vehicle: VehicleParams,
+        dt: float,
+        state0: FloatArray,
+        current: CurrentModel,
+        disturbance: WrenchSchedule,
+        terrain: Terrain | None = None,
+    ) -> None:
         if not dt > 0.0:
             raise ConfigError("dt", "must be > 0", dt)
         self.vehicle = vehicle
@@ -91,8 +97,9 @@ class Simulation:
         """
         n = len(self._names)
         if len(thrust) != n or len(angle) != n:
-            raise ConfigError("thruster command", f"needs {n} thrusts and angles",
-                              (len(thrust), len(angle)))
+            raise ConfigError(
+                "thruster command", f"needs {n} thrusts and angles", (len(thrust), len(angle))
+            )
         self._thrust_cmd = np.asarray(thrust, dtype=np.float64)
         self._angle_cmd = np.asarray(angle, dtype=np.float64)
 
@@ -106,17 +113,32 @@ class Simulation:
 
     def sample(self) -> WorldSample:
         """The world now."""
-        return WorldSample(self.t, self.state.copy(), self.thrusters.wrench(),
-                           self._current.copy())
+        return WorldSample(self.t, self.state.copy(), self.thrusters.wrench(), self._current.copy())
 
-    def sonar(self, spec: SonarSpec, angle: float | None = None,
-              rng: np.random.Generator | None = None, noise_std: float = 0.0) -> SonarReading:
+    def sonar(
+        self,
+        spec: SonarSpec,
+        angle: float | None = None,
+        rng: np.random.Generator | None = None,
+        noise_std: float = 0.0,
+    ) -> SonarReading:
         """One ping of a body-mounted sonar against the terrain (invalid with no terrain)."""
         if self.terrain is None:
-            return SonarReading(range=spec.max_range, valid=False, trusted=False,
-                                angle=spec.pitch if angle is None else angle)
-        return measure(self.terrain, self.state[0:3], self.state[3:6], spec, angle=angle,
-                       rng=rng, noise_std=noise_std)
+            return SonarReading(
+                range=spec.max_range,
+                valid=False,
+                trusted=False,
+                angle=spec.pitch if angle is None else angle,
+            )
+        return measure(
+            self.terrain,
+            self.state[0:3],
+            self.state[3:6],
+            spec,
+            angle=angle,
+            rng=rng,
+            noise_std=noise_std,
+        )
 
     def altitude(self) -> float:
         """m, distance from the body origin to the bottom straight below (NaN if none)."""
@@ -134,5 +156,11 @@ def simulation_from_scenario(scenario: Scenario) -> Simulation:
     """
     vehicle = load_vehicle(scenario.vehicle)
     terrain = load_terrain(scenario.terrain) if scenario.terrain else None
-    return Simulation(vehicle, scenario.dt, scenario.initial.state_vector(),
-                      CurrentModel(scenario.current), scenario.disturbance, terrain)
+    return Simulation(
+        vehicle,
+        scenario.dt,
+        scenario.initial.state_vector(),
+        CurrentModel(scenario.current),
+        scenario.disturbance,
+        terrain,
+    )

@@ -17,17 +17,23 @@ from uv_sim_node.core.scenario import Scenario, load_scenario
 
 # Deep queues: this shared VM freezes for up to ~110 ms; a depth of 10 lost bursts of messages
 # at 200 msg/s and up, a depth of 1000 did not (notes/ros2-from-wheels.md).
-RELIABLE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200,
-                      reliability=ReliabilityPolicy.RELIABLE)
+RELIABLE = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=200, reliability=ReliabilityPolicy.RELIABLE
+)
 # Depth 1 for state where only the newest value matters (/clock, the newest thruster command):
 # a backlog of old values would only make the reader act on the past.
-LATEST = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                    reliability=ReliabilityPolicy.RELIABLE)
-LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                     reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
-SENSOR = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50,
-                    reliability=ReliabilityPolicy.RELIABLE)
+LATEST = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE
+)
+LATCHED = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+SENSOR = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=50, reliability=ReliabilityPolicy.RELIABLE
+)
 
 
 def declare_scenario(node: Node) -> Scenario:
@@ -45,15 +51,17 @@ def stamp(node: Node):  # type: ignore[no-untyped-def]
     return node.get_clock().now().to_msg()
 
 
-def declare_float(node: Node, name: str, default: float, *, minimum: float | None = None,
-                  strict: bool = False) -> float:
+def declare_float(
+    node: Node, name: str, default: float, *, minimum: float | None = None, strict: bool = False
+) -> float:
     """Declare a number parameter that accepts ``10`` as well as ``10.0`` from the command line.
 
     Raises:
         ConfigError: not a finite number, or below ``minimum`` (``strict``: not above it).
     """
     value = node.declare_parameter(
-        name, float(default), ParameterDescriptor(dynamic_typing=True)).value
+        name, float(default), ParameterDescriptor(dynamic_typing=True)
+    ).value
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ConfigError(name, "must be a number", value)
     out = float(value)
@@ -71,7 +79,8 @@ def declare_int(node: Node, name: str, default: int, *, minimum: int = 0) -> int
         ConfigError: not a whole number, or below ``minimum``.
     """
     value = node.declare_parameter(
-        name, int(default), ParameterDescriptor(dynamic_typing=True)).value
+        name, int(default), ParameterDescriptor(dynamic_typing=True)
+    ).value
     if isinstance(value, bool) or not isinstance(value, (int, float)) or value != int(value):
         raise ConfigError(name, "must be a whole number", value)
     if int(value) < minimum:
@@ -89,14 +98,22 @@ def make_executor(node: Node, *, events: bool = True) -> Executor:
     Its ``spin_once`` does not return on time for a short timeout, though, so a node that
     paces itself (the simulator) takes ``events=False``.
     """
-    executor: Executor = (EventsExecutor(context=node.context) if events
-                          else SingleThreadedExecutor(context=node.context))
+    executor: Executor = (
+        EventsExecutor(context=node.context)
+        if events
+        else SingleThreadedExecutor(context=node.context)
+    )
     executor.add_node(node)
     return executor
 
 
-def spin(node: Node, *, done: Callable[[], bool] = lambda: False,
-         timeout: Callable[[], float] = lambda: 0.1, events: bool = False) -> None:
+def spin(
+    node: Node,
+    *,
+    done: Callable[[], bool] = lambda: False,
+    timeout: Callable[[], float] = lambda: 0.1,
+    events: bool = False,
+) -> None:
     """Serve callbacks until shutdown (Ctrl-C, SIGTERM) or ``done()``.
 
     Args:

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import importlib
 import sys
+from typing import Any, cast
 
 import numpy as np
 import rclpy
@@ -45,17 +46,21 @@ def message_class(type_name: str) -> type:
     if len(parts) != 3 or parts[1] != "msg":
         raise ConfigError("topics", "a type must look like pkg/msg/Name", type_name)
     try:
-        return getattr(importlib.import_module(f"{parts[0]}.msg"), parts[2])  # type: ignore[no-any-return]
+        cls: type = getattr(importlib.import_module(f"{parts[0]}.msg"), parts[2])
     except (ImportError, AttributeError):
         raise ConfigError("topics", "no such message type", type_name) from None
+    return cls
 
 
 def relayed_topics(vehicle_name: str) -> dict[str, list[tuple[str, str]]]:
     """The topics the link carries for a vehicle, per direction: (relative name, type)."""
     vehicle = load_vehicle(vehicle_name)
     down = [("body_command", "uv_msgs/msg/BodyCommand")]
-    up = [("imu", "sensor_msgs/msg/Imu"), ("depth", "uv_msgs/msg/Depth"),
-          ("interpreter/status", "uv_msgs/msg/InterpreterStatus")]
+    up = [
+        ("imu", "sensor_msgs/msg/Imu"),
+        ("depth", "uv_msgs/msg/Depth"),
+        ("interpreter/status", "uv_msgs/msg/InterpreterStatus"),
+    ]
     for sonar in vehicle.sonars:
         if sonar.steerable:
             down.append((f"sonar_angle/{sonar.name}", "std_msgs/msg/Float64"))
@@ -72,8 +77,9 @@ class LinkNode(Node):
         super().__init__("link")
         scenario = declare_scenario(self)
         spec: LinkSpec = scenario.link
-        ship = np.array(self.declare_parameter("ship_position", [0.0, 0.0, 0.0]).value,
-                        dtype=np.float64)
+        ship = np.array(
+            self.declare_parameter("ship_position", [0.0, 0.0, 0.0]).value, dtype=np.float64
+        )
         if ship.shape != (3,) or not np.all(np.isfinite(ship)):
             raise ConfigError("ship_position", "must be 3 finite numbers (NED, m)", ship.tolist())
         self.ship = ship
@@ -82,7 +88,7 @@ class LinkNode(Node):
         self.t = 0.0
         self.range = 0.0
         self.next_status = 0.0
-        self.publishers_: dict[tuple[str, str], object] = {}
+        self.publishers_: dict[tuple[str, str], Any] = {}
         topics = relayed_topics(scenario.vehicle)
         sides = {"down": ("/surface", "/vehicle"), "up": ("/vehicle", "/surface")}
         for direction in DIRECTIONS:
@@ -90,11 +96,15 @@ class LinkNode(Node):
             for name, type_name in topics[direction]:
                 cls = message_class(type_name)
                 self.publishers_[(direction, name)] = self.create_publisher(
-                    cls, f"{dst}/{name}", RELIABLE)
+                    cls, f"{dst}/{name}", RELIABLE
+                )
                 self.create_subscription(
-                    cls, f"{src}/{name}",
+                    cls,
+                    f"{src}/{name}",
                     lambda data, d=direction, n=name: self._on_message(d, n, data),
-                    RELIABLE, raw=True)
+                    RELIABLE,
+                    raw=True,
+                )
         self.pub_status = self.create_publisher(LinkStatus, "/link/status", RELIABLE)
         # The range from the ship's own tracking fix (1 Hz, ~0.3 m noise: ~0.2 ms of delay), as
         # an acoustic modem would know it; the true state at 50 Hz would cost more CPU than the
@@ -103,11 +113,13 @@ class LinkNode(Node):
         self.create_subscription(Clock, "/clock", self._on_clock, LATEST)
         self.get_logger().info(
             f"link {spec.mode.value}: {sum(len(v) for v in topics.values())} topics, "
-            f"bit rate {spec.bit_rate:g} bit/s, loss {spec.loss_probability:g}")
+            f"bit rate {spec.bit_rate:g} bit/s, loss {spec.loss_probability:g}"
+        )
 
     def _on_message(self, direction: str, name: str, data: bytes) -> None:
         if self.spec.mode is LinkMode.TETHER and (
-                self.publishers_[(direction, name)].get_subscription_count() == 0):  # type: ignore[attr-defined]
+            self.publishers_[(direction, name)].get_subscription_count() == 0
+        ):
             return  # a tether has no budget to spend: nobody listens, nothing to carry
         self.model.submit(self.t, direction, (name, data), len(data), self.range)
         # A tether has no delay: release at once rather than at the next clock tick.
@@ -126,8 +138,8 @@ class LinkNode(Node):
 
     def _release(self) -> None:
         for direction, payload in self.model.poll(self.t):
-            name, data = payload  # type: ignore[misc]
-            self.publishers_[(direction, name)].publish(data)  # type: ignore[attr-defined]
+            name, data = cast("tuple[str, bytes]", payload)
+            self.publishers_[(direction, name)].publish(data)
 
     def _publish_status(self, clock: Clock) -> None:
         stats = self.model.stats

@@ -40,7 +40,6 @@ from uv_sim_node.nodes.common import (
     RELIABLE,
     SENSOR,
     declare_float,
-    declare_int,
     declare_scenario,
     spin,
 )
@@ -50,6 +49,23 @@ from uv_sim_node.nodes.common import (
 MAX_CATCH_UP_STEPS = 5
 SLIP_STEPS = 20  # steps behind the wall clock beyond which the world slips instead (see advance)
 WAIT_POLL = 0.05  # s wall, while waiting for the graph at start-up
+
+
+def parse_wait_for(entries: list[str]) -> dict[str, int]:
+    """``["/clock=3", "/sim/state=1"]``: subscribers each topic needs before the world starts.
+
+    Raises:
+        ConfigError: an entry not of the form ``/topic=N`` with N >= 1.
+    """
+    out: dict[str, int] = {}
+    for entry in entries:
+        if not entry:
+            continue
+        topic, _, count = str(entry).partition("=")
+        if not topic.startswith("/") or not count.isdigit() or int(count) < 1:
+            raise ConfigError("wait_for_subscribers", "entries must look like /topic=N", entry)
+        out[topic] = int(count)
+    return out
 
 
 def _every(rate: float, dt: float) -> int:
@@ -63,8 +79,9 @@ class SimulatorNode(Node):
     def __init__(self) -> None:
         super().__init__("simulator")
         scenario = declare_scenario(self)
-        rtf = declare_float(self, "realtime_factor", scenario.graph.realtime_factor,
-                            minimum=0.0, strict=True)
+        rtf = declare_float(
+            self, "realtime_factor", scenario.graph.realtime_factor, minimum=0.0, strict=True
+        )
         duration = declare_float(self, "duration", scenario.duration, minimum=0.0)
         self.sim: Simulation = simulation_from_scenario(scenario)
         self.scenario = scenario
@@ -98,22 +115,26 @@ class SimulatorNode(Node):
                 pub = self.create_publisher(SonarPing, f"/vehicle/sonar_ping/{spec.name}", SENSOR)
                 self.sonar_angle[spec.name] = spec.pitch
                 self.create_subscription(
-                    Float64, f"/vehicle/sonar_angle/{spec.name}",
-                    lambda msg, name=spec.name: self._on_sonar_angle(name, msg), RELIABLE)
+                    Float64,
+                    f"/vehicle/sonar_angle/{spec.name}",
+                    lambda msg, name=spec.name: self._on_sonar_angle(name, msg),
+                    RELIABLE,
+                )
             else:
                 pub = self.create_publisher(Range, f"/vehicle/sonar/{spec.name}", SENSOR)
             self.sonars.append((spec, every, pub))
         # Depth 1: only the newest command matters; when the world is busy catching up, a queue
         # of stale commands would only delay the newest one.
-        self.create_subscription(ThrusterCommand, "/vehicle/thruster_command",
-                                 self._on_thruster_command, LATEST)
+        self.create_subscription(
+            ThrusterCommand, "/vehicle/thruster_command", self._on_thruster_command, LATEST
+        )
 
         # Don't start the world before the graph can hear it: commands sent before discovery
         # completes would be lost, and the run would not be the scenario. While waiting, the
         # world stands at t = 0 and says so on /clock (and its sensors), so that the command
         # path can prove itself end to end: with wait_for_command, the first thruster command
         # that comes back (the answer to t = 0) starts the clock.
-        self.wait_for_clock_subscribers = declare_int(self, "wait_for_clock_subscribers", 0)
+        self.wait_for = parse_wait_for(self.declare_parameter("wait_for_subscribers", [""]).value)
         self.wait_for_command = bool(self.declare_parameter("wait_for_command", False).value)
         self.startup_timeout = declare_float(self, "startup_timeout", 20.0, minimum=0.0)
         self.got_command = False
@@ -125,7 +146,8 @@ class SimulatorNode(Node):
         self._publish_clock()
         self.get_logger().info(
             f"simulating {self.sim.vehicle.name} ({scenario.name}) dt={dt:g} s at "
-            f"{rtf:g}x real time for {duration:g} s; /clock every {self.every_clock} step(s)")
+            f"{rtf:g}x real time for {duration:g} s; /clock every {self.every_clock} step(s)"
+        )
 
     # -- callbacks: translate, call the core, publish ---------------------------------------
 
@@ -134,7 +156,9 @@ class SimulatorNode(Node):
             self.rejected_commands += 1
             self.get_logger().warning(
                 f"thruster_command.name: expected {list(self.sim.thruster_names)}, got "
-                f"{list(msg.name)}; ignored", throttle_duration_sec=5.0)
+                f"{list(msg.name)}; ignored",
+                throttle_duration_sec=5.0,
+            )
             return
         try:
             self.sim.command_thrusters(np.asarray(msg.thrust), np.asarray(msg.angle))
@@ -156,14 +180,14 @@ class SimulatorNode(Node):
         now = time.monotonic()
         if self.wall_start == 0.0:
             self.wall_start = now
-        want = self.wait_for_clock_subscribers
-        ready = self.count_subscribers("/clock") >= want and (
-            self.got_command or not self.wait_for_command)
+        missing = {t: n for t, n in self.wait_for.items() if self.count_subscribers(t) < n}
+        ready = not missing and (self.got_command or not self.wait_for_command)
         if not ready and now - self.wall_start > self.startup_timeout:
             self.get_logger().warning(
                 f"starting without the graph after {self.startup_timeout:g} s: "
-                f"{self.count_subscribers('/clock')} of {want} /clock subscribers, "
-                f"{'a' if self.got_command else 'no'} thruster command")
+                f"too few subscribers on {sorted(missing) or 'no topic'}, "
+                f"{'a' if self.got_command else 'no'} thruster command"
+            )
             ready = True
         if not ready:
             self._publish_clock()
@@ -310,7 +334,8 @@ def main(args: list[str] | None = None) -> int:
                 f"[{x[0]:.3f}, {x[1]:.3f}, {x[2]:.3f}] m, euler "
                 f"[{math.degrees(x[3]):.2f}, {math.degrees(x[4]):.2f}, "
                 f"{math.degrees(x[5]):.2f}] deg; slipped {node.slipped:.3f} s of wall time "
-                f"in {node.slips} stall(s)")
+                f"in {node.slips} stall(s)"
+            )
     except ConfigError as exc:
         print(f"simulator: error: {exc}", file=sys.stderr)
         code = 2

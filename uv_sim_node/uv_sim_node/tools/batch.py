@@ -23,23 +23,35 @@ from uv_sim_node.core.vehicle import describe_vehicle, load_vehicle
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="batch", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        prog="batch", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("scenario", nargs="?", help="a shipped scenario name or a file")
     parser.add_argument("--csv", type=Path, help="write the trajectory here")
-    parser.add_argument("--describe-vehicle", metavar="NAME_OR_FILE",
-                        help="print a vehicle's resolved SI parameters as JSON")
-    parser.add_argument("--check", action="store_true",
-                        help="validate the scenario and print its summary as JSON")
+    parser.add_argument(
+        "--describe-vehicle",
+        metavar="NAME_OR_FILE",
+        help="print a vehicle's resolved SI parameters as JSON",
+    )
+    parser.add_argument(
+        "--check", action="store_true", help="validate the scenario and print its summary as JSON"
+    )
     return parser
 
 
 def _summary(scenario_name: str) -> dict[str, object]:
     sc = load_scenario(scenario_name)
     load_vehicle(sc.vehicle)
-    return {"name": sc.name, "source": sc.source, "vehicle": sc.vehicle,
-            "terrain": sc.terrain, "duration": sc.duration, "dt": sc.dt,
-            "realtime_factor": sc.graph.realtime_factor, "link": sc.link.mode.value}
+    return {
+        "name": sc.name,
+        "source": sc.source,
+        "vehicle": sc.vehicle,
+        "terrain": sc.terrain,
+        "duration": sc.duration,
+        "dt": sc.dt,
+        "realtime_factor": sc.graph.realtime_factor,
+        "link": sc.link.mode.value,
+    }
 
 
 def run(argv: list[str]) -> int:
@@ -60,12 +72,17 @@ def run(argv: list[str]) -> int:
     if args.csv:
         write_csv(result, args.csv)
     final = result.states[-1]
-    print(f"batch: {scenario.name}: {scenario.steps} steps of {scenario.dt:g} s on "
-          f"{scenario.vehicle} in {wall:.3f} s ({scenario.duration / wall:.0f}x real time)",
-          file=sys.stderr)
-    print(f"batch: final position NED [{final[0]:.3f}, {final[1]:.3f}, {final[2]:.3f}] m, "
-          f"velocity [{final[6]:.3f}, {final[7]:.3f}, {final[8]:.3f}] m/s"
-          + (f"; wrote {args.csv}" if args.csv else ""), file=sys.stderr)
+    print(
+        f"batch: {scenario.name}: {scenario.steps} steps of {scenario.dt:g} s on "
+        f"{scenario.vehicle} in {wall:.3f} s ({scenario.duration / wall:.0f}x real time)",
+        file=sys.stderr,
+    )
+    print(
+        f"batch: final position NED [{final[0]:.3f}, {final[1]:.3f}, {final[2]:.3f}] m, "
+        f"velocity [{final[6]:.3f}, {final[7]:.3f}, {final[8]:.3f}] m/s"
+        + (f"; wrote {args.csv}" if args.csv else ""),
+        file=sys.stderr,
+    )
     return 0
 
 
