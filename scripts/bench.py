@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from uv_sim_node.core.allocation import Allocator
 from uv_sim_node.core.batch import run_open_loop
 from uv_sim_node.core.current import CurrentModel, CurrentSpec
 from uv_sim_node.core.disturbance import wrench_schedule_from_rows
@@ -33,8 +34,9 @@ def bench_physics(name: str, seconds: float) -> None:
     vehicle = load_vehicle(name)
     state = np.zeros(12)
     state[2] = 10.0
+    allocator = Allocator(vehicle)
     tau = np.zeros(6)
-    tau[0] = 0.3 * sum(t.max_forward for t in vehicle.thrusters)
+    tau[0] = 0.3 * allocator.max_wrench[0]  # a steady surge at 30 % of what the thrusters give
     current = np.array([0.2, 0.0, 0.0])
     sim = Simulation(
         vehicle,
@@ -53,8 +55,8 @@ def bench_physics(name: str, seconds: float) -> None:
             x = model.step(x, tau, current, DT)
         n += 1000
     rk4 = (time.perf_counter() - start) / n
-    thrust = np.array([0.3 * t.max_forward for t in vehicle.thrusters])
-    sim.command_thrusters(thrust, np.zeros(len(thrust)))
+    out = allocator.allocate(tau)
+    sim.command_thrusters(out.thrust, out.angle)
     n = 0
     start = time.perf_counter()
     while time.perf_counter() - start < seconds:
