@@ -48,30 +48,66 @@ def run_open_loop(scenario: Scenario, *, command_delay_steps: int = 0) -> BatchR
             latency, e.g. to bound what the graph's latency can change).
 
     Raises:
-        ConfigError: bad vehicle or terrain file.
+        ConfigError: bad ``command_delay_steps``, or a bad vehicle or terrain file.
         ModelError: the state became singular or non-finite.
     """
+    if (
+        isinstance(command_delay_steps, bool)
+        or not isinstance(command_delay_steps, (int, np.integer))
+        or command_delay_steps < 0
+    ):
+        raise ConfigError("command_delay_steps", "must be an integer >= 0", command_delay_steps)
     sim = simulation_from_scenario(scenario)
-    allocator = Allocator(sim.vehicle)
-    n = scenario.steps
-    every_cmd = max(1, round(1.0 / (scenario.graph.command_rate * scenario.dt)))
-    states = np.empty((n + 1, 12))
-    thrust = np.empty((n + 1, len(sim.thruster_names)))
-    states[0] = sim.state
-    thrust[0] = sim.thrusters.thrust
-    schedule = scenario.body_wrench
-    if command_delay_steps < 0:
-        raise ConfigError("command_delay_steps", "must be >= 0", command_delay_steps)
-    for k in range(n):
-        sent = k - command_delay_steps
-        if sent >= 0 and sent % every_cmd == 0:
-            out = allocator.allocate(schedule.at(sent * scenario.dt))
-            sim.command_thrusters(out.thrust, out.angle)
-        sim.step()
-        states[k + 1] = sim.state
-        thrust[k + 1] = sim.thrusters.thrust
-    t = np.arange(n + 1, dtype=np.float64) * scenario.dt
+    thrust_cmds, angle_cmds = open_loop_commands(
+        scenario, Allocator(sim.vehicle), command_delay_steps=int(command_delay_steps)
+    )
+    states, thrust = sim.advance(thrust_cmds, angle_cmds)
+    t = np.arange(scenario.steps + 1, dtype=np.float64) * scenario.dt
     return BatchResult(t=t, states=states, thrust=thrust)
+
+
+def open_loop_commands(
+    scenario: Scenario, allocator: Allocator, *, command_delay_steps: int = 0
+) -> tuple[FloatArray, FloatArray]:
+    """The thruster commands held over each physics step of an open-loop run.
+
+    The surface sends ``body_wrench`` at its time every ``1 / (command_rate dt)`` steps
+    (what ``command_player`` does); each command is allocated (what ``thruster_interpreter``
+    does) and reaches the thrusters ``command_delay_steps`` steps later, where it holds until
+    the next one. Before the first arrives the thrusters are commanded to zero. Open loop, the
+    commands do not depend on the state, so they are made before the run; each distinct
+    demand is allocated once.
+
+    Args:
+        scenario: the scenario.
+        allocator: the vehicle's allocator.
+        command_delay_steps: >= 0, physics steps of transport delay.
+
+    Returns:
+        (thrust (n, m) N, angle (n, m) rad) for the n = ``scenario.steps`` steps.
+    """
+    n = scenario.steps
+    dt = scenario.dt
+    m = len(allocator.params.thrusters)
+    every = max(1, round(1.0 / (scenario.graph.command_rate * dt)))
+    thrust = np.zeros((n, m))
+    angle = np.zeros((n, m))
+    first = min(command_delay_steps, n)  # the step at which the first command arrives
+    sent = np.arange(n - first) // every  # index of the command in force, per step from first
+    demands = scenario.body_wrench.per_step(n, dt)[::every]  # command c is sent at c * every
+    used = int(sent[-1]) + 1 if len(sent) else 0
+    table_t = np.empty((used, m))
+    table_a = np.empty((used, m))
+    cache: dict[bytes, tuple[FloatArray, FloatArray]] = {}
+    for c in range(used):
+        key = demands[c].tobytes()  # exact: a demand equal to an earlier one, bit for bit
+        if key not in cache:
+            out = allocator.allocate(np.array(demands[c]))
+            cache[key] = (out.thrust, out.angle)
+        table_t[c], table_a[c] = cache[key]
+    thrust[first:] = table_t[sent]
+    angle[first:] = table_a[sent]
+    return thrust, angle
 
 
 def write_csv(result: BatchResult, path: Path) -> None:

@@ -19,6 +19,9 @@ from uv_sim_node.core.errors import MISSING, ConfigError
 
 FloatArray = npt.NDArray[np.float64]
 
+# libyaml's loader when PyYAML was built with it (10x faster on a vehicle file; same results).
+_SAFE_LOADER: Any = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
 
 def load_yaml_mapping(path: Path, *, what: str) -> dict[str, Any]:
     """Read a YAML file that must hold a mapping.
@@ -34,8 +37,10 @@ def load_yaml_mapping(path: Path, *, what: str) -> dict[str, Any]:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise ConfigError(what, f"cannot read {path}: {exc.strerror}", MISSING) from None
+    except UnicodeDecodeError:
+        raise ConfigError(what, f"{path} is not UTF-8 text", MISSING) from None
     try:
-        data = yaml.safe_load(text)
+        data = yaml.load(text, Loader=_SAFE_LOADER)  # a safe loader: plain data only
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         at = f" at line {mark.line + 1}" if mark is not None else ""
@@ -122,6 +127,36 @@ def get_float(
     return to_float(
         data[key], name, source, minimum=minimum, strict_minimum=strict_minimum, maximum=maximum
     )
+
+
+def get_int(
+    data: Mapping[str, Any],
+    key: str,
+    field: str,
+    source: str,
+    *,
+    default: Any = MISSING,
+    minimum: int | None = None,
+) -> int:
+    """Read ``data[key]`` as an integer, optionally >= ``minimum`` (``default`` if absent).
+
+    Booleans and floats are refused, also integral ones such as ``3.0``: a count or a seed
+    written as a float is more likely a mistake than a choice.
+
+    Raises:
+        ConfigError: absent without a default, not an integer, or below ``minimum``.
+    """
+    name = f"{field}.{key}" if field else key
+    if key not in data:
+        if default is MISSING:
+            raise ConfigError(name, "is required", MISSING, source=source)
+        return int(default)
+    value = data[key]
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise ConfigError(name, "must be an integer", value, source=source)
+    if minimum is not None and value < minimum:
+        raise ConfigError(name, f"must be >= {minimum}", value, source=source)
+    return int(value)
 
 
 def to_vector(value: Any, field: str, source: str, length: int | None = None) -> FloatArray:

@@ -12,7 +12,7 @@ following, the ALVIN autopilot) add their own sections to ``ALLOWED_KEYS`` and t
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -22,6 +22,7 @@ import numpy as np
 from uv_sim_node.core.config import (
     FloatArray,
     get_float,
+    get_int,
     get_mapping,
     get_str,
     get_vector,
@@ -29,9 +30,11 @@ from uv_sim_node.core.config import (
     reject_unknown,
 )
 from uv_sim_node.core.current import CurrentSpec, current_from_mapping
-from uv_sim_node.core.disturbance import WrenchSchedule, wrench_schedule_from_rows
-from uv_sim_node.core.errors import MISSING, ConfigError
+from uv_sim_node.core.disturbance import WrenchFrame, WrenchSchedule, wrench_schedule_from_rows
+from uv_sim_node.core.errors import ConfigError
 from uv_sim_node.core.link_model import LinkSpec, link_from_mapping
+from uv_sim_node.core.terrain import terrain_path
+from uv_sim_node.core.vehicle import resolve_vehicle_path
 
 SCENARIO_DIR = Path(__file__).resolve().parent.parent / "data" / "scenarios"
 
@@ -50,6 +53,7 @@ ALLOWED_KEYS = (
     "graph",
 )
 MAX_DT = 0.1  # s; RK4 at larger steps is not accurate for the fastest vehicle modes here
+MAX_STEPS = 10_000_000  # physics steps per run: 28 h at 10 ms, ~1 GB of recorded states
 
 
 @dataclass(frozen=True)
@@ -107,7 +111,9 @@ class Scenario:
         terrain: a shipped terrain name or a path, or "" for none.
         duration: s of sim time.
         dt: s, physics step.
-        seed: seeds every random process of the run that has no seed of its own.
+        seed: seeds every random process of the run that has no seed of its own (the
+            current's turbulence and the link's losses, unless ``current.seed`` or
+            ``link.seed`` is given).
         initial: the initial state.
         current: the water current.
         link: the surface-vehicle link (graph only).
@@ -177,42 +183,90 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
 def scenario_from_mapping(
     data: Mapping[str, Any], *, source: str = "", default_name: str = "scenario"
 ) -> Scenario:
-    """Validate a scenario given as a mapping (the parsed YAML)."""
+    """Validate a scenario given as a mapping (the parsed YAML).
+
+    The vehicle and terrain are resolved (a shipped name must exist, a path must be a file)
+    but not read: :func:`~uv_sim_node.core.simulation.simulation_from_scenario` reads them.
+
+    Raises:
+        ConfigError: the first bad field, named with its value.
+    """
     reject_unknown(data, ALLOWED_KEYS, "", source)
     vehicle = get_str(data, "vehicle", "", source)
-    if not vehicle:
+    if not vehicle.strip():
         raise ConfigError("vehicle", "must not be empty", vehicle, source=source)
+    _check_file("vehicle", vehicle, resolve_vehicle_path, source)
+    terrain = get_str(data, "terrain", "", source, default="")
+    if terrain:
+        _check_file("terrain", terrain, terrain_path, source)
     duration = get_float(data, "duration", "", source, minimum=0.0, strict_minimum=True)
     dt = get_float(
         data, "dt", "", source, default=0.01, minimum=0.0, strict_minimum=True, maximum=MAX_DT
     )
     if dt > duration:
         raise ConfigError("dt", f"must not exceed duration ({duration:g} s)", dt, source=source)
-    seed = _get_int(data, "seed", "", source, default=0)
+    if duration / dt > MAX_STEPS:
+        raise ConfigError(
+            "duration",
+            f"is more than {MAX_STEPS} steps of dt = {dt:g} s; split the run",
+            duration,
+            source=source,
+        )
+    seed = get_int(data, "seed", "", source, default=0, minimum=0)
     inputs = get_mapping(data, "inputs", "", source, default={})
     reject_unknown(inputs, ("body_wrench", "disturbance"), "inputs", source)
+    body_wrench = wrench_schedule_from_rows(
+        inputs.get("body_wrench", []), "inputs.body_wrench", source
+    )
+    if body_wrench.frame is not WrenchFrame.BODY:
+        # The demand goes to the vehicle's allocator, which works in body axes (DESIGN §1).
+        raise ConfigError(
+            "inputs.body_wrench.frame",
+            "must be body: the thrusters' demand is a body wrench",
+            body_wrench.frame.value,
+            source=source,
+        )
     return Scenario(
         name=get_str(data, "name", "", source, default=default_name),
         source=source,
         vehicle=vehicle,
-        terrain=get_str(data, "terrain", "", source, default=""),
+        terrain=terrain,
         duration=duration,
         dt=dt,
         seed=seed,
         initial=_initial(get_mapping(data, "initial", "", source, default={}), source),
         current=current_from_mapping(
-            get_mapping(data, "current", "", source, default={}), "current", source
+            _seeded(get_mapping(data, "current", "", source, default={}), seed),
+            "current",
+            source,
         ),
-        link=link_from_mapping(get_mapping(data, "link", "", source, default={}), "link", source),
-        body_wrench=wrench_schedule_from_rows(
-            inputs.get("body_wrench", []), "inputs.body_wrench", source
+        link=link_from_mapping(
+            _seeded(get_mapping(data, "link", "", source, default={}), seed), "link", source
         ),
+        body_wrench=body_wrench,
         disturbance=wrench_schedule_from_rows(
             inputs.get("disturbance", []), "inputs.disturbance", source
         ),
         graph=_graph(get_mapping(data, "graph", "", source, default={}), source),
         description=get_str(data, "description", "", source, default=""),
     )
+
+
+def _check_file(field_name: str, value: str, resolve: Callable[[str], Path], source: str) -> None:
+    """A shipped name or a path that must resolve to an existing file."""
+    try:
+        path = resolve(value)
+    except ConfigError as exc:  # an unknown shipped name: say which scenario named it
+        raise ConfigError(field_name, exc.problem, value, source=source) from None
+    if not path.is_file():
+        raise ConfigError(field_name, f"no such file: {path}", value, source=source)
+
+
+def _seeded(data: Mapping[str, Any], seed: int) -> dict[str, Any]:
+    """``data`` with the scenario's seed as its ``seed`` when it has none of its own."""
+    out = dict(data)
+    out.setdefault("seed", seed)
+    return out
 
 
 def _initial(data: Mapping[str, Any], source: str) -> InitialState:
@@ -251,17 +305,3 @@ def _graph(data: Mapping[str, Any], source: str) -> GraphSettings:
             strict_minimum=not minimum_zero_ok,
         )
     return GraphSettings(**values)
-
-
-def _get_int(
-    data: Mapping[str, Any], key: str, field_path: str, source: str, *, default: Any = MISSING
-) -> int:
-    name = f"{field_path}.{key}" if field_path else key
-    if key not in data:
-        if default is MISSING:
-            raise ConfigError(name, "is required", MISSING, source=source)
-        return int(default)
-    value = data[key]
-    if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-        raise ConfigError(name, "must be a non-negative integer", value, source=source)
-    return value

@@ -1,25 +1,81 @@
 """The simulated world of one vehicle: rigid body, thrusters, current, disturbances, terrain.
 
 One class serves the simulator node (a step per wall-clock tick) and the batch runner (a loop
-with no DDS), so that both run exactly the same physics (DESIGN §1, "functional core").
+with no DDS), so that both run exactly the same physics (DESIGN §1, "functional core"): both go
+through one compiled loop, :func:`_world_steps`, which only strings together the kernels of
+``thrusters.py`` (lag, limits, steering, wrench) and ``dynamics.py`` (RK4); it has no equation
+of its own.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
+from numba import njit
 
 from uv_sim_node.core.config import FloatArray
 from uv_sim_node.core.current import CurrentModel
-from uv_sim_node.core.disturbance import WrenchSchedule
-from uv_sim_node.core.dynamics import RigidBodyModel
-from uv_sim_node.core.errors import ConfigError
+from uv_sim_node.core.disturbance import WrenchFrame, WrenchSchedule
+from uv_sim_node.core.dynamics import OK, RigidBodyModel, _rk4
+from uv_sim_node.core.errors import ConfigError, ModelError
 from uv_sim_node.core.scenario import Scenario
 from uv_sim_node.core.sonar import SonarReading, measure
 from uv_sim_node.core.terrain import Terrain, load_terrain
-from uv_sim_node.core.thrusters import ThrusterBank
+from uv_sim_node.core.thrusters import ThrusterBank, _step_kernel, _wrench_kernel
 from uv_sim_node.core.vehicle import SonarSpec, VehicleParams, load_vehicle
+
+
+@njit(cache=True)
+def _world_steps(
+    traj: FloatArray,
+    thrust_rec: FloatArray,
+    thrust: FloatArray,
+    angle: FloatArray,
+    thrust_cmd: FloatArray,
+    angle_cmd: FloatArray,
+    limits: FloatArray,
+    unit_wrench: FloatArray,
+    geometry: FloatArray,
+    steered: FloatArray,
+    disturbance: FloatArray,
+    currents: FloatArray,
+    dt: float,
+    P: FloatArray,
+    tau: FloatArray,
+) -> tuple[int, int, int]:
+    """n physics steps: thrusters (lag, limits) with command k, their wrench plus the body
+    disturbance k, then RK4 with current k; each held over its step.
+
+    Args:
+        traj: (n+1, 12) states; row 0 is the start, rows 1..n are written.
+        thrust_rec: (n+1, m) thrusts; rows 1..n are written.
+        thrust, angle: (m,) the bank's thrusts and angles, advanced in place.
+        thrust_cmd, angle_cmd: (n, m) commands per step.
+        limits, unit_wrench, geometry, steered: the bank's tables (``ThrusterBank``).
+        disturbance: (n, 6) body wrench per step, N and N m.
+        currents: (n, 3) NED current per step, m/s.
+        dt: s.
+        P: packed rigid-body parameters (``dynamics.pack_params``).
+        tau: (6,) scratch; holds the last step's body wrench.
+
+    Returns:
+        (status, failing step or -1, count of non-finite commands the bank replaced by 0).
+    """
+    rejected = 0
+    for k in range(thrust_cmd.shape[0]):
+        rejected += _step_kernel(thrust, angle, thrust_cmd[k], angle_cmd[k], limits, dt)
+        _wrench_kernel(thrust, angle, unit_wrench, geometry, steered, tau)
+        for i in range(6):
+            tau[i] += disturbance[k, i]
+        for j in range(thrust.shape[0]):
+            thrust_rec[k + 1, j] = thrust[j]
+        status = _rk4(traj[k], tau, currents[k], dt, P, traj[k + 1])
+        if status != OK:
+            return status, k, rejected
+    return OK, -1, rejected
 
 
 @dataclass(frozen=True)
@@ -63,10 +119,10 @@ class Simulation:
         disturbance: WrenchSchedule,
         terrain: Terrain | None = None,
     ) -> None:
-        if not dt > 0.0:
-            raise ConfigError("dt", "must be > 0", dt)
+        if not (math.isfinite(dt) and dt > 0.0):
+            raise ConfigError("dt", "must be finite and > 0", dt)
         self.vehicle = vehicle
-        self.dt = dt
+        self.dt = float(dt)
         self.model = RigidBodyModel(vehicle)
         self.thrusters = ThrusterBank(vehicle.thrusters)
         self.current_model = current
@@ -74,10 +130,24 @@ class Simulation:
         self.terrain = terrain
         self.step_count = 0
         self.state = np.array(state0, dtype=np.float64)
-        self._thrust_cmd = np.zeros(len(vehicle.thrusters))
-        self._angle_cmd = np.zeros(len(vehicle.thrusters))
-        self._current = np.array(current.velocity(), dtype=np.float64)
+        if self.state.shape != (12,):
+            raise ConfigError("state0", "must have 12 numbers", self.state.shape)
+        n = len(vehicle.thrusters)
         self._names = tuple(t.name for t in vehicle.thrusters)
+        self._current = np.array(current.velocity(), dtype=np.float64)
+        # What the compiled loop needs, made once: the packed rigid-body parameters and the
+        # thruster bank's tables (the bank's own arrays, so that its state advances in place).
+        self._packed = self.model.packed
+        bank = self.thrusters
+        self._tables = (bank._limits, bank._unit, bank._geometry, bank._steered)
+        # One-step buffers of step(): (1, m) commands held from command_thrusters on.
+        self._thrust_cmd = np.zeros((1, n))
+        self._angle_cmd = np.zeros((1, n))
+        self._traj1 = np.empty((2, 12))
+        self._thrust1 = np.empty((2, n))
+        self._dist1 = np.empty((1, 6))
+        self._cur1 = np.empty((1, 3))
+        self._tau = np.empty(6)
 
     @property
     def t(self) -> float:
@@ -96,20 +166,126 @@ class Simulation:
             ConfigError: wrong length (non-finite values are zeroed by the thruster bank).
         """
         n = len(self._names)
-        if len(thrust) != n or len(angle) != n:
+        thrust_a = np.asarray(thrust, dtype=np.float64)
+        angle_a = np.asarray(angle, dtype=np.float64)
+        if thrust_a.shape != (n,) or angle_a.shape != (n,):
             raise ConfigError(
-                "thruster command", f"needs {n} thrusts and angles", (len(thrust), len(angle))
+                "thruster command",
+                f"needs {n} thrusts and {n} angles",
+                (thrust_a.shape, angle_a.shape),
             )
-        self._thrust_cmd = np.asarray(thrust, dtype=np.float64)
-        self._angle_cmd = np.asarray(angle, dtype=np.float64)
+        self._thrust_cmd[0] = thrust_a
+        self._angle_cmd[0] = angle_a
 
     def step(self) -> None:
-        """Advance one physics step."""
-        self.thrusters.step(self._thrust_cmd, self._angle_cmd, self.dt)
-        tau = self.thrusters.wrench() + self.disturbance.at(self.t)
-        self.state = self.model.step(self.state, tau, self._current, self.dt)
+        """Advance one physics step.
+
+        The disturbance is the schedule's wrench at the step's start in body axes (rotated with
+        the attitude at the start when the schedule is in NED axes).
+
+        Raises:
+            ModelError: the step failed (pitch at +-90 deg, non-finite state); the state,
+                the step count and the current stay where they were.
+        """
+        self._dist1[0] = self.disturbance.at_body(self.t, self.state[3:6])
+        self._cur1[0] = self._current
+        self._traj1[0] = self.state
+        self._run(self._traj1, self._thrust1, self._thrust_cmd, self._angle_cmd,
+                  self._dist1, self._cur1)  # fmt: skip
+        self.state = self._traj1[1].copy()
         self.step_count += 1
         self._current = np.asarray(self.current_model.step(self.dt), dtype=np.float64)
+
+    def advance(
+        self, thrust_cmds: npt.ArrayLike, angle_cmds: npt.ArrayLike
+    ) -> tuple[FloatArray, FloatArray]:
+        """Advance ``n`` steps with per-step commands, the same as ``n`` pairs of
+        :meth:`command_thrusters` and :meth:`step`, in one compiled loop when it can.
+
+        The current is taken as one series (``CurrentModel.series``); a body-frame (or zero)
+        disturbance schedule is sampled once for all steps. A NED-frame schedule depends on the
+        attitude at each step, so it goes step by step through :meth:`step`.
+
+        Args:
+            thrust_cmds: (n, m) N, thrust demand per step and thruster (vehicle order).
+            angle_cmds: (n, m) rad, steering demand per step and thruster.
+
+        Returns:
+            (states (n+1, 12), thrusts (n+1, m)); row 0 is the state before, row k the state
+            after k steps. The last row's commands stay held for later steps.
+
+        Raises:
+            ConfigError: commands of the wrong shape.
+            ModelError: a step failed; the message names it. The world is then not consistent
+                (the current has been advanced for all n steps): build a new one.
+        """
+        thrust_a = np.ascontiguousarray(thrust_cmds, dtype=np.float64)
+        angle_a = np.ascontiguousarray(angle_cmds, dtype=np.float64)
+        m = len(self._names)
+        if thrust_a.ndim != 2 or thrust_a.shape[1:] != (m,) or angle_a.shape != thrust_a.shape:
+            raise ConfigError(
+                "thruster commands",
+                f"need (n, {m}) thrusts and angles",
+                (thrust_a.shape, angle_a.shape),
+            )
+        n = thrust_a.shape[0]
+        states = np.empty((n + 1, 12))
+        thrust = np.empty((n + 1, m))
+        states[0] = self.state
+        thrust[0] = self.thrusters.thrust
+        if n == 0:
+            return states, thrust
+        if self.disturbance.frame is WrenchFrame.NED and not self.disturbance.is_zero:
+            for k in range(n):
+                self.command_thrusters(thrust_a[k], angle_a[k])
+                self.step()
+                states[k + 1] = self.state
+                thrust[k + 1] = self.thrusters.thrust
+            return states, thrust
+        start = self.step_count
+        disturbance = np.ascontiguousarray(self.disturbance.per_step(start + n, self.dt)[start:])
+        later = self.current_model.series(n, self.dt)  # row k: the current after k + 1 steps
+        currents = np.empty((n, 3))
+        currents[0] = self._current
+        currents[1:] = later[:-1]
+        try:
+            self._run(states, thrust, thrust_a, angle_a, disturbance, currents)
+        finally:
+            self._thrust_cmd[0] = thrust_a[-1]
+            self._angle_cmd[0] = angle_a[-1]
+        self.state = states[-1].copy()
+        self.step_count += n
+        self._current = np.array(later[-1], dtype=np.float64)
+        return states, thrust
+
+    def _run(
+        self,
+        traj: FloatArray,
+        thrust_rec: FloatArray,
+        thrust_cmd: FloatArray,
+        angle_cmd: FloatArray,
+        disturbance: FloatArray,
+        currents: FloatArray,
+    ) -> None:
+        """The compiled loop over ``len(thrust_cmd)`` steps; a failure becomes a ModelError."""
+        limits, unit, geometry, steered = self._tables
+        bank = self.thrusters
+        status, k, rejected = _world_steps(
+            traj, thrust_rec, bank.thrust, bank.angle, thrust_cmd, angle_cmd,
+            limits, unit, geometry, steered, disturbance, currents, self.dt, self._packed,
+            self._tau,
+        )  # fmt: skip
+        bank.rejected_commands += rejected
+        if status == OK:
+            return
+        # Re-run the failing step through the checked API: it raises the ModelError that names
+        # the quantity (one step, so it costs nothing next to the run).
+        t = (self.step_count + k) * self.dt
+        try:
+            self.model.step(traj[k], self._tau, currents[k], self.dt)
+        except ModelError as exc:
+            raise ModelError(f"step {self.step_count + k} (t = {t:.6g} s): {exc}") from None
+        raise ModelError(f"step {self.step_count + k} (t = {t:.6g} s) failed (status {status})")
 
     def sample(self) -> WorldSample:
         """The world now."""

@@ -5,7 +5,8 @@
     batch --check SCENARIO              validate and print the scenario's summary as JSON
 
 Errors in files or arguments print one line naming the field and value and exit with code 2;
-a model failure (e.g. pitch reaching 90 deg) exits with code 3.
+a model failure (e.g. pitch reaching 90 deg) exits with code 3. ``--check`` reads the vehicle
+and terrain files too, so it finds every file error a run would.
 """
 
 from __future__ import annotations
@@ -17,8 +18,9 @@ import time
 from pathlib import Path
 
 from uv_sim_node.core.batch import run_open_loop, write_csv
-from uv_sim_node.core.errors import ConfigError, ModelError
+from uv_sim_node.core.errors import MISSING, ConfigError, ModelError, UvError
 from uv_sim_node.core.scenario import load_scenario
+from uv_sim_node.core.simulation import simulation_from_scenario
 from uv_sim_node.core.vehicle import describe_vehicle, load_vehicle
 
 
@@ -41,7 +43,7 @@ def _parser() -> argparse.ArgumentParser:
 
 def _summary(scenario_name: str) -> dict[str, object]:
     sc = load_scenario(scenario_name)
-    load_vehicle(sc.vehicle)
+    simulation_from_scenario(sc)  # reads and checks the vehicle and terrain files
     return {
         "name": sc.name,
         "source": sc.source,
@@ -61,7 +63,7 @@ def run(argv: list[str]) -> int:
         print(json.dumps(describe_vehicle(load_vehicle(args.describe_vehicle)), indent=2))
         return 0
     if not args.scenario:
-        raise ConfigError("scenario", "is required (a shipped name or a file)", None)
+        raise ConfigError("scenario", "is required (a shipped name or a file)", MISSING)
     if args.check:
         print(json.dumps(_summary(args.scenario), indent=2))
         return 0
@@ -70,7 +72,10 @@ def run(argv: list[str]) -> int:
     result = run_open_loop(scenario)
     wall = time.perf_counter() - wall
     if args.csv:
-        write_csv(result, args.csv)
+        try:
+            write_csv(result, args.csv)
+        except OSError as exc:
+            raise ConfigError("--csv", f"cannot write: {exc.strerror}", str(args.csv)) from None
     final = result.states[-1]
     print(
         f"batch: {scenario.name}: {scenario.steps} steps of {scenario.dt:g} s on "
@@ -96,6 +101,9 @@ def main(argv: list[str] | None = None) -> int:
     except ModelError as exc:
         print(f"batch: model error: {exc}", file=sys.stderr)
         return 3
+    except UvError as exc:  # e.g. an allocation the vehicle's thrusters cannot make
+        print(f"batch: error: {exc}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         return 130
     except BrokenPipeError:  # e.g. piped into `head`
