@@ -6,21 +6,24 @@
 # SCENARIO is a shipped name (uv_sim_node/uv_sim_node/data/scenarios/NAME.yaml) or a file; the
 # default is "default". The simulator stops at the scenario's duration; every node is then
 # stopped with SIGINT (Ctrl-C or SIGTERM to this script does the same). Exit code: 0 when every
-# node ended cleanly, 1 when a node died, 2 for a bad scenario or argument.
+# node ended cleanly (after Ctrl-C too), 1 when a node died or stopped early, 2 for a bad
+# scenario or argument (a --duration or --realtime-factor the simulator refuses included).
 set -euo pipefail
 . "$(dirname "${BASH_SOURCE[0]}")/_common.sh"
 
-usage() { sed -n '2,9p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,10p' "$0" | sed 's/^# \{0,1\}//'; }
 
 scenario="default" bag="" rtf="" duration="" out=""
 positional=0
+# An option's value, or exit 2 naming the option (`${2:?}` would exit 1).
+value() { if [ $# -lt 3 ] || [ -z "$3" ]; then uv_log "error: $1 needs $2"; exit 2; fi; }
 while [ $# -gt 0 ]; do
   case "$1" in
     -h|--help) usage; exit 0 ;;
-    --bag) bag="${2:?--bag needs a directory}"; shift 2 ;;
-    --realtime-factor) rtf="${2:?--realtime-factor needs a number}"; shift 2 ;;
-    --duration) duration="${2:?--duration needs seconds}"; shift 2 ;;
-    --out) out="${2:?--out needs a directory}"; shift 2 ;;
+    --bag) value "$1" "a directory" "${2:-}"; bag="$2"; shift 2 ;;
+    --realtime-factor) value "$1" "a number" "${2:-}"; rtf="$2"; shift 2 ;;
+    --duration) value "$1" "seconds" "${2:-}"; duration="$2"; shift 2 ;;
+    --out) value "$1" "a directory" "${2:-}"; out="$2"; shift 2 ;;
     -*) uv_log "error: unknown option $1"; usage >&2; exit 2 ;;
     *) if [ "$positional" -eq 1 ]; then uv_log "error: one scenario only (got $1)"; exit 2; fi
        scenario="$1"; positional=1; shift ;;
@@ -100,13 +103,16 @@ done
 [ -n "$died" ] && uv_log "error: ${died} stopped unexpectedly; stopping the graph"
 stop_all
 
+# A node that stopped before the end is a failed run even if it exited with code 0; a node
+# that refused its parameters (code 2: --duration, --realtime-factor) is a bad argument.
 status=0
+[ -n "$died" ] && status=1
 for i in "${!pids[@]}"; do
   code=0; wait "${pids[$i]}" 2>/dev/null || code=$?
   if [ "$code" -ne 0 ]; then
     uv_log "error: ${names[$i]} exited with code $code (log: $out/logs/${names[$i]}.log)"
     tail -n 5 "$out/logs/${names[$i]}.log" | sed 's/^/    /' >&2
-    status=1
+    if [ "$code" -eq 2 ] && [ "$status" -ne 1 ]; then status=2; else status=1; fi
   fi
 done
 grep -h "scenario finished\|final" "$out/logs/simulator.log" 2>/dev/null | sed 's/^/  /' >&2 || true

@@ -14,6 +14,7 @@ from __future__ import annotations
 import sys
 
 import rclpy
+from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
@@ -67,7 +68,8 @@ def main(args: list[str] | None = None) -> int:
     try:
         node = CommandPlayerNode()
         spin(node)
-    except ConfigError as exc:
+    except (ConfigError, InvalidParameterTypeException) as exc:
+        # A bad file or parameter value, or a -p value of the wrong type: one line, code 2.
         print(f"command_player: error: {exc}", file=sys.stderr)
         code = 2
     except (KeyboardInterrupt, ExternalShutdownException):

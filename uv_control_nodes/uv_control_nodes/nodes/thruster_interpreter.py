@@ -16,6 +16,7 @@ import sys
 
 import numpy as np
 import rclpy
+from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
@@ -71,13 +72,19 @@ class ThrusterInterpreterNode(Node):
         demand = np.array([f.x, f.y, f.z, m.x, m.y, m.z])
         result = self.core.on_command(self._now(), int(msg.seq), demand)
         if result.accepted:
+            # Published here with its seq; the next tick must not see WAITING/WATCHDOG ->
+            # ACTIVE as a change and send the same output again labelled body_seq 0.
+            self.last_state = self.core.status().state
             self._publish_output(int(msg.seq))
-        else:
-            self.get_logger().warning(
-                f"rejected body_command {msg.seq} from '{msg.source}': {result.reason}",
-                throttle_duration_sec=2.0,
-            )
-        self._publish_status()
+            self._publish_status()
+            return
+        self.get_logger().warning(
+            f"rejected body_command {msg.seq} from '{msg.source}': {result.reason}",
+            throttle_duration_sec=2.0,
+        )
+        # The status that counts the rejection says why (the state's own reason is empty
+        # while ACTIVE); the periodic ones go back to the state's reason.
+        self._publish_status(reason=f"rejected body_command {msg.seq}: {result.reason}")
 
     def _tick(self, _clock: Clock) -> None:
         # One time base for commands and ticks (the node's sim-time clock): a tick must never
@@ -104,13 +111,13 @@ class ThrusterInterpreterNode(Node):
         msg.angle = [float(v) for v in out.angle]
         self.pub_cmd.publish(msg)
 
-    def _publish_status(self) -> None:
+    def _publish_status(self, reason: str | None = None) -> None:
         self.next_status = self._now() + STATUS_PERIOD
         s = self.core.status()
         msg = InterpreterStatus()
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.state = s.state.name
-        msg.reason = s.reason
+        msg.reason = s.reason if reason is None else reason
         msg.last_seq = int(s.last_seq) & 0xFFFFFFFF
         msg.accepted = int(s.accepted)
         msg.rejected = int(s.rejected)
@@ -128,7 +135,8 @@ def main(args: list[str] | None = None) -> int:
     try:
         node = ThrusterInterpreterNode()
         spin(node)
-    except ConfigError as exc:
+    except (ConfigError, InvalidParameterTypeException) as exc:
+        # A bad file or parameter value, or a -p value of the wrong type: one line, code 2.
         print(f"thruster_interpreter: error: {exc}", file=sys.stderr)
         code = 2
     except (KeyboardInterrupt, ExternalShutdownException):

@@ -22,6 +22,7 @@ from typing import Any, cast
 import numpy as np
 import rclpy
 from geometry_msgs.msg import PointStamped
+from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
@@ -166,7 +167,8 @@ def main(args: list[str] | None = None) -> int:
     try:
         node = LinkNode()
         spin(node)
-    except ConfigError as exc:
+    except (ConfigError, InvalidParameterTypeException) as exc:
+        # A bad file or parameter value, or a -p value of the wrong type: one line, code 2.
         print(f"link: error: {exc}", file=sys.stderr)
         code = 2
     except (KeyboardInterrupt, ExternalShutdownException):

@@ -24,6 +24,7 @@ import time
 import numpy as np
 import rclpy
 from geometry_msgs.msg import PointStamped
+from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
@@ -336,7 +337,8 @@ def main(args: list[str] | None = None) -> int:
                 f"{math.degrees(x[5]):.2f}] deg; slipped {node.slipped:.3f} s of wall time "
                 f"in {node.slips} stall(s)"
             )
-    except ConfigError as exc:
+    except (ConfigError, InvalidParameterTypeException) as exc:
+        # A bad file or parameter value, or a -p value of the wrong type: one line, code 2.
         print(f"simulator: error: {exc}", file=sys.stderr)
         code = 2
     except ModelError as exc:
