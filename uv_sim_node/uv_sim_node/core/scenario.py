@@ -259,7 +259,7 @@ def _check_file(field_name: str, value: str, resolve: Callable[[str], Path], sou
     except ConfigError as exc:  # an unknown shipped name: say which scenario named it
         raise ConfigError(field_name, exc.problem, value, source=source) from None
     if not path.is_file():
-        raise ConfigError(field_name, f"no such file: {path}", value, source=source)
+        raise ConfigError(field_name, "not an existing file", value, source=source)
 
 
 def _seeded(data: Mapping[str, Any], seed: int) -> dict[str, Any]:
