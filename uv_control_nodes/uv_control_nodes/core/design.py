@@ -15,7 +15,10 @@ The design of report ch. 4.6-4.7 and its Fortran (the orientation controller):
 :func:`design_axis` does all four, refusing what the report refuses (a sample time below 30 ms)
 and what cannot be designed (uncontrollable, unobservable, non-finite, aliased poles). It is
 meant to be called online at every appreciable change of the model, so it validates once and
-then works on 3x3 arrays only (about 0.1 ms, see the tests).
+then works on Python floats: the ZOH in closed form (:func:`discretise_axis`, checked against
+:func:`discretise_zoh` and a 100-digit reference in the tests) and Ackermann for n = 3. Measured
+~50 us per call on the 2-core development VM (``scipy.linalg.expm`` alone would cost 10 us
+single-threaded but 0.3-1 ms when a threaded OpenBLAS has to wake its threads on a busy machine).
 
 Shapes: matrices are 2-D; the single input and output vectors (``Bd``, ``Cd``, ``K``, ``L``) of
 the design functions are 1-D of length n (a (n, 1) column or (1, n) row is accepted).
@@ -24,8 +27,9 @@ References:
     Kazerooni and Sheridan, MITSG 82-19 (1982), ch. 4.6 (control law, Ackermann), ch. 4.7
     (estimator, zero-order-hold model), Appendix (the orientation controller's Fortran: M1, N1,
     P1 from W1, ZITA1, PR1; observer W2 = 5 W1, PR2 = 5 PR1, ZITA2 = ZITA1; the 30 ms minimum).
-    Franklin, Powell and Workman, Digital Control of Dynamic Systems, ch. 6 (ZOH by the matrix
-    exponential of the augmented matrix; Ackermann's formula; the predictor estimator).
+    Franklin, Powell and Workman, Digital Control of Dynamic Systems, 3rd ed., ch. 4 and 6
+    (ZOH by the exponential of the augmented matrix), ch. 8 (Ackermann's formula, the
+    prediction estimator, the reference input).
 """
 
 from __future__ import annotations
