@@ -29,18 +29,57 @@ INSTALL = ROOT / "ros_ws" / "install"
 QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE
 )
-# Consecutive ids from a random start, so that leftovers of an earlier, killed run are unlikely
-# to share a domain with this one.
 LATEST = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE
 )
+# Domain ids are reserved across processes with lock files, so that two test runs on one
+# machine (a developer's and a helper's, say) never share a graph; a lock whose process is gone
+# is taken over.
+_LOCKS = Path(os.environ.get("TMPDIR", "/tmp")) / "uv-sim-test-domains"
 _domains = itertools.count(random.SystemRandom().randrange(120))
 _live: list[subprocess.Popen[bytes]] = []
+_held: list[Path] = []
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def _reserve(domain: int) -> bool:
+    _LOCKS.mkdir(parents=True, exist_ok=True)
+    lock = _LOCKS / f"{domain}.lock"
+    for _ in range(2):
+        try:
+            fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+        except FileExistsError:
+            try:
+                owner = int(lock.read_text() or "0")
+            except (OSError, ValueError):
+                owner = 0
+            if owner == os.getpid() or (owner and _pid_alive(owner)):
+                return False
+            lock.unlink(missing_ok=True)  # stale: its process is gone
+            continue
+        with os.fdopen(fd, "w") as out:
+            out.write(str(os.getpid()))
+        _held.append(lock)
+        return True
+    return False
 
 
 def next_domain() -> int:
-    """A domain id no other test of this run uses (110-229, valid for Fast DDS)."""
-    return 110 + next(_domains) % 120
+    """A domain id (110-229, valid for Fast DDS) that no other graph on this machine uses."""
+    for _ in range(120):
+        domain = 110 + next(_domains) % 120
+        if _reserve(domain):
+            return domain
+    raise RuntimeError(f"no free ROS domain id: all 120 are locked in {_LOCKS}")
 
 
 @atexit.register
@@ -48,6 +87,8 @@ def _kill_leftovers() -> None:
     for proc in _live:
         if proc.poll() is None:
             proc.kill()
+    for lock in _held:
+        lock.unlink(missing_ok=True)
 
 
 def executable(pkg: str, exe: str) -> Path:

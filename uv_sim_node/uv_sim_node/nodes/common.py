@@ -88,15 +88,15 @@ def declare_int(node: Node, name: str, default: int, *, minimum: int = 0) -> int
     return int(value)
 
 
-def make_executor(node: Node, *, events: bool = True) -> Executor:
-    """The executor every node of the graph runs on.
+def make_executor(node: Node, *, events: bool = False) -> Executor:
+    """The executor a node of the graph runs on.
 
-    rclpy's EventsExecutor does the same work for about half the CPU of the
-    SingleThreadedExecutor (measured here), which matters at real-time factors > 1 on 2 cores.
-    Its ``spin()`` never runs a callback in these wheels, so nodes loop on ``spin_once``; and
-    nodes use no sim-time timers (they fall behind above real time): they tick on ``/clock``.
-    Its ``spin_once`` does not return on time for a short timeout, though, so a node that
-    paces itself (the simulator) takes ``events=False``.
+    The default is the SingleThreadedExecutor. rclpy's experimental EventsExecutor halves the
+    CPU and the graph's command latency (p50 2.4 ms against 4.1 ms here, under load), but in
+    these wheels it is not fit to ship: its ``spin()`` never runs a callback, its ``spin_once``
+    overruns short timeouts, and on SIGINT a node on it exited with code 1 in 1 of 5 tries and
+    hung in another (measured 2026-12-12). ``events=True`` is kept for experiments.
+    Nodes use no sim-time timers (they fall behind above real time): they tick on ``/clock``.
     """
     executor: Executor = (
         EventsExecutor(context=node.context)
