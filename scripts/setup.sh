@@ -60,7 +60,7 @@ uv_log "building the workspace (colcon, ~15 s)"
   # shellcheck disable=SC1091
   . "$UV_VENV/bin/activate"
   export AMENT_PREFIX_PATH="$UV_VENV" CMAKE_PREFIX_PATH="$UV_VENV" COLCON_HOME="$UV_WS/.colcon"
-  cd "$UV_WS"
+  mkdir -p "$UV_WS" && cd "$UV_WS"
   # A tree built in the other install mode cannot be switched in place: start clean then.
   if [ -d install/uv_sim_node ] &&
     ! compgen -G 'install/uv_sim_node/lib/python3.11/site-packages/*.egg-link' >/dev/null; then
