@@ -1,0 +1,80 @@
+"""What a surface-side controller knows of the vehicle at one sample, and what it returns.
+
+CONTRACT shared by the controller cores (orientation, position, later bottom following) and
+their shells (the ROS nodes, and the closed-loop batch runner): a node fills a
+:class:`Measurement` from the messages that came through the link; the batch runner fills it
+from the simulated sensors at the same rates.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+import numpy.typing as npt
+
+FloatArray = npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """The vehicle as the surface sees it at sim time ``t``.
+
+    Args:
+        t: s, sim time of the sample.
+        euler: rad, [phi, theta, psi] from the attitude sensor (zyx).
+        rates: rad/s, body [p, q, r] from the attitude sensor.
+        depth: m, NED z of the body origin (pressure sensor).
+        position_fix: m, NED, the ship's tracking fix, or None when no new fix arrived since
+            the previous sample (it comes at ~1 Hz, ch. 5.4).
+    """
+
+    t: float
+    euler: FloatArray
+    rates: FloatArray
+    depth: float
+    position_fix: FloatArray | None = None
+
+
+@dataclass(frozen=True)
+class ControllerStatus:
+    """What a controller publishes about itself (for the supervisor and the operator).
+
+    Args:
+        name: ``orientation`` / ``position``.
+        active_axes: names of the axes it controls.
+        setpoint: the set point in use, per active axis (rad or m).
+        poles: placed z-plane poles per axis (complex as pairs [re, im]).
+        gains: K per axis.
+        model: the design model's parameters per axis (K1, T, K2, J, C).
+        redesigns: how many times the design was recomputed.
+        overruns: updates that took longer than the sample time.
+        saturated: the last demand was limited.
+        reason: why the last set point was refused ("" if none).
+    """
+
+    name: str
+    active_axes: tuple[str, ...]
+    setpoint: tuple[float, ...]
+    poles: dict[str, list[list[float]]] = field(default_factory=dict)
+    gains: dict[str, list[float]] = field(default_factory=dict)
+    model: dict[str, dict[str, float]] = field(default_factory=dict)
+    redesigns: int = 0
+    overruns: int = 0
+    saturated: bool = False
+    reason: str = ""
+
+
+class BodyController(Protocol):
+    """A surface-side controller: one update per sample gives a body wrench demand."""
+
+    @property
+    def sample_time(self) -> float:
+        """s, at least 0.030 (the report's rule)."""
+
+    def update(self, m: Measurement) -> FloatArray:
+        """The body wrench demand [X, Y, Z, K, M, N] (N, N m; zeros on axes it leaves alone)."""
+
+    def status(self) -> ControllerStatus:
+        """The current status."""
