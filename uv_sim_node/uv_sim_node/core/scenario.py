@@ -51,6 +51,7 @@ ALLOWED_KEYS = (
     "link",
     "inputs",
     "graph",
+    "control",
 )
 MAX_DT = 0.1  # s; RK4 at larger steps is not accurate for the fastest vehicle modes here
 MAX_STEPS = 10_000_000  # physics steps per run: 28 h at 10 ms, ~1 GB of recorded states
@@ -120,6 +121,8 @@ class Scenario:
         body_wrench: demanded body wrench to the vehicle's thrusters over time.
         disturbance: external body wrench over time (manipulator reaction, ch. 4.5).
         graph: node-graph settings.
+        control: the closed-loop controller's section, kept raw here and validated by the
+            controller cores (``uv_control_nodes.core.closed_loop``); {} for open loop.
     """
 
     name: str
@@ -136,6 +139,7 @@ class Scenario:
     disturbance: WrenchSchedule
     graph: GraphSettings = field(default_factory=GraphSettings)
     description: str = ""
+    control: dict[str, Any] = field(default_factory=dict)
 
     @property
     def steps(self) -> int:
@@ -249,6 +253,7 @@ def scenario_from_mapping(
         ),
         graph=_graph(get_mapping(data, "graph", "", source, default={}), source),
         description=get_str(data, "description", "", source, default=""),
+        control=get_mapping(data, "control", "", source, default={}),
     )
 
 
