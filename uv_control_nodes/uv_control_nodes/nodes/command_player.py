@@ -13,15 +13,17 @@ from __future__ import annotations
 
 import sys
 
-import rclpy
-from rclpy.exceptions import InvalidParameterTypeException
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
 from uv_msgs.msg import BodyCommand
-from uv_sim_node.core.errors import ConfigError
-from uv_sim_node.nodes.common import LATEST, RELIABLE, declare_float, declare_scenario, spin
+from uv_sim_node.nodes.common import (
+    LATEST,
+    RELIABLE,
+    declare_float,
+    declare_scenario,
+    run_node,
+)
 
 
 class CommandPlayerNode(Node):
@@ -62,23 +64,7 @@ class CommandPlayerNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Run until stopped."""
-    rclpy.init(args=args)
-    node: CommandPlayerNode | None = None
-    code = 0
-    try:
-        node = CommandPlayerNode()
-        spin(node)
-    except (ConfigError, InvalidParameterTypeException) as exc:
-        # A bad file or parameter value, or a -p value of the wrong type: one line, code 2.
-        print(f"command_player: error: {exc}", file=sys.stderr)
-        code = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    return run_node("command_player", CommandPlayerNode, args=args)
 
 
 if __name__ == "__main__":

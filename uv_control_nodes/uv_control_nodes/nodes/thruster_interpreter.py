@@ -15,18 +15,20 @@ from __future__ import annotations
 import sys
 
 import numpy as np
-import rclpy
-from rclpy.exceptions import InvalidParameterTypeException
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
 from uv_control_nodes.core.interpreter import InterpreterConfig, ThrusterInterpreter
 from uv_msgs.msg import BodyCommand, InterpreterStatus, ThrusterCommand
 from uv_sim_node.core.allocation import Allocation, Allocator
-from uv_sim_node.core.errors import ConfigError
 from uv_sim_node.core.vehicle import load_vehicle
-from uv_sim_node.nodes.common import LATEST, RELIABLE, declare_float, declare_scenario, spin
+from uv_sim_node.nodes.common import (
+    LATEST,
+    RELIABLE,
+    declare_float,
+    declare_scenario,
+    run_node,
+)
 
 STATUS_PERIOD = 0.2  # s of sim time: 5 Hz
 
@@ -129,23 +131,7 @@ class ThrusterInterpreterNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Run the interpreter until stopped."""
-    rclpy.init(args=args)
-    node: ThrusterInterpreterNode | None = None
-    code = 0
-    try:
-        node = ThrusterInterpreterNode()
-        spin(node)
-    except (ConfigError, InvalidParameterTypeException) as exc:
-        # A bad file or parameter value, or a -p value of the wrong type: one line, code 2.
-        print(f"thruster_interpreter: error: {exc}", file=sys.stderr)
-        code = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    return run_node("thruster_interpreter", ThrusterInterpreterNode, args=args)
 
 
 if __name__ == "__main__":

@@ -3,16 +3,19 @@
 from __future__ import annotations
 
 import math
+import sys
 from collections.abc import Callable
+from typing import TypeVar
 
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import Executor, SingleThreadedExecutor
+from rclpy.exceptions import InvalidParameterTypeException
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from uv_sim_node.core.errors import ConfigError
+from uv_sim_node.core.errors import ConfigError, ModelError
 from uv_sim_node.core.scenario import Scenario, load_scenario
 
 # Deep queues: this shared VM freezes for up to ~110 ms; a depth of 10 lost bursts of messages
@@ -124,3 +127,51 @@ def spin(
     executor = make_executor(node, events=events)
     while rclpy.ok(context=node.context) and not done():
         executor.spin_once(timeout_sec=timeout())
+
+
+NodeT = TypeVar("NodeT", bound=Node)
+
+
+def run_node(
+    name: str,
+    make: Callable[[], NodeT],
+    run: Callable[[NodeT], None] = spin,
+    args: list[str] | None = None,
+) -> int:
+    """The lifecycle every executable shares; errors become one line and an exit code here.
+
+    Args:
+        name: the executable's name, for messages.
+        make: builds the node (reads and validates its parameters).
+        run: serves it until it is done or shut down (default: :func:`spin`).
+        args: command-line arguments for rclpy (default: ``sys.argv``).
+
+    Returns:
+        0 after a clean stop (end, Ctrl-C, SIGTERM); 2 for a bad file or parameter (including
+        a ``-p`` value of the wrong type); 3 when the model cannot go on (e.g. pitch at 90 deg).
+    """
+    rclpy.init(args=args)
+    node: NodeT | None = None
+    code = 0
+    try:
+        node = make()
+        run(node)
+    except (ConfigError, InvalidParameterTypeException) as exc:
+        print(f"{name}: error: {exc}", file=sys.stderr)
+        code = 2
+    except ModelError as exc:
+        print(f"{name}: model error: {exc}", file=sys.stderr)
+        code = 3
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except Exception:
+        # SIGINT/SIGTERM shut the context down from rclpy's signal handler, asynchronously: a
+        # publish or a wait set in flight then fails with RCLError. That is a clean stop; any
+        # error while the context is still up is a real one.
+        if rclpy.ok():
+            raise
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code

@@ -20,10 +20,7 @@ import sys
 from typing import Any, cast
 
 import numpy as np
-import rclpy
 from geometry_msgs.msg import PointStamped
-from rclpy.exceptions import InvalidParameterTypeException
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
@@ -31,7 +28,7 @@ from uv_msgs.msg import LinkStatus
 from uv_sim_node.core.errors import ConfigError
 from uv_sim_node.core.link_model import LinkMode, LinkModel, LinkSpec
 from uv_sim_node.core.vehicle import load_vehicle
-from uv_sim_node.nodes.common import LATEST, RELIABLE, declare_scenario, spin
+from uv_sim_node.nodes.common import LATEST, RELIABLE, declare_scenario, run_node
 
 STATUS_PERIOD = 0.5  # s of sim time
 DIRECTIONS = ("down", "up")
@@ -161,23 +158,7 @@ class LinkNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Run the link until stopped."""
-    rclpy.init(args=args)
-    node: LinkNode | None = None
-    code = 0
-    try:
-        node = LinkNode()
-        spin(node)
-    except (ConfigError, InvalidParameterTypeException) as exc:
-        # A bad file or parameter value, or a -p value of the wrong type: one line, code 2.
-        print(f"link: error: {exc}", file=sys.stderr)
-        code = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    return run_node("link", LinkNode, args=args)
 
 
 if __name__ == "__main__":

@@ -24,15 +24,13 @@ import time
 import numpy as np
 import rclpy
 from geometry_msgs.msg import PointStamped
-from rclpy.exceptions import InvalidParameterTypeException
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, Range
 from std_msgs.msg import Float64
 
 from uv_msgs.msg import Depth, SonarPing, ThrusterCommand, VehicleState
-from uv_sim_node.core.errors import ConfigError, ModelError
+from uv_sim_node.core.errors import ConfigError
 from uv_sim_node.core.kinematics import euler_to_quaternion
 from uv_sim_node.core.simulation import Simulation, simulation_from_scenario
 from uv_sim_node.core.vehicle import SonarSpec
@@ -42,6 +40,7 @@ from uv_sim_node.nodes.common import (
     SENSOR,
     declare_float,
     declare_scenario,
+    run_node,
     spin,
 )
 
@@ -198,6 +197,19 @@ class SimulatorNode(Node):
         self.wall_start = time.monotonic()
         return True
 
+    def run(self) -> None:
+        """Step the world until the scenario's end (or shutdown), then log where it ended."""
+        spin(self, done=lambda: self.finished, timeout=self.advance, events=False)
+        if self.finished:
+            x = self.sim.state
+            self.get_logger().info(
+                f"scenario finished at t={self.sim.t:.3f} s: position NED "
+                f"[{x[0]:.3f}, {x[1]:.3f}, {x[2]:.3f}] m, euler "
+                f"[{math.degrees(x[3]):.2f}, {math.degrees(x[4]):.2f}, "
+                f"{math.degrees(x[5]):.2f}] deg; slipped {self.slipped:.3f} s of wall time "
+                f"in {self.slips} stall(s)"
+            )
+
     def advance(self) -> float:
         """Run the physics steps that are due by the wall clock; seconds until the next one.
 
@@ -321,36 +333,7 @@ class SimulatorNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Run the simulator until its scenario's duration (0: until stopped)."""
-    rclpy.init(args=args)
-    node: SimulatorNode | None = None
-    code = 0
-    try:
-        node = SimulatorNode()
-        sim = node
-        spin(node, done=lambda: sim.finished, timeout=sim.advance, events=False)
-        if node.finished:
-            x = node.sim.state
-            node.get_logger().info(
-                f"scenario finished at t={node.sim.t:.3f} s: position NED "
-                f"[{x[0]:.3f}, {x[1]:.3f}, {x[2]:.3f}] m, euler "
-                f"[{math.degrees(x[3]):.2f}, {math.degrees(x[4]):.2f}, "
-                f"{math.degrees(x[5]):.2f}] deg; slipped {node.slipped:.3f} s of wall time "
-                f"in {node.slips} stall(s)"
-            )
-    except (ConfigError, InvalidParameterTypeException) as exc:
-        # A bad file or parameter value, or a -p value of the wrong type: one line, code 2.
-        print(f"simulator: error: {exc}", file=sys.stderr)
-        code = 2
-    except ModelError as exc:
-        print(f"simulator: model error: {exc}", file=sys.stderr)
-        code = 3
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    return run_node("simulator", SimulatorNode, SimulatorNode.run, args=args)
 
 
 if __name__ == "__main__":
