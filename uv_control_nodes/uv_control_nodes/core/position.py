@@ -291,7 +291,10 @@ def fix_correction_gain(design: AxisDesign, samples: int, rate: float) -> FloatA
     check_real("rate", rate, minimum=0.0, strict=True)
     phi = np.linalg.matrix_power(design.Ad, samples)
     l_m = observer_gain(phi, design.Cd, fix_observer_poles(design, samples, rate))
-    gain: FloatArray = np.linalg.solve(phi, l_m)
+    # pinv, not solve: a thruster lag much shorter than the fix interval makes Phi_M singular to
+    # working precision (MDL6's 0.02 s over 1 s: exp(-50)); that mode is left in place, so the
+    # part of L_M along it is ~0 and is dropped.
+    gain: FloatArray = np.linalg.pinv(phi) @ l_m
     return gain
 
 
