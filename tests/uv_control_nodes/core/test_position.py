@@ -77,7 +77,7 @@ def _loop(
         fix = st[:3] + rng.normal(0.0, noise, 3) if k % per_fix == 0 else None
         w = ctrl.update(Measurement(k * h, st[3:6], st[9:12], float(st[2]), fix))
         if k == 0:
-            assert ctrl.set_setpoint(setpoint)
+            assert ctrl.set_setpoint(setpoint) == ""
         a = alloc.allocate(w)
         sim.advance(np.tile(a.thrust, (sub, 1)), np.tile(a.angle, (sub, 1)))
         t[k], states[k], wrenches[k] = k * h, st, w
@@ -174,7 +174,7 @@ def _moving_controller(
         x = speed * t
         fix = np.array([x, 0.0, 10.0]) if k % 10 == 0 else None
         ctrl.update(Measurement(t, np.zeros(3), np.zeros(3), 10.0, fix))
-        assert ctrl.set_setpoint([x + speed * 2.0, 0.0, 10.0])  # a set point moving ahead
+        assert ctrl.set_setpoint([x + speed * 2.0, 0.0, 10.0]) == ""  # a set point moving ahead
     return ctrl
 
 
@@ -267,13 +267,13 @@ def test_setpoint_refused_last_good_kept(
 ) -> None:
     """A bad set point is refused with a reason naming the axis; the last good one stays."""
     ctrl = _started(rcv150)
-    assert ctrl.set_setpoint([3.0, 4.0, 12.0])
-    assert not ctrl.set_setpoint(setpoint)
+    assert ctrl.set_setpoint([3.0, 4.0, 12.0]) == ""
+    assert ctrl.set_setpoint(setpoint) == ctrl.status().reason != ""
     status = ctrl.status()
     assert status.reason
     assert re.search(match, status.reason), status.reason
     assert status.setpoint == (3.0, 4.0, 12.0)
-    assert ctrl.set_setpoint([3.0, 4.0, 13.0])
+    assert ctrl.set_setpoint([3.0, 4.0, 13.0]) == ""
     assert ctrl.status().reason == ""
 
 
@@ -334,7 +334,7 @@ def test_ned_force_rotated_into_body(rcv150: VehicleParams) -> None:
     ctrl = PositionController(rcv150)
     euler = np.array([0.0, 0.0, math.pi / 2])
     ctrl.update(Measurement(0.0, euler, np.zeros(3), 10.0, np.array([0.0, 0.0, 10.0])))
-    assert ctrl.set_setpoint([1.0, 0.0, 10.0])
+    assert ctrl.set_setpoint([1.0, 0.0, 10.0]) == ""
     w = ctrl.update(Measurement(0.1, euler, np.zeros(3), 10.0, None))
     assert ctrl.force_ned[0] > 0.0
     assert w[1] == pytest.approx(-ctrl.force_ned[0], rel=1e-9)

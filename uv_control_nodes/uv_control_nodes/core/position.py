@@ -391,43 +391,43 @@ class PositionController:
         """Switch the online redesign on or off (off: the designs in force stay)."""
         self._config = _replace_config(self._config, redesign=bool(enabled))
 
-    def set_setpoint(self, setpoint: Any) -> bool:
+    def set_setpoint(self, setpoint: Any) -> str:
         """Take a new NED position set point (m); refuse a bad one, keeping the last good.
 
         Accepted: three finite numbers, ``0 <= z <= max_depth``, ``|x|, |y| <= max_horizontal``.
         A refusal sets :attr:`ControllerStatus.reason` to a message naming the axis and value.
 
         Returns:
-            True if accepted.
+            "" when accepted, else the reason (also in :meth:`status`), as the orientation
+            controller does.
         """
         try:
             r = np.array(setpoint, dtype=float).reshape(-1)
         except (TypeError, ValueError):
-            self._reason = f"setpoint must be 3 numbers [x, y, z] m NED (got {setpoint!r})"
-            return False
+            return self._refuse(f"setpoint must be 3 numbers [x, y, z] m NED (got {setpoint!r})")
         if r.size != 3:
-            self._reason = f"setpoint must be 3 numbers [x, y, z] m NED (got {r.size})"
-            return False
+            return self._refuse(f"setpoint must be 3 numbers [x, y, z] m NED (got {r.size})")
         cfg = self._config
         for i, name in enumerate(NED_AXES):
             v = float(r[i])
             if not math.isfinite(v):
-                self._reason = f"setpoint {name} = {v!r} m refused: must be finite"
-                return False
+                return self._refuse(f"setpoint {name} = {v!r} m refused: must be finite")
             if i < 2 and abs(v) > cfg.max_horizontal:
-                self._reason = (
+                return self._refuse(
                     f"setpoint {name} = {v!r} m refused: |{name}| must be <= "
                     f"{cfg.max_horizontal:g} m"
                 )
-                return False
             if i == 2 and not 0.0 <= v <= cfg.max_depth:
-                self._reason = (
+                return self._refuse(
                     f"setpoint z = {v!r} m refused: depth must be in [0, {cfg.max_depth:g}] m"
                 )
-                return False
         self._setpoint = r
         self._reason = ""
-        return True
+        return ""
+
+    def _refuse(self, reason: str) -> str:
+        self._reason = reason
+        return reason
 
     def update(self, m: Measurement) -> FloatArray:
         """One sample: the body wrench demand [X, Y, Z, 0, 0, 0] (N).
