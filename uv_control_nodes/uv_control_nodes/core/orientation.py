@@ -18,8 +18,16 @@ whenever it is necessary"): at every update the model of each axis is rebuilt at
 operating point; when ``C`` or ``K2`` moved by more than ``redesign_threshold`` (relative) from
 the model the axis's design was made for, the axis is redesigned with the same poles
 (:meth:`AxisDesign.redesigned`, ~50 us). The estimate carries over (no bump). With
-``redesign=False`` the design made at the first measurement is kept: the fixed design the
-report compares against.
+``redesign=False`` the design made for the nominal operating point (level, at rest: the
+damping floor) is kept: the fixed, offline design the report compares against.
+
+**Decoupling** (an addition to the report's per-axis design, on a vehicle that actuates all
+three rotations): the per-axis commands are mapped to body moments through the Euler-rate
+matrix, with the rate terms cancelled ahead of the thrusters' lag, so that each angle sees its
+design model's diagonal gain ``K2`` and not the other axes (see :meth:`OrientationController.
+_decoupled`). Without it (``decouple=False``) the 10 deg yaw step of Fig. 4.6 overshoots by
+~30 % instead of the designed ~4 %, driven by the 30 deg pitch manoeuvre through
+``psi_dot = (sin(phi) q + cos(phi) r) / cos(theta)``.
 
 The per-axis demands are limited to the allocator's ``max_wrench`` on that axis, and the
 observer is fed the limited demand (anti-windup, see :mod:`~uv_control_nodes.core.observer`).
@@ -85,10 +93,14 @@ class OrientationSettings:
     damping_floor: float = 5.0
     setpoint_limits: tuple[float, float, float] = _DEFAULT_LIMITS
     decouple: bool = True
+    rate_compensation: bool = True
+    damping: str = "slope"
 
     def __post_init__(self) -> None:
         check_real("redesign_threshold", self.redesign_threshold, minimum=0.0, strict=True)
         check_real("damping_floor", self.damping_floor, minimum=0.0)
+        if self.damping not in ("slope", "secant"):
+            raise DesignError(f"damping must be slope or secant (got {self.damping!r})")
         if len(self.setpoint_limits) != 3:
             raise DesignError(f"setpoint_limits must be 3 numbers (got {self.setpoint_limits!r})")
         for axis, limit in zip(ROTATION_AXES, self.setpoint_limits, strict=True):
@@ -108,6 +120,7 @@ class _Axis:
     c_quadratic: float
     c_linear: float
     limit: float  # N m, the allocator's reach on this axis
+    offset: float = 0.0  # N m, the affine term of the drag's linearisation at the design point
     controller: AxisController | None = None
 
 
@@ -180,8 +193,11 @@ class OrientationController:
         self._lag_step = [-math.expm1(-self._sample_time / lag) for lag in self._lag]
         self._tau_hat = [0.0, 0.0, 0.0]
         self._nm_prev: list[list[float]] | None = None
+        self._t_prev: list[list[float]] | None = None
+        self._mu_prev: list[float] | None = None
         self._setpoint = np.zeros(3)
         self._have_setpoint = False
+        self._setpoint_rates = [0.0, 0.0, 0.0]
         self._reason = ""
         self._redesigns = 0
         self._overruns = 0
@@ -225,11 +241,20 @@ class OrientationController:
         """The design in force per active axis (empty before the first update)."""
         return {a.euler.value: a.controller.design for a in self._axes if a.controller is not None}
 
-    def set_setpoint(self, euler: Sequence[float] | Any) -> str:
+    def set_setpoint(
+        self, euler: Sequence[float] | Any, rates: Sequence[float] | Any = None
+    ) -> str:
         """Take a new attitude set point [phi, theta, psi] (rad), or refuse it.
 
         Every component must be finite; the components of the active axes must be within
         ``settings.setpoint_limits``. A refused set point leaves the last good one in force.
+
+        Args:
+            euler: rad, [phi, theta, psi].
+            rates: rad/s, the set point's Euler rates when it moves (a turn at a constant
+                rate), default zeros. They feed forward ``K[1] r_dot`` and the drag the model
+                needs at that rate, so that a moving set point is tracked without the lag a
+                type-1 loop would have; the caller moves ``euler`` along.
 
         Returns:
             "" when accepted, else the reason (also in :meth:`status`), naming the axis and
@@ -251,7 +276,14 @@ class OrientationController:
                     f"set point {axis.value} {value!r} rad ({math.degrees(value):.4g} deg) is "
                     f"beyond +-{limit:.4g} rad ({math.degrees(limit):.4g} deg)"
                 )
+        try:
+            rate_values = [0.0, 0.0, 0.0] if rates is None else [float(v) for v in rates]
+        except (TypeError, ValueError):
+            return self._refuse(f"set point rates must be 3 numbers (got {rates!r})")
+        if len(rate_values) != 3 or not all(map(math.isfinite, rate_values)):
+            return self._refuse(f"set point rates must be 3 finite numbers (got {rates!r})")
         self._setpoint = np.array(values)
+        self._setpoint_rates = rate_values
         self._have_setpoint = True
         self._reason = ""
         return ""
@@ -277,27 +309,55 @@ class OrientationController:
             raise DesignError(
                 f"measurement euler and rates must be 3 numbers (got {euler!r}, {rates!r})"
             )
-        if not (np.isfinite(euler).all() and np.isfinite(rates).all()):
-            raise DesignError(f"measurement must be finite (euler {euler!r}, rates {rates!r})")
-        phi, theta = float(euler[0]), float(euler[1])
+        ev = euler.tolist()
+        rv = rates.tolist()
+        if not all(map(math.isfinite, ev + rv)):
+            raise DesignError(f"measurement must be finite (euler {ev!r}, rates {rv!r})")
+        phi, theta = ev[0], ev[1]
         if not self._have_setpoint:
             self._setpoint = euler.copy()
             self._have_setpoint = True
         demand = np.zeros(6)
         saturated = False
         u_axes = [0.0, 0.0, 0.0]
+        redesign = self._settings.redesign
+        tol = self._settings.redesign_threshold
+        cos_phi = math.cos(phi)
         for axis in self._axes:
-            model = self._model(axis, phi, theta, float(rates[axis.index]))
+            i = axis.index
             ctrl = axis.controller
             if ctrl is None:
-                ctrl = self._start(axis, model, euler, rates)
-            elif self._settings.redesign and self._moved(ctrl.design.model, model):
-                ctrl.set_design(ctrl.design.redesigned(model))
-                self._redesigns += 1
-            u = ctrl.step(float(euler[axis.index]), float(self._setpoint[axis.index]), axis.limit)
-            u_axes[axis.index] = u
+                # The fixed design is the offline one, made for the nominal operating point
+                # (level, at rest); a redesigning controller starts from the measured one.
+                point = (phi, theta, rv[i]) if redesign else (0.0, 0.0, 0.0)
+                ctrl = self._start(axis, self._model(axis, *point), ev, rv)
+            elif redesign:
+                # The operating point on floats; an AxisModel is built only for a redesign.
+                c = self._damping(axis, rv[i])
+                k2 = self._gain(axis, cos_phi, theta)
+                old = ctrl.design.model
+                if abs(c - old.C) > tol * max(abs(old.C), 1e-12) or abs(k2 - old.K2) > tol * max(
+                    abs(old.K2), 1e-12
+                ):
+                    ctrl.set_design(ctrl.design.redesigned(self._model(axis, phi, theta, rv[i])))
+                    axis.offset = self._offset(axis, rv[i], ctrl.design.model.C)
+                    self._redesigns += 1
+            r = float(self._setpoint[i])
+            r_dot = self._setpoint_rates[i]
+            design = ctrl.design
+            if r_dot != 0.0:
+                # u = N r' - K x with r' = r + (K1 r_dot + C r_dot / K2) / N: the rate error
+                # and the model's steady input at that rate, fed forward.
+                mo = design.model
+                r += (float(design.K[1]) * r_dot + mo.C * r_dot / mo.K2) / design.N
+            b = axis.offset
+            u = ctrl.step(ev[i], r, max(axis.limit - abs(b), 1e-3 * axis.limit)) + b
+            u_axes[i] = u
             saturated = saturated or ctrl.saturated
         if self._decouple:
+            if self._settings.rate_compensation:
+                extra = self._rate_terms(phi, theta, rv)
+                u_axes = [u_axes[i] + extra[i] for i in range(3)]
             moments = self._decoupled(u_axes, phi, theta)
             peak = max(abs(moments[i]) / self._limits[i] for i in range(3))
             if peak > 1.0:
@@ -306,7 +366,9 @@ class OrientationController:
             demand[3:6] = moments
             self._advance_lag(moments)
         else:
-            demand[3:6] = u_axes
+            for axis in self._axes:
+                i = axis.index
+                demand[3 + i] = min(max(u_axes[i], -axis.limit), axis.limit)
         self._saturated = saturated
         self._demand = demand
         if self._clock() - start > self._sample_time:
@@ -327,6 +389,36 @@ class OrientationController:
         d = [1.0, cp, cp / ct]
         j = self._inertia
         return [[j[i] / d[i] * t_mat[i][k] / j[k] for k in range(3)] for i in range(3)]
+
+    def _rate_terms(self, phi: float, theta: float, rates: list[float]) -> list[float]:
+        """Per-axis moments that cancel ``T_dot omega``, led through the thrusters' lag.
+
+        ``Theta_ddot = T omega_dot + T_dot omega``; the second term is the rate coupling the
+        design model lacks. It is cancelled by the per-axis moment ``-J D^-1 T_dot omega``,
+        commanded ahead of the lag (``mu + T_lag mu_dot``); ``T_dot`` is a difference over one
+        sample, so the term starts at the second update.
+        """
+        sp, cp = math.sin(phi), math.cos(phi)
+        ct, tt = math.cos(theta), math.tan(theta)
+        t_mat = [[1.0, sp * tt, cp * tt], [0.0, cp, -sp], [0.0, sp / ct, cp / ct]]
+        prev = self._t_prev
+        self._t_prev = t_mat
+        if prev is None:
+            return [0.0, 0.0, 0.0]
+        h = self._sample_time
+        d = [1.0, cp, cp / ct]
+        mu = [
+            -self._inertia[i]
+            / d[i]
+            * sum((t_mat[i][k] - prev[i][k]) * rates[k] for k in range(3))
+            / h
+            for i in range(3)
+        ]
+        mu_prev = self._mu_prev
+        self._mu_prev = mu
+        if mu_prev is None:
+            return mu
+        return [mu[i] + self._lag[i] * (mu[i] - mu_prev[i]) / h for i in range(3)]
 
     def _decoupled(self, u: list[float], phi: float, theta: float) -> list[float]:
         """Body moment commands that give the per-axis moment commands ``u`` (N m).
@@ -365,26 +457,50 @@ class OrientationController:
         for i in range(3):
             self._tau_hat[i] += (command[i] - self._tau_hat[i]) * self._lag_step[i]
 
-    def _model(self, axis: _Axis, phi: float, theta: float, rate: float) -> AxisModel:
-        quad = 2.0 * axis.c_quadratic * abs(rate)
-        floor = self._settings.damping_floor if axis.c_quadratic > 0.0 else 0.0
-        c = max(quad, floor) + axis.c_linear
-        return AxisModel(1.0, axis.T, euler_rate_gain(axis.euler, phi, theta), axis.J, c)
+    def _damping(self, axis: _Axis, rate: float) -> float:
+        """N m s/rad: quadratic drag linearised at ``rate`` (with the floor) plus linear drag."""
+        if axis.c_quadratic > 0.0:
+            factor = 2.0 if self._settings.damping == "slope" else 1.0
+            return max(factor * axis.c_quadratic * abs(rate), self._settings.damping_floor) + (
+                axis.c_linear
+            )
+        return axis.c_linear
 
-    def _moved(self, old: AxisModel, new: AxisModel) -> bool:
-        tol = self._settings.redesign_threshold
-        return abs(new.C - old.C) > tol * max(abs(old.C), 1e-12) or abs(
-            new.K2 - old.K2
-        ) > tol * max(abs(old.K2), 1e-12)
+    @staticmethod
+    def _gain(axis: _Axis, cos_phi: float, theta: float) -> float:
+        """K2 on floats: :func:`euler_rate_gain` without its checks (done by the redesign)."""
+        if axis.euler is EulerAxis.ROLL:
+            return 1.0
+        if axis.euler is EulerAxis.PITCH:
+            return cos_phi
+        cos_theta = math.cos(theta)
+        return cos_phi / cos_theta if cos_theta != 0.0 else math.inf
+
+    def _model(self, axis: _Axis, phi: float, theta: float, rate: float) -> AxisModel:
+        k2 = euler_rate_gain(axis.euler, phi, theta)
+        return AxisModel(1.0, axis.T, k2, axis.J, self._damping(axis, rate))
+
+    @staticmethod
+    def _offset(axis: _Axis, rate: float, c_design: float) -> float:
+        """N m, ``D(w) - C w`` at the design point: the affine part of the drag's linearisation.
+
+        The drag ``D(w) = c |w| w + c_lin w`` is ``C w + b`` to first order about ``w``; adding
+        ``b`` to the command makes the plant what the design model says, ``J w' = u - C w``
+        (0 at rest and for linear drag).
+        """
+        drag = axis.c_quadratic * abs(rate) * rate + axis.c_linear * rate
+        return drag - c_design * rate
 
     def _start(
-        self, axis: _Axis, model: AxisModel, euler: FloatArray, rates: FloatArray
+        self, axis: _Axis, model: AxisModel, euler: list[float], rates: list[float]
     ) -> AxisController:
         p = self._settings.poles
         design = design_axis(model, self._sample_time, p.wn, p.zeta, p.p3, p.observer_speedup)
-        x0 = [float(euler[axis.index]), model.K2 * float(rates[axis.index]), 0.0]
+        x0 = [euler[axis.index], model.K2 * rates[axis.index], 0.0]
         period = 2.0 * math.pi if axis.euler is EulerAxis.YAW else None
         axis.controller = AxisController(design, x0, angle_period=period)
+        rate = rates[axis.index] if self._settings.redesign else 0.0
+        axis.offset = self._offset(axis, rate, model.C)
         return axis.controller
 
     def status(self) -> ControllerStatus:

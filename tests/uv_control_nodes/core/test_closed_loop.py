@@ -1,0 +1,316 @@
+"""Closed-loop batch runs: the shipped orientation scenarios and redesign vs the fixed design."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import pytest
+
+from uv_control_nodes.core.axis_model import AxisModel
+from uv_control_nodes.core.closed_loop import (
+    ClosedLoopResult,
+    ControlSpec,
+    control_from_mapping,
+    run_closed_loop,
+)
+from uv_control_nodes.core.design import StepMetrics, design_axis, predicted_step, step_metrics
+from uv_control_nodes.core.measurement import ControllerStatus, Measurement
+from uv_control_nodes.core.orientation import OrientationController, OrientationSettings
+from uv_sim_node.core.allocation import Allocator
+from uv_sim_node.core.config import FloatArray
+from uv_sim_node.core.errors import ConfigError
+from uv_sim_node.core.scenario import Scenario, load_scenario, scenario_from_mapping
+
+TOL = 0.15  # the issue's: measured overshoot and settling time within 15 % of the design
+BAND = 0.02  # 2 % settling band
+
+
+def _prediction(spec: ControlSpec, model: AxisModel) -> StepMetrics:
+    """What the designed poles predict for the linear model (DESIGN §6)."""
+    p = spec.poles
+    design = design_axis(model, spec.sample_time, p.wn, p.zeta, p.p3, p.observer_speedup)
+    return predicted_step(design, BAND)
+
+
+def _off(measured: float, predicted: float) -> float:
+    return (measured - predicted) / predicted
+
+
+def test_orientation_step_fig_4_6() -> None:
+    """Fig. 4.6: every axis settles within 2 % of its step, overshoot/settling within 15 %."""
+    scenario = load_scenario("orientation_step")
+    spec = control_from_mapping(scenario.control)
+    result = run_closed_loop(scenario)
+    predicted = _prediction(spec, AxisModel(1.0, 2.0, 1.0, 4.0, 24.0))
+    lines = []
+    failures = []
+    for i, (name, step_deg) in enumerate((("roll", 18.0), ("pitch", 30.0), ("yaw", 10.0))):
+        target = math.radians(step_deg)
+        y = result.states[:, 3 + i]
+        m = step_metrics(result.t, y, target, BAND)
+        final_error = abs(y[-1] - target) / target
+        os_off = _off(m.overshoot, predicted.overshoot)
+        ts_off = _off(m.settling_time, predicted.settling_time)
+        lines.append(
+            f"{name}: overshoot {m.overshoot:.4f} (design {predicted.overshoot:.4f}, "
+            f"{100 * os_off:+.1f} %), 2 % settling {m.settling_time:.2f} s (design "
+            f"{predicted.settling_time:.2f} s, {100 * ts_off:+.1f} %), final error "
+            f"{100 * final_error:.3f} %"
+        )
+        if not (final_error < BAND and abs(os_off) <= TOL and abs(ts_off) <= TOL):
+            failures.append(name)
+    report = "\n".join(lines) + f"\nreal-time factor {result.realtime_factor:.0f}x"
+    print(report)
+    assert not failures, f"{failures} outside the criteria:\n{report}"
+    assert not result.status.saturated
+
+
+def test_orientation_disturbance_fig_4_7() -> None:
+    """Fig. 4.7: after the manipulator's torque pulse the attitude returns within 2 %."""
+    scenario = load_scenario("orientation_disturbance")
+    result = run_closed_loop(scenario)
+    euler = result.states[:, 3:6]
+    peak = np.abs(euler).max(axis=0)
+    final = np.abs(euler[-1])
+    end_pulse = 4.0
+    after = result.t >= end_pulse
+    # "Returns within 2 %": the set point is 0, so within 2 % of the excursion, and it stays.
+    settle = [
+        float(result.t[after][np.flatnonzero(np.abs(euler[after, i]) > BAND * peak[i])[-1] + 1])
+        for i in range(3)
+    ]
+    report = (
+        f"peak error deg (roll, pitch, yaw) {np.degrees(peak).round(3).tolist()}, final "
+        f"{np.degrees(final).round(5).tolist()}, back within 2 % of the peak at t = "
+        f"{[round(s, 2) for s in settle]} s (pulse 2-4 s)"
+    )
+    print(report)
+    assert np.all(final < BAND * peak), report
+    assert max(settle) < result.t[-1] - 2.0, report
+
+
+def test_yaw_step_rcv150() -> None:
+    """RCV-150 heading step: settles within 2 %, overshoot and settling within 15 % of design."""
+    scenario = load_scenario("yaw_step")
+    spec = control_from_mapping(scenario.control)
+    result = run_closed_loop(scenario)
+    target = math.radians(45.0)
+    y = np.unwrap(result.states[:, 5])
+    m = step_metrics(result.t, y, target, BAND)
+    predicted = _prediction(spec, AxisModel(1.0, 0.3, 1.0, 107.879, spec.damping_floor))
+    report = (
+        f"yaw_step: overshoot {m.overshoot:.4f} (design {predicted.overshoot:.4f}, "
+        f"{100 * _off(m.overshoot, predicted.overshoot):+.1f} %), settling {m.settling_time:.2f}"
+        f" s (design {predicted.settling_time:.2f} s, "
+        f"{100 * _off(m.settling_time, predicted.settling_time):+.1f} %), redesigns "
+        f"{result.status.redesigns}, real-time factor {result.realtime_factor:.0f}x"
+    )
+    print(report)
+    assert abs(y[-1] - target) < BAND * target, report
+    assert abs(_off(m.overshoot, predicted.overshoot)) <= TOL, report
+    assert abs(_off(m.settling_time, predicted.settling_time)) <= TOL, report
+
+
+# --------------------------------------------------------------------------------------------
+# Redesign vs fixed: the same steps from several operating points
+
+
+class _Tracking:
+    """A BodyController wrapper that moves the set point: a turn at ``rate`` plus a step.
+
+    The set point is ``psi0 + rate t`` (yaw) with its rate fed forward, plus ``step`` on
+    ``axis`` from ``t_step`` on; the other angles are held at ``hold``.
+    """
+
+    def __init__(
+        self,
+        inner: OrientationController,
+        *,
+        axis: int,
+        step: float,
+        t_step: float,
+        rate: float,
+        hold: tuple[float, float, float],
+    ) -> None:
+        self.inner = inner
+        self.axis = axis
+        self.step = step
+        self.t_step = t_step
+        self.rate = rate
+        self.hold = hold
+
+    @property
+    def sample_time(self) -> float:
+        return self.inner.sample_time
+
+    def update(self, m: Measurement) -> FloatArray:
+        sp = list(self.hold)
+        sp[2] += self.rate * m.t
+        if m.t >= self.t_step - 1e-9:
+            sp[self.axis] += self.step
+        sp[2] = (sp[2] + math.pi) % (2.0 * math.pi) - math.pi
+        reason = self.inner.set_setpoint(sp, [0.0, 0.0, self.rate])
+        assert reason == "", reason
+        return self.inner.update(m)
+
+    def status(self) -> ControllerStatus:
+        return self.inner.status()
+
+
+def _step_from(
+    vehicle: str,
+    *,
+    axis: int,
+    step_deg: float,
+    rate_deg_s: float,
+    pitch_deg: float,
+    redesign: bool,
+    poles: dict[str, float],
+) -> tuple[StepMetrics, ClosedLoopResult]:
+    """The step's metrics relative to the motion before it (the turn and its offset)."""
+    # The turn (and the thrusters, which start at zero) must be steady before the step.
+    t_step, duration = (10.0, 30.0) if rate_deg_s == 0.0 else (20.0, 40.0)
+    rate = math.radians(rate_deg_s)
+    data: dict[str, Any] = {
+        "vehicle": vehicle,
+        "duration": duration,
+        "dt": 0.01,
+        "initial": {
+            "position": [0.0, 0.0, 10.0],
+            "euler_deg": [0.0, pitch_deg, 0.0],
+            # Body rates giving psi_dot = rate at this pitch and phi = 0: omega = T^-1 Theta_dot.
+            "velocity": [
+                0.0,
+                0.0,
+                0.0,
+                -rate * math.sin(math.radians(pitch_deg)),
+                0.0,
+                rate * math.cos(math.radians(pitch_deg)),
+            ],
+        },
+        "control": {"mode": "orientation", "sample_time": 0.05, "poles": poles},
+    }
+    scenario = scenario_from_mapping(data)
+
+    def factory(sc: Scenario, spec: ControlSpec, alloc: Allocator) -> _Tracking:
+        settings = OrientationSettings(spec.sample_time, spec.poles, redesign=redesign)
+        return _Tracking(
+            OrientationController(alloc, settings),
+            axis=axis,
+            step=math.radians(step_deg),
+            t_step=t_step,
+            rate=rate,
+            hold=(0.0, math.radians(pitch_deg), 0.0),
+        )
+
+    result = run_closed_loop(scenario, factory)
+    angle = np.unwrap(result.states[:, 3 + axis])
+    base = math.radians(pitch_deg) if axis == 1 else 0.0
+    base_line = rate * result.t if axis == 2 else np.full_like(result.t, base)
+    error = angle - base_line
+    i0 = round(t_step / scenario.dt)
+    y = error[i0:] - error[i0 - 1]
+    return step_metrics(result.t[i0:] - t_step, y, math.radians(step_deg), BAND), result
+
+
+CASES = [
+    # vehicle, axis (1 pitch, 2 yaw), step deg, turn rate deg/s, pitch deg, poles
+    ("rcv150", 2, 10.0, 0.0, 0.0, {"wn": 1.0, "zeta": 0.6, "p3": 3.0}),
+    ("rcv150", 2, 10.0, 45.0, 0.0, {"wn": 1.0, "zeta": 0.6, "p3": 3.0}),
+    ("mdl6", 2, 10.0, 0.0, 0.0, {"wn": 0.7, "zeta": 0.6, "p3": 1.0}),
+    ("mdl6", 2, 10.0, 0.0, 25.0, {"wn": 0.7, "zeta": 0.6, "p3": 1.0}),
+    ("mdl6", 1, 10.0, 0.0, 0.0, {"wn": 0.7, "zeta": 0.6, "p3": 1.0}),
+    ("mdl6", 1, 10.0, 0.0, 25.0, {"wn": 0.7, "zeta": 0.6, "p3": 1.0}),
+    ("mdl6", 2, 10.0, 45.0, 25.0, {"wn": 0.7, "zeta": 0.6, "p3": 1.0}),
+]
+
+
+def _predicted_for(poles: dict[str, float]) -> StepMetrics:
+    # The step response of the placed poles hardly depends on the model (the ZOH zeros only).
+    design = design_axis(AxisModel(1.0, 0.3, 1.0, 107.879, 5.0), 0.05, **poles)
+    return predicted_step(design, BAND)
+
+
+@pytest.mark.parametrize(("vehicle", "axis", "step", "rate", "pitch", "poles"), CASES)
+def test_redesign_holds_the_design_where_fixed_drifts(
+    vehicle: str, axis: int, step: float, rate: float, pitch: float, poles: dict[str, float]
+) -> None:
+    """With online redesign the step stays within 15 % of the design at every operating point."""
+    predicted = _predicted_for(poles)
+    lines = []
+    measured: dict[bool, StepMetrics] = {}
+    for redesign in (True, False):
+        m, result = _step_from(
+            vehicle, axis=axis, step_deg=step, rate_deg_s=rate, pitch_deg=pitch,
+            redesign=redesign, poles=poles,
+        )  # fmt: skip
+        measured[redesign] = m
+        lines.append(
+            f"{'redesign' if redesign else 'fixed   '}: overshoot {m.overshoot:.4f} "
+            f"({100 * _off(m.overshoot, predicted.overshoot):+.1f} %), settling "
+            f"{m.settling_time:.2f} s ({100 * _off(m.settling_time, predicted.settling_time):+.1f}"
+            f" %), redesigns {result.status.redesigns}"
+        )
+    name = "pitch" if axis == 1 else "yaw"
+    report = (
+        f"{vehicle} {name} step {step:g} deg at pitch {pitch:g} deg, turning {rate:g} deg/s; "
+        f"design overshoot {predicted.overshoot:.4f}, settling {predicted.settling_time:.2f} s\n"
+        + "\n".join(lines)
+    )
+    print(report)
+    m = measured[True]
+    assert abs(_off(m.overshoot, predicted.overshoot)) <= TOL, report
+    assert abs(_off(m.settling_time, predicted.settling_time)) <= TOL, report
+
+
+# --------------------------------------------------------------------------------------------
+# The control section and the runner
+
+
+def _mapping(**control: Any) -> dict[str, Any]:
+    return {"vehicle": "mdl6", "duration": 1.0, "dt": 0.01, "control": control}
+
+
+@pytest.mark.parametrize(
+    ("control", "match"),
+    [
+        ({"sample_time": 0.02}, r"control\.sample_time.*SMALL SAMPLE TIME"),
+        ({"poles": {"wn": -1.0}}, r"control\.poles\.wn"),
+        ({"poles": {"zeta": math.nan}}, r"control\.poles\.zeta"),
+        ({"mode": "dance"}, r"control\.mode"),
+        ({"redesign": "yes"}, r"control\.redesign"),
+        ({"setpoints": [[0.0, 1.0, 2.0]]}, r"control\.setpoints\[0\]"),
+        ({"setpoints": [[1.0, 0, 0, 0], [0.5, 0, 0, 0]]}, r"control\.setpoints\[1\]\[0\]"),
+        ({"setpoints": [[0.0, 0, "x", 0]]}, r"control\.setpoints\[0\]\[2\]"),
+        ({"speed": 1}, r"control\.speed"),
+    ],
+)
+def test_control_section_refused(control: dict[str, Any], match: str) -> None:
+    """A bad control section is a ConfigError naming the field."""
+    scenario = scenario_from_mapping(_mapping(**control))
+    with pytest.raises(ConfigError, match=match):
+        run_closed_loop(scenario)
+
+
+def test_sample_time_must_be_a_multiple_of_dt() -> None:
+    """The controller samples on physics steps."""
+    scenario = scenario_from_mapping(_mapping(sample_time=0.055))
+    with pytest.raises(ConfigError, match=r"integer multiple of dt"):
+        run_closed_loop(scenario)
+
+
+def test_runner_records_and_is_fast() -> None:
+    """Records per sample; prints the closed-loop batch speed (target >= 500x real time)."""
+    scenario = load_scenario("orientation_step")
+    run_closed_loop(scenario)  # warm the compiled kernels
+    result = run_closed_loop(scenario)
+    samples = len(result.sample_t)
+    assert result.demands.shape == (samples, 6)
+    assert result.setpoints.shape == (samples, 3)
+    np.testing.assert_allclose(result.setpoints[0], np.radians([18.0, 30.0, 10.0]))
+    assert result.states.shape == (scenario.steps + 1, 12)
+    assert np.all(result.demands[:, :3] == 0.0)
+    print(f"closed-loop orientation_step: {result.realtime_factor:.0f}x real time")
+    assert result.realtime_factor > 50.0
