@@ -121,7 +121,7 @@ def test_position_step_rcv150(rcv150: VehicleParams, noise: float, bound: float,
     err = _tail_error(run, target)
     assert float(np.linalg.norm(err)) < bound, err
     # The move: sway is slow (tilt-limited to 109 N, against the current), it arrives within
-    # 0.5 m before the last 20 % (measured ~175 s).
+    # 0.5 m before the last 20 % (measured 184-191 s, seed 1).
     near = np.flatnonzero(np.linalg.norm(run.state[:, :3] - target, axis=1) < 0.5)
     assert near.size
     assert run.t[near[0]] < 0.8 * run.t[-1]
