@@ -49,6 +49,15 @@ def test_per_step_matches_at() -> None:
     assert steps[100, 0] == 10.0
 
 
+def test_per_step_from_a_start_index_is_the_tail_of_the_whole() -> None:
+    """per_step(n, dt, start) equals rows start..start+n-1 of the whole series."""
+    sched = WrenchSchedule.from_rows([[0.0, 1, 0, 0, 0, 0, 0], [0.35, 2, 0, 0, 0, 0, 7]])
+    whole = sched.per_step(100, 0.01)
+    assert_array_equal(sched.per_step(40, 0.01, 30), whole[30:70])
+    with pytest.raises(ValueError, match="start"):
+        sched.per_step(3, 0.01, -1)
+
+
 def test_empty_schedule_is_zero() -> None:
     """An empty schedule is zero everywhere, and says so."""
     s = wrench_schedule_from_rows([], "inputs.disturbance", "s.yaml")

@@ -105,19 +105,22 @@ class WrenchSchedule:
         row: FloatArray = self._w[bisect.bisect_right(self._t, t)]
         return row.copy()
 
-    def per_step(self, n: int, dt: float) -> FloatArray:
-        """The wrench at t_k = k dt for k = 0..n-1, all at once.
+    def per_step(self, n: int, dt: float, start: int = 0) -> FloatArray:
+        """The wrench at t_k = k dt for k = start..start+n-1, all at once.
 
         Args:
             n: >= 0, number of steps.
             dt: s, > 0.
+            start: >= 0, index of the first step (so that a run in chunks costs O(n) each).
 
         Returns:
-            (n, 6), row k equal to ``at(k * dt)``.
+            (n, 6), row i equal to ``at((start + i) * dt)``.
         """
-        if n < 0 or not (math.isfinite(dt) and dt > 0.0):
-            raise ValueError(f"need n >= 0 and dt > 0, got n={n!r}, dt={dt!r}")
-        t_k = np.arange(n, dtype=np.float64) * dt
+        if n < 0 or start < 0 or not (math.isfinite(dt) and dt > 0.0):
+            raise ValueError(
+                f"need n >= 0, start >= 0 and dt > 0, got n={n!r}, start={start!r}, dt={dt!r}"
+            )
+        t_k = np.arange(start, start + n, dtype=np.float64) * dt
         index = np.searchsorted(np.asarray(self._t, dtype=np.float64), t_k, side="right")
         return self._w[index]
 

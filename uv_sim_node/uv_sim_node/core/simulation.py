@@ -243,7 +243,7 @@ class Simulation:
                 thrust[k + 1] = self.thrusters.thrust
             return states, thrust
         start = self.step_count
-        disturbance = np.ascontiguousarray(self.disturbance.per_step(start + n, self.dt)[start:])
+        disturbance = self.disturbance.per_step(n, self.dt, start)
         later = self.current_model.series(n, self.dt)  # row k: the current after k + 1 steps
         currents = np.empty((n, 3))
         currents[0] = self._current
