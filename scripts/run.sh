@@ -40,6 +40,14 @@ field() { python -c "import json,sys; print(json.load(sys.stdin)['$1'])" <<<"$su
 name="$(field name)"; source_file="$(field source)"
 [ -n "$rtf" ] || rtf="$(field realtime_factor)"
 [ -n "$duration" ] || duration="$(field duration)"
+control="$(field control)"
+if [ -n "$control" ]; then
+  # The controller nodes are not in the graph yet (issue 3): running this scenario here would
+  # silently run it open loop.
+  uv_log "error: scenario $name is closed loop (control mode '$control'); its controller node"
+  uv_log "  is not in the graph yet: run it in-process with scripts/batch.sh $scenario --csv OUT"
+  exit 2
+fi
 
 out="${out:-$UV_ROOT/runs/$name-$(date +%Y%m%d-%H%M%S)}"
 mkdir -p "$out/logs"

@@ -15,11 +15,12 @@ import argparse
 import json
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
-from uv_sim_node.core.batch import run_open_loop, write_csv
+from uv_sim_node.core.batch import BatchResult, run_open_loop, write_csv
 from uv_sim_node.core.errors import MISSING, ConfigError, ModelError, UvError
-from uv_sim_node.core.scenario import load_scenario
+from uv_sim_node.core.scenario import Scenario, load_scenario
 from uv_sim_node.core.simulation import simulation_from_scenario
 from uv_sim_node.core.vehicle import describe_vehicle, load_vehicle
 
@@ -53,11 +54,36 @@ def _summary(scenario_name: str) -> dict[str, object]:
         "dt": sc.dt,
         "realtime_factor": sc.graph.realtime_factor,
         "link": sc.link.mode.value,
+        "control": str(sc.control.get("mode", "")) if sc.control else "",
     }
 
 
-def run(argv: list[str]) -> int:
-    """The command; returns the exit code."""
+Runner = Callable[[Scenario], BatchResult]
+
+
+def open_loop_only(scenario: Scenario) -> BatchResult:
+    """This package's runner: open loop; a ``control`` section belongs to uv_control_nodes.
+
+    Raises:
+        ConfigError: the scenario is closed-loop (running it open loop would be wrong).
+    """
+    if scenario.control:
+        raise ConfigError(
+            "control",
+            "closed-loop scenario: run it with uv_control_nodes' batch (scripts/batch.sh does)",
+            scenario.control.get("mode", MISSING),
+            source=scenario.source,
+        )
+    return run_open_loop(scenario)
+
+
+def run(argv: list[str], runner: Runner = open_loop_only) -> int:
+    """The command; returns the exit code.
+
+    Args:
+        argv: the arguments.
+        runner: runs a scenario (uv_control_nodes passes one that also runs closed loops).
+    """
     args = _parser().parse_args(argv)
     if args.describe_vehicle:
         print(json.dumps(describe_vehicle(load_vehicle(args.describe_vehicle)), indent=2))
@@ -69,7 +95,7 @@ def run(argv: list[str]) -> int:
         return 0
     scenario = load_scenario(args.scenario)
     wall = time.perf_counter()
-    result = run_open_loop(scenario)
+    result = runner(scenario)
     wall = time.perf_counter() - wall
     if args.csv:
         try:
@@ -91,10 +117,10 @@ def run(argv: list[str]) -> int:
     return 0
 
 
-def main(argv: list[str] | None = None) -> int:
+def main(argv: list[str] | None = None, runner: Runner = open_loop_only) -> int:
     """Entry point: errors become one line and an exit code, never a traceback."""
     try:
-        return run(sys.argv[1:] if argv is None else argv)
+        return run(sys.argv[1:] if argv is None else argv, runner)
     except ConfigError as exc:
         print(f"batch: error: {exc}", file=sys.stderr)
         return 2
