@@ -96,6 +96,47 @@ def bench_batch(name: str) -> None:
     )
 
 
+def bench_closed_loop() -> None:
+    """Closed-loop batch runs of the shipped control scenarios, and one controller update."""
+    from uv_control_nodes.core.closed_loop import run_closed_loop  # noqa: PLC0415
+    from uv_control_nodes.core.measurement import Measurement  # noqa: PLC0415
+    from uv_control_nodes.core.orientation import OrientationController  # noqa: PLC0415
+    from uv_sim_node.core.scenario import load_scenario, shipped_scenarios  # noqa: PLC0415
+
+    for name in shipped_scenarios():
+        scenario = load_scenario(name)
+        if not scenario.control:
+            continue
+        run_closed_loop(scenario)  # warm up
+        result = run_closed_loop(scenario)
+        print(
+            f"  {name:24s} {scenario.vehicle:7s} {scenario.duration:5.0f} s: "
+            f"{result.wall_time * 1e3:7.1f} ms = {result.realtime_factor:5.0f}x real time"
+        )
+    for vehicle in ("mdl6", "rcv150"):
+        ctl = OrientationController(Allocator(load_vehicle(vehicle)))
+        n = 2000
+        start = time.perf_counter()
+        for k in range(n):
+            # A rate that changes every sample: axes with quadratic drag redesign every update
+            # (rcv150 yaw); mdl6's damping is linear, so only its orientation gain moves.
+            rate = 0.1 + 0.5 * (k % 2)
+            ctl.update(
+                Measurement(
+                    t=k * 0.05,
+                    euler=np.array([0.1, 0.2, 0.3]),
+                    rates=np.array([rate, rate, rate]),
+                    depth=10.0,
+                )
+            )
+        per = (time.perf_counter() - start) / n
+        print(
+            f"  orientation update, rates alternating, {vehicle:7s}: {per * 1e6:6.1f} us "
+            f"({per / 0.05 * 100:.2f} % of a 50 ms sample; {ctl.redesigns} redesigns "
+            f"in {n} updates)"
+        )
+
+
 def _percentiles(values: list[float]) -> str:
     a = np.array(values) * 1e3
     return f"p50 {np.percentile(a, 50):6.3f} ms  p99 {np.percentile(a, 99):6.3f} ms  (n={len(a)})"
@@ -194,6 +235,8 @@ def main() -> int:
     print("batch (in-process, no DDS):")
     for name in shipped_vehicles():
         bench_batch(name)
+    print("closed loop (in-process, no DDS):")
+    bench_closed_loop()
     print("graph latency (tether, 3 processes over Fast DDS on loopback):")
     bench_graph(200 if args.quick else 1000)
     return 0
