@@ -92,8 +92,8 @@ def test_current_from_mapping() -> None:
         ({"velocity_ned": [1, float("nan"), 0]}, r"current\.velocity_ned\[1\]: must be finite"),
         ({"turbulence_std": -0.1}, r"current\.turbulence_std: must be >= 0 \(got -0\.1\)"),
         ({"correlation_time": 0}, r"current\.correlation_time: must be > 0 \(got 0\)"),
-        ({"seed": -3}, r"current\.seed: must be an integer >= 0 \(got -3\)"),
-        ({"seed": 1.5}, r"current\.seed: must be an integer >= 0 \(got 1\.5\)"),
+        ({"seed": -3}, r"current\.seed: must be >= 0 \(got -3\)"),
+        ({"seed": 1.5}, r"current\.seed: must be an integer \(got 1\.5\)"),
         ({"speed": 1}, r"current\.speed: unknown field"),
     ],
 )

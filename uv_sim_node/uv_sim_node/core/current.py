@@ -24,8 +24,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy.signal import lfilter
 
-from uv_sim_node.core.config import get_float, get_vector, reject_unknown
-from uv_sim_node.core.errors import ConfigError
+from uv_sim_node.core.config import get_float, get_int, get_vector, reject_unknown
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -141,14 +140,12 @@ def current_from_mapping(data: Mapping[str, Any], field: str, source: str) -> Cu
     """
     reject_unknown(data, _FIELDS, field, source)
     velocity = get_vector(data, "velocity_ned", field, source, 3, default=[0.0, 0.0, 0.0])
-    seed = data.get("seed", 0)
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ConfigError(f"{field}.seed", "must be an integer >= 0", seed, source=source)
+    seed = get_int(data, "seed", field, source, default=0, minimum=0)
     return CurrentSpec(
         velocity_ned=(float(velocity[0]), float(velocity[1]), float(velocity[2])),
         turbulence_std=get_float(data, "turbulence_std", field, source, default=0.0, minimum=0.0),
         correlation_time=get_float(
             data, "correlation_time", field, source, default=10.0, minimum=0.0, strict_minimum=True
         ),
-        seed=int(seed),
+        seed=seed,
     )

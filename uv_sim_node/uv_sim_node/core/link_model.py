@@ -25,8 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from uv_sim_node.core.config import get_float, get_str, reject_unknown
-from uv_sim_node.core.errors import ConfigError
+from uv_sim_node.core.config import get_float, get_int, get_str, reject_unknown
 
 DIRECTIONS = ("down", "up")
 """``down``: surface to vehicle (commands); ``up``: vehicle to surface (telemetry)."""
@@ -318,22 +317,7 @@ def link_from_mapping(data: Mapping[str, Any], field: str, source: str) -> LinkS
         loss_probability=get_float(
             data, "loss_probability", field, source, default=0.0, minimum=0.0, maximum=1.0
         ),
-        max_queue=_get_int(data, "max_queue", field, source, default=100, minimum=1),
-        seed=_get_int(data, "seed", field, source, default=0, minimum=0),
-        overhead_bytes=_get_int(data, "overhead_bytes", field, source, default=0, minimum=0),
+        max_queue=get_int(data, "max_queue", field, source, default=100, minimum=1),
+        seed=get_int(data, "seed", field, source, default=0, minimum=0),
+        overhead_bytes=get_int(data, "overhead_bytes", field, source, default=0, minimum=0),
     )
-
-
-def _get_int(
-    data: Mapping[str, Any], key: str, field: str, source: str, *, default: int, minimum: int
-) -> int:
-    """Read ``data[key]`` as an integer >= minimum (bools and floats refused)."""
-    name = f"{field}.{key}" if field else key
-    if key not in data:
-        return default
-    value = data[key]
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        raise ConfigError(name, "must be an integer", value, source=source)
-    if value < minimum:
-        raise ConfigError(name, f"must be >= {minimum}", value, source=source)
-    return int(value)
