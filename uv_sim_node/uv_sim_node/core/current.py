@@ -22,7 +22,6 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-from scipy.signal import lfilter
 
 from uv_sim_node.core.config import get_float, get_int, get_vector, reject_unknown
 
@@ -112,6 +111,9 @@ class CurrentModel:
         # The same draws in the same order as n calls of step (row-major fill).
         w = self._rng.standard_normal((n, 3))
         # y[k] = a y[k-1] + gain w[k], with y[-1] = b: zi = a b for the transposed form.
+        # Imported here: scipy.signal costs ~0.7 s of start-up that most runs never need.
+        from scipy.signal import lfilter  # noqa: PLC0415
+
         b, _ = lfilter([gain], [1.0, -a], w, axis=0, zi=(a * self._b)[None, :])
         self._b = np.asarray(b[-1], dtype=np.float64).copy()
         return np.asarray(b, dtype=np.float64) + self._mean
