@@ -41,8 +41,12 @@ name="$(field name)"; source_file="$(field source)"
 [ -n "$rtf" ] || rtf="$(field realtime_factor)"
 [ -n "$duration" ] || duration="$(field duration)"
 control="$(field control)"
-if [ -n "$control" ]; then
-  # The controller nodes are not in the graph yet (issue 3): running this scenario here would
+# The surface side: the open-loop schedule, or the controller of the scenario's control mode.
+surface="command_player"
+if [ "$control" = "orientation" ]; then
+  surface="orientation_controller"
+elif [ -n "$control" ]; then
+  # No node for this mode in the graph yet (issue 3): running this scenario here would
   # silently run it open loop.
   uv_log "error: scenario $name is closed loop (control mode '$control'); its controller node"
   uv_log "  is not in the graph yet: run it in-process with scripts/batch.sh $scenario --csv OUT"
@@ -92,9 +96,10 @@ sim_args=(-p "realtime_factor:=$rtf" -p "duration:=$duration")
 uv_log "scenario $name ($source_file): ${duration} s at ${rtf}x real time; logs in $out/logs"
 start_node uv_sim_node link "${ros_args[@]}" -p use_sim_time:=true
 start_node uv_control_nodes thruster_interpreter "${ros_args[@]}" -p use_sim_time:=true
-start_node uv_control_nodes command_player "${ros_args[@]}" -p use_sim_time:=true
+start_node uv_control_nodes "$surface" "${ros_args[@]}" -p use_sim_time:=true
 # The simulator holds the world at t = 0 until the three nodes above listen to its clock and the
-# first thruster command has come back through the link and the interpreter.
+# first thruster command has come back through the link and the interpreter (the controller
+# answers the sensors the simulator publishes, through the link, while it holds t = 0).
 start_node uv_sim_node simulator "${ros_args[@]}" "${sim_args[@]}" \
   -p "wait_for_subscribers:=['/clock=3']" -p wait_for_command:=true
 sim_pid="${pids[-1]}"

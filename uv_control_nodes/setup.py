@@ -20,6 +20,7 @@ setup(
         "console_scripts": [
             "thruster_interpreter = uv_control_nodes.nodes.thruster_interpreter:main",
             "command_player = uv_control_nodes.nodes.command_player:main",
+            "orientation_controller = uv_control_nodes.nodes.orientation_controller:main",
             "batch = uv_control_nodes.tools.batch:main",
         ],
     },

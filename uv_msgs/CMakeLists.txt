@@ -14,6 +14,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/SonarPing.msg"
   "msg/LinkStatus.msg"
   "msg/InterpreterStatus.msg"
+  "msg/ControllerStatus.msg"
   DEPENDENCIES std_msgs geometry_msgs
 )
 
