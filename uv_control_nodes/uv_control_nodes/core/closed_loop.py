@@ -19,6 +19,35 @@ The scenario's ``control`` section::
       noise: {euler_deg: 0.0, rates_deg_s: 0.0}   # standard deviations, seeded by ``seed``
       setpoints: [[t, phi_deg, theta_deg, psi_deg], ...]   # held from t to the next row
 
+``mode: position`` (:class:`~uv_control_nodes.core.position.PositionController`) reads, with the
+defaults of :class:`~uv_control_nodes.core.position.PositionConfig`::
+
+    control:
+      mode: position
+      sample_time: 0.1           # s, >= 0.030, an integer multiple of dt
+      poles:                     # per axis group: rad/s, -, 1/s, -
+        horizontal: {wn: 0.4, zeta: 0.9, p3: 0.8}   # x and y (a slow loop: a 1 Hz noisy fix)
+        vertical: {wn: 0.6, zeta: 0.9, p3: 0.8, observer_speedup: 5.0}   # z (depth each sample)
+      redesign: true
+      redesign_threshold: 0.2    # relative change of the linearised drag C
+      fix_rate: 0.2              # 1/s, the horizontal observers' error decay between fixes
+      fix_period: 1.0            # s; default 1 / graph.position_fix_rate (>= sample_time)
+      integral_rate: 0.1         # 1/s, integral gain as a fraction of the loop stiffness
+      integral_band: 1.0         # m, the integral runs only this close to the set point
+      speed_floor: 0.05          # m/s, the drag is linearised at this speed at rest
+      max_tilt_deg: 15.0         # deg, in (0, 90): the side tilt a force may cause
+      noise: {euler_deg: 0.0, rates_deg_s: 0.0}
+      setpoints: [[t, x, y, z], ...]   # m, NED (z depth, >= 0), held from t to the next row
+
+``damping_floor`` is orientation only; ``fix_rate`` to ``max_tilt_deg`` are position only.
+
+The ship's tracking fix reaches every controller (``Measurement.position_fix``) as the graph's
+simulator publishes it: at every ``graph.position_fix_rate`` physics step (every
+``round(1 / (rate dt))`` steps from t = 0) the true NED position plus seeded Gaussian noise of
+standard deviation ``graph.position_fix_noise`` per axis (its own stream, seeded from ``seed``);
+the newest fix since the previous sample is handed over at the next sample, None when there was
+none. Depth is exact at every sample.
+
 References:
     Kazerooni and Sheridan, MITSG 82-19 (1982), ch. 4 (Figs. 4.6, 4.7) and ch. 5.4 (the
     surface computer, the link and the remote micro).
@@ -29,7 +58,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -38,6 +67,7 @@ from uv_control_nodes.core.axis_model import DesignError, FloatArray
 from uv_control_nodes.core.design import MIN_SAMPLE_TIME, PoleSpec
 from uv_control_nodes.core.measurement import BodyController, ControllerStatus, Measurement
 from uv_control_nodes.core.orientation import OrientationController, OrientationSettings
+from uv_control_nodes.core.position import PositionConfig, PositionController
 from uv_sim_node.core.allocation import Allocator
 from uv_sim_node.core.config import (
     get_float,
@@ -49,6 +79,7 @@ from uv_sim_node.core.config import (
 from uv_sim_node.core.errors import ConfigError
 from uv_sim_node.core.scenario import Scenario
 from uv_sim_node.core.simulation import simulation_from_scenario
+from uv_sim_node.core.vehicle import load_vehicle
 
 __all__ = [
     "MODES",
@@ -57,10 +88,19 @@ __all__ = [
     "ControllerFactory",
     "control_from_mapping",
     "orientation_controller",
+    "position_controller",
     "run_closed_loop",
 ]
 
 MODES = ("orientation", "position")
+_POSITION_ONLY = (
+    "fix_rate",
+    "fix_period",
+    "integral_rate",
+    "integral_band",
+    "speed_floor",
+    "max_tilt_deg",
+)
 _CONTROL_KEYS = (
     "mode",
     "sample_time",
@@ -70,7 +110,10 @@ _CONTROL_KEYS = (
     "damping_floor",
     "noise",
     "setpoints",
+    *_POSITION_ONLY,
 )
+_ORIENTATION_ONLY = ("damping_floor",)
+_FIX_STREAM = 7919  # the fix noise's stream: seeded (seed, 7919), apart from the sensor noise
 
 
 @dataclass(frozen=True)
@@ -89,6 +132,11 @@ class ControlSpec:
         setpoint_times: s, (k,) increasing.
         setpoints: (k, 3) the set points in SI (rad for orientation: converted from degrees;
             m for position).
+        position: mode ``position``: the position controller's tuning (its ``fix_period`` is
+            the section's, or 1 s when not given: see ``fix_period``); None otherwise.
+            ``poles`` is then its horizontal specification and ``damping_floor`` unused.
+        fix_period: s, the section's ``fix_period``, or None: the factory takes
+            ``1 / graph.position_fix_rate`` (at least ``sample_time``).
     """
 
     mode: str
@@ -101,6 +149,8 @@ class ControlSpec:
     rates_noise: float
     setpoint_times: FloatArray
     setpoints: FloatArray
+    position: PositionConfig | None = None
+    fix_period: float | None = None
 
 
 ControllerFactory = Callable[[Scenario, ControlSpec, Allocator], BodyController]
@@ -116,6 +166,14 @@ def control_from_mapping(data: Mapping[str, Any], source: str = "") -> ControlSp
     f = "control"
     reject_unknown(data, _CONTROL_KEYS, f, source)
     mode = get_str(data, "mode", f, source, default="orientation", choices=MODES)
+    other = _POSITION_ONLY if mode == "orientation" else _ORIENTATION_ONLY
+    for key in other:
+        if key in data:
+            raise ConfigError(
+                f"control.{key}", f"is not a field of mode {mode}", data[key], source=source
+            )
+    if mode == "position":
+        return _position_spec(data, source)
     sample_time = get_float(data, "sample_time", f, source, default=0.05)
     if sample_time < MIN_SAMPLE_TIME:
         raise ConfigError(
@@ -157,6 +215,104 @@ def control_from_mapping(data: Mapping[str, Any], source: str = "") -> ControlSp
     )
 
 
+def _position_spec(data: Mapping[str, Any], source: str) -> ControlSpec:
+    """The ``control`` section of mode ``position`` (mode and unknown keys already checked)."""
+    f = "control"
+    d = PositionConfig()
+    sample_time = get_float(data, "sample_time", f, source, default=d.sample_time)
+    if sample_time < MIN_SAMPLE_TIME:
+        raise ConfigError(
+            "control.sample_time",
+            f"must be >= {MIN_SAMPLE_TIME} s (SMALL SAMPLE TIME, the report's rule)",
+            sample_time,
+            source=source,
+        )
+    poles_map = get_mapping(data, "poles", f, source, default={})
+    reject_unknown(poles_map, ("horizontal", "vertical"), "control.poles", source)
+    horizontal = _pole_spec(poles_map, "horizontal", d.horizontal, source)
+    vertical = _pole_spec(poles_map, "vertical", d.vertical, source)
+    redesign = data.get("redesign", d.redesign)
+    if not isinstance(redesign, bool):
+        raise ConfigError("control.redesign", "must be true or false", redesign, source=source)
+
+    def positive(key: str, default: float, *, zero_ok: bool = False) -> float:
+        return get_float(
+            data, key, f, source, default=default, minimum=0.0, strict_minimum=not zero_ok
+        )
+
+    threshold = positive("redesign_threshold", d.redesign_threshold)
+    fix_rate = positive("fix_rate", d.fix_rate)
+    fix_period: float | None = None
+    if "fix_period" in data:
+        fix_period = get_float(data, "fix_period", f, source, minimum=sample_time)
+    integral_rate = positive("integral_rate", d.integral_rate, zero_ok=True)
+    integral_band = positive("integral_band", d.integral_band)
+    speed_floor = positive("speed_floor", d.speed_floor)
+    tilt = positive("max_tilt_deg", math.degrees(d.max_tilt))
+    if tilt >= 90.0:
+        raise ConfigError("control.max_tilt_deg", "must be < 90", tilt, source=source)
+    noise = get_mapping(data, "noise", f, source, default={})
+    reject_unknown(noise, ("euler_deg", "rates_deg_s"), "control.noise", source)
+    euler_noise = get_float(noise, "euler_deg", "control.noise", source, default=0.0, minimum=0.0)
+    rates_noise = get_float(noise, "rates_deg_s", "control.noise", source, default=0.0, minimum=0.0)
+    config = PositionConfig(
+        sample_time=sample_time,
+        horizontal=horizontal,
+        vertical=vertical,
+        fix_rate=fix_rate,
+        fix_period=max(sample_time, d.fix_period) if fix_period is None else fix_period,
+        integral_rate=integral_rate,
+        integral_band=integral_band,
+        speed_floor=speed_floor,
+        redesign=redesign,
+        redesign_threshold=threshold,
+        max_tilt=math.radians(tilt),
+    )
+    times, values = _setpoints(data.get("setpoints", []), "position", source)
+    for i, v in enumerate(values):
+        for j, name in enumerate(("x", "y")):
+            if abs(v[j]) > config.max_horizontal:
+                raise ConfigError(
+                    f"control.setpoints[{i}][{j + 1}]",
+                    f"|{name}| must be <= {config.max_horizontal:g} m",
+                    float(v[j]),
+                    source=source,
+                )
+        if not 0.0 <= v[2] <= config.max_depth:
+            raise ConfigError(
+                f"control.setpoints[{i}][3]",
+                f"depth z must be in [0, {config.max_depth:g}] m",
+                float(v[2]),
+                source=source,
+            )
+    return ControlSpec(
+        mode="position",
+        sample_time=sample_time,
+        poles=horizontal,
+        redesign=redesign,
+        redesign_threshold=threshold,
+        damping_floor=0.0,
+        euler_noise=math.radians(euler_noise),
+        rates_noise=math.radians(rates_noise),
+        setpoint_times=times,
+        setpoints=values,
+        position=config,
+        fix_period=fix_period,
+    )
+
+
+def _pole_spec(data: Mapping[str, Any], key: str, default: PoleSpec, source: str) -> PoleSpec:
+    f = f"control.poles.{key}"
+    group = get_mapping(data, key, "control.poles", source, default={})
+    reject_unknown(group, ("wn", "zeta", "p3", "observer_speedup"), f, source)
+    values = {
+        name: get_float(group, name, f, source, default=getattr(default, name), minimum=0.0,
+                        strict_minimum=True)
+        for name in ("wn", "zeta", "p3", "observer_speedup")
+    }  # fmt: skip
+    return PoleSpec(**values)
+
+
 def _setpoints(rows: Any, mode: str, source: str) -> tuple[FloatArray, FloatArray]:
     field = "control.setpoints"
     if rows is None:
@@ -194,6 +350,28 @@ def orientation_controller(
         damping_floor=spec.damping_floor,
     )
     return OrientationController(allocator, settings)
+
+
+def position_controller(
+    scenario: Scenario, spec: ControlSpec, allocator: Allocator
+) -> PositionController:
+    """The built-in factory of the ``position`` mode.
+
+    The nominal fix interval is the section's ``fix_period``, else the graph's
+    ``1 / position_fix_rate`` (at least one sample).
+    """
+    config = spec.position if spec.position is not None else PositionConfig(spec.sample_time)
+    period = spec.fix_period
+    if period is None:
+        period = max(spec.sample_time, 1.0 / scenario.graph.position_fix_rate)
+    vehicle = load_vehicle(scenario.vehicle)  # the file the simulation reads
+    return PositionController(vehicle, replace(config, fix_period=period), allocator)
+
+
+_FACTORIES: dict[str, ControllerFactory] = {
+    "orientation": orientation_controller,
+    "position": position_controller,
+}
 
 
 @dataclass(frozen=True)
@@ -255,16 +433,7 @@ def run_closed_loop(
         )
     sim = simulation_from_scenario(scenario)
     allocator = Allocator(sim.vehicle)
-    factory = controller_factory
-    if factory is None:
-        if spec.mode != "orientation":
-            raise ConfigError(
-                "control.mode",
-                "has no built-in controller here; pass controller_factory",
-                spec.mode,
-                source=source,
-            )
-        factory = orientation_controller
+    factory = controller_factory if controller_factory is not None else _FACTORIES[spec.mode]
     try:
         controller = factory(scenario, spec, allocator)
     except DesignError as exc:
@@ -283,6 +452,12 @@ def run_closed_loop(
     open_loop = scenario.body_wrench.per_step(n, scenario.dt)
     rng = np.random.default_rng(scenario.seed)
     euler_noise, rates_noise = spec.euler_noise, spec.rates_noise
+    # The fix as the graph's simulator publishes it: every `every_fix` physics steps from 0.
+    graph = scenario.graph
+    every_fix = max(1, round(1.0 / (graph.position_fix_rate * scenario.dt)))
+    fix_noise = graph.position_fix_noise
+    fix_rng = np.random.default_rng([scenario.seed, _FIX_STREAM])
+    last_fix_step = -1
     row = -1
     times = spec.setpoint_times
     thrust_block = np.empty((every, m))
@@ -304,7 +479,12 @@ def run_closed_loop(
             euler = euler + rng.normal(0.0, euler_noise, 3)
         if rates_noise > 0.0:
             rates = rates + rng.normal(0.0, rates_noise, 3)
-        demand = controller.update(Measurement(t, euler, rates, float(x[2])))
+        newest = step - step % every_fix  # the newest fix step at or before this sample
+        fix = None
+        if newest > last_fix_step:
+            last_fix_step = newest
+            fix = states[newest, :3] + fix_rng.normal(0.0, fix_noise, 3)
+        demand = controller.update(Measurement(t, euler, rates, float(x[2]), fix))
         demands[k] = demand
         alloc = allocator.allocate(demand + open_loop[step])
         count = min(every, n - step)
