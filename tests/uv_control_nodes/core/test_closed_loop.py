@@ -314,3 +314,163 @@ def test_runner_records_and_is_fast() -> None:
     assert np.all(result.demands[:, :3] == 0.0)
     print(f"closed-loop orientation_step: {result.realtime_factor:.0f}x real time")
     assert result.realtime_factor > 50.0
+
+
+# --------------------------------------------------------------------------------------------
+# Mode position: its control section and the position fix
+
+
+def _position(**control: Any) -> dict[str, Any]:
+    return {
+        "vehicle": "rcv150",
+        "duration": 1.0,
+        "dt": 0.01,
+        "initial": {"position": [0.0, 0.0, 10.0]},
+        "control": {"mode": "position", **control},
+    }
+
+
+@pytest.mark.parametrize(
+    ("control", "match"),
+    [
+        ({"sample_time": 0.02}, r"control\.sample_time.*SMALL SAMPLE TIME.*got 0\.02"),
+        ({"damping_floor": 5.0}, r"control\.damping_floor: is not a field of mode position"),
+        ({"poles": {"wn": 1.0}}, r"control\.poles\.wn: unknown field"),
+        ({"poles": {"horizontal": {"wn": -1.0}}}, r"control\.poles\.horizontal\.wn.*got -1\.0"),
+        ({"poles": {"vertical": {"zeta": math.nan}}}, r"control\.poles\.vertical\.zeta.*nan"),
+        ({"poles": {"vertical": 3}}, r"control\.poles\.vertical: must be a mapping"),
+        ({"redesign": "yes"}, r"control\.redesign.*got 'yes'"),
+        ({"redesign_threshold": 0.0}, r"control\.redesign_threshold: must be > 0"),
+        ({"fix_rate": 0.0}, r"control\.fix_rate: must be > 0 \(got 0\.0\)"),
+        ({"fix_period": 0.05}, r"control\.fix_period: must be >= 0\.1 \(got 0\.05\)"),
+        ({"integral_rate": -1.0}, r"control\.integral_rate: must be >= 0 \(got -1\.0\)"),
+        ({"integral_band": 0.0}, r"control\.integral_band: must be > 0"),
+        ({"speed_floor": "fast"}, r"control\.speed_floor: must be a number \(got 'fast'\)"),
+        ({"max_tilt_deg": 90.0}, r"control\.max_tilt_deg: must be < 90 \(got 90\.0\)"),
+        ({"noise": {"euler_deg": -1.0}}, r"control\.noise\.euler_deg.*got -1\.0"),
+        ({"setpoints": [[0.0, 1.0, 2.0]]}, r"control\.setpoints\[0\]: must be \[t, x, y, z\]"),
+        ({"setpoints": [[0.0, 1.0, 2.0, -1.0]]}, r"control\.setpoints\[0\]\[3\].*got -1\.0"),
+        ({"setpoints": [[0.0, 2e4, 0.0, 10.0]]}, r"control\.setpoints\[0\]\[1\].*20000"),
+        ({"setpoints": [[0.0, 0.0, math.inf, 10.0]]}, r"control\.setpoints\[0\]\[2\]: must be fin"),
+    ],
+)
+def test_position_control_section_refused(control: dict[str, Any], match: str) -> None:
+    """Every field of mode position is checked; the error names the field and its value."""
+    scenario = scenario_from_mapping(_position(**control))
+    with pytest.raises(ConfigError, match=match):
+        run_closed_loop(scenario)
+
+
+def test_orientation_refuses_position_fields() -> None:
+    """A position-only field in an orientation section is named, not silently ignored."""
+    scenario = scenario_from_mapping(_mapping(fix_rate=0.2))
+    with pytest.raises(ConfigError, match=r"control\.fix_rate: is not a field of mode orient"):
+        run_closed_loop(scenario)
+
+
+def test_position_spec_defaults_are_the_cores() -> None:
+    """An empty position section is PositionConfig's defaults; the fix period comes later."""
+    from uv_control_nodes.core.position import PositionConfig  # noqa: PLC0415
+
+    spec = control_from_mapping({"mode": "position"})
+    assert spec.position == PositionConfig()
+    assert spec.sample_time == PositionConfig().sample_time
+    assert spec.fix_period is None
+    assert spec.setpoints.shape == (0, 3)
+
+
+class _Recorder:
+    """A BodyController that demands nothing and records what it is given."""
+
+    def __init__(self, sample_time: float) -> None:
+        self._h = sample_time
+        self.seen: list[Measurement] = []
+
+    @property
+    def sample_time(self) -> float:
+        return self._h
+
+    def update(self, m: Measurement) -> FloatArray:
+        self.seen.append(m)
+        return np.zeros(6)
+
+    def status(self) -> ControllerStatus:
+        return ControllerStatus(name="recorder", active_axes=(), setpoint=())
+
+
+def _recorded(data: dict[str, Any]) -> tuple[_Recorder, ClosedLoopResult]:
+    recorders: list[_Recorder] = []
+
+    def factory(sc: Scenario, spec: ControlSpec, alloc: Allocator) -> _Recorder:
+        recorders.append(_Recorder(spec.sample_time))
+        return recorders[0]
+
+    result = run_closed_loop(scenario_from_mapping(data), factory)
+    return recorders[0], result
+
+
+@pytest.mark.parametrize("rate", [1.0, 3.0, 0.5])
+def test_position_fix_as_the_graph_publishes_it(rate: float) -> None:
+    """The fix comes every round(1 / (rate dt)) steps from 0, the true position of that step,
+    handed over at the next sample; None between fixes."""
+    data = _position() | {"duration": 10.0, "graph": {"position_fix_rate": rate,
+                                                      "position_fix_noise": 0.0}}  # fmt: skip
+    rec, result = _recorded(data)
+    every = round(1.0 / (rate * 0.01))
+    got = [k for k, m in enumerate(rec.seen) if m.position_fix is not None]
+    fix_steps = list(range(0, 1000, every))
+    expected = sorted({math.ceil(s / 10) for s in fix_steps if math.ceil(s / 10) < 100})
+    assert got == expected
+    for k in got:
+        step = k * 10
+        newest = step - step % every
+        fix = rec.seen[k].position_fix
+        assert fix is not None
+        np.testing.assert_array_equal(fix, result.states[newest, :3])
+
+
+def test_position_fix_noise_is_seeded() -> None:
+    """Gaussian of graph.position_fix_noise per axis, the same for the same seed."""
+    data = _position() | {"duration": 200.0, "graph": {"position_fix_noise": 0.3}}
+    rec, result = _recorded(data)
+    err = np.array(
+        [m.position_fix - result.states[k * 10, :3] for k, m in enumerate(rec.seen)
+         if m.position_fix is not None]
+    )  # fmt: skip
+    assert err.shape == (200, 3)
+    np.testing.assert_allclose(err.std(axis=0), 0.3, rtol=0.2)  # 200 draws: 10 % sd of the sd
+    np.testing.assert_allclose(err.mean(axis=0), 0.0, atol=4 * 0.3 / math.sqrt(200))
+    again, _ = _recorded(data)
+    np.testing.assert_array_equal(
+        [m.position_fix for m in again.seen if m.position_fix is not None],
+        [m.position_fix for m in rec.seen if m.position_fix is not None],
+    )
+    other, _ = _recorded(data | {"seed": 5})
+    first = next(m.position_fix for m in other.seen if m.position_fix is not None)
+    assert not np.array_equal(first, rec.seen[0].position_fix)
+
+
+def test_position_fix_period_from_the_graph() -> None:
+    """The controller's nominal fix interval is 1 / graph.position_fix_rate unless given."""
+    from uv_control_nodes.core.closed_loop import position_controller  # noqa: PLC0415
+    from uv_sim_node.core.vehicle import load_vehicle  # noqa: PLC0415
+
+    alloc = Allocator(load_vehicle("rcv150"))
+    scenario = scenario_from_mapping(_position() | {"graph": {"position_fix_rate": 0.5}})
+    spec = control_from_mapping(scenario.control)
+    assert position_controller(scenario, spec, alloc).config.fix_period == 2.0
+    spec = control_from_mapping({"mode": "position", "fix_period": 3.0})
+    assert position_controller(scenario, spec, alloc).config.fix_period == 3.0
+    fast = scenario_from_mapping(_position() | {"graph": {"position_fix_rate": 50.0}})
+    spec = control_from_mapping(fast.control)
+    assert position_controller(fast, spec, alloc).config.fix_period == spec.sample_time
+
+
+def test_position_mode_runs_built_in() -> None:
+    """mode position runs without a factory: a 1 m depth step goes the right way."""
+    data = _position(setpoints=[[0.0, 0.0, 0.0, 11.0]]) | {"duration": 20.0}
+    result = run_closed_loop(scenario_from_mapping(data))
+    assert result.status.name == "position"
+    assert result.status.setpoint == (0.0, 0.0, 11.0)
+    assert 10.5 < result.states[-1, 2] < 11.5
+    np.testing.assert_allclose(result.setpoints[0], [0.0, 0.0, 11.0])
