@@ -13,15 +13,18 @@ from uv_control_nodes.core.closed_loop import (
     ClosedLoopResult,
     ControlSpec,
     control_from_mapping,
+    position_controller,
     run_closed_loop,
 )
 from uv_control_nodes.core.design import StepMetrics, design_axis, predicted_step, step_metrics
 from uv_control_nodes.core.measurement import ControllerStatus, Measurement
 from uv_control_nodes.core.orientation import OrientationController, OrientationSettings
+from uv_control_nodes.core.position import PositionConfig
 from uv_sim_node.core.allocation import Allocator
 from uv_sim_node.core.config import FloatArray
 from uv_sim_node.core.errors import ConfigError
 from uv_sim_node.core.scenario import Scenario, load_scenario, scenario_from_mapping
+from uv_sim_node.core.vehicle import load_vehicle
 
 TOL = 0.15  # the issue's: measured overshoot and settling time within 15 % of the design
 BAND = 0.02  # 2 % settling band
@@ -370,8 +373,6 @@ def test_orientation_refuses_position_fields() -> None:
 
 def test_position_spec_defaults_are_the_cores() -> None:
     """An empty position section is PositionConfig's defaults; the fix period comes later."""
-    from uv_control_nodes.core.position import PositionConfig  # noqa: PLC0415
-
     spec = control_from_mapping({"mode": "position"})
     assert spec.position == PositionConfig()
     assert spec.sample_time == PositionConfig().sample_time
@@ -452,9 +453,6 @@ def test_position_fix_noise_is_seeded() -> None:
 
 def test_position_fix_period_from_the_graph() -> None:
     """The controller's nominal fix interval is 1 / graph.position_fix_rate unless given."""
-    from uv_control_nodes.core.closed_loop import position_controller  # noqa: PLC0415
-    from uv_sim_node.core.vehicle import load_vehicle  # noqa: PLC0415
-
     alloc = Allocator(load_vehicle("rcv150"))
     scenario = scenario_from_mapping(_position() | {"graph": {"position_fix_rate": 0.5}})
     spec = control_from_mapping(scenario.control)
