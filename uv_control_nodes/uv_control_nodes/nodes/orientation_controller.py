@@ -7,9 +7,13 @@ body moment demands go down as ``/surface/body_command``.
 
 **Pacing.** The controller is paced by its sensor messages, not by a sim-time timer (which
 falls behind above real time): the first IMU message stamped at or after each ``k *
-sample_time`` (sim time) is one sample. When the IMU period does not divide the sample time
-(50 Hz IMU, 50 ms sample: stamps 0, 20, 40, 60 ms, ...) a sample is taken up to one IMU period
-late, on the grid on average. While the simulator holds the world at t = 0, every IMU message
+sample_time`` (sim time) triggers sample ``k``. The sample is the attitude and rates at exactly
+``k * sample_time``, interpolated between that message and the one before it, so the sampling
+stays regular, as the discrete design assumes, when the IMU period does not divide the sample
+time (50 Hz IMU, 50 ms sample: stamps 0, 20, 40, 60 ms, ...); the demand then goes out up to
+one IMU period late, like a transport delay. (Taking the 60 ms message as the 50 ms sample
+instead, the irregular 60/40 ms sampling of Fig. 4.6's step cost 0.65 s of yaw settling time
+against the batch run.) While the simulator holds the world at t = 0, every IMU message
 stamped 0 is answered with the first demand again (new seq): the first may be lost to
 discovery, and its arrival at the simulator starts the clock.
 
@@ -46,7 +50,7 @@ from geometry_msgs.msg import Vector3Stamped
 from rclpy.node import Node
 from sensor_msgs.msg import Imu
 
-from uv_control_nodes.core.axis_model import DesignError
+from uv_control_nodes.core.axis_model import DesignError, FloatArray
 from uv_control_nodes.core.closed_loop import control_from_mapping, orientation_controller
 from uv_control_nodes.core.measurement import Measurement
 from uv_msgs.msg import BodyCommand, ControllerStatus, Depth
@@ -64,9 +68,32 @@ from uv_sim_node.nodes.common import (
 
 STATUS_PERIOD_NS = 200_000_000  # 5 Hz of sim time
 
+ImuSample = tuple[int, FloatArray, FloatArray]
+"""(stamp ns of sim time, quaternion [x, y, z, w], body rates [p, q, r] rad/s)."""
+
 
 def _ns(stamp: Any) -> int:
     return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def _interpolate(
+    before: ImuSample | None, after: ImuSample, t_ns: int
+) -> tuple[FloatArray, FloatArray]:
+    """Attitude (normalised linear quaternion interpolation) and rates at ``t_ns``.
+
+    ``t_ns`` lies in ``(before, after]``; without a usable ``before`` the ``after`` sample is
+    returned. Over one IMU period (20 ms) the nlerp's angle error is far below the sensor's.
+    """
+    t_after, q_after, w_after = after
+    if before is None or not before[0] < t_ns < t_after:
+        return q_after, w_after
+    t_before, q_before, w_before = before
+    s = (t_ns - t_before) / (t_after - t_before)
+    if float(np.dot(q_before, q_after)) < 0.0:
+        q_before = -q_before  # the same attitude: take the short way
+    q: FloatArray = (1.0 - s) * q_before + s * q_after
+    rates: FloatArray = (1.0 - s) * w_before + s * w_after
+    return q, rates
 
 
 class OrientationControllerNode(Node):
@@ -100,7 +127,8 @@ class OrientationControllerNode(Node):
         self.next_status_ns = 0
         self.seq = 0
         self.depth = math.nan
-        self.last_demand: np.ndarray | None = None
+        self.last_demand: FloatArray | None = None
+        self.prev_imu: ImuSample | None = None
         self.published_reason: str | None = None
         self.pub_cmd = self.create_publisher(BodyCommand, "/surface/body_command", RELIABLE)
         self.pub_status = self.create_publisher(
@@ -134,19 +162,22 @@ class OrientationControllerNode(Node):
 
     def _on_imu(self, msg: Imu) -> None:
         now_ns = _ns(msg.header.stamp)
+        q, w = msg.orientation, msg.angular_velocity
+        sample = (now_ns, np.array([q.x, q.y, q.z, q.w]), np.array([w.x, w.y, w.z]))
+        prev, self.prev_imu = self.prev_imu, sample
         if now_ns < self.next_ns:
             # The world held at t = 0: answer every sensor message until the clock runs.
             if now_ns == 0 and self.last_demand is not None:
                 self._send(self.last_demand, msg)
             return
-        # Stay on the grid k * sample_time, whatever the IMU's period.
-        self.next_ns = (now_ns // self.period_ns + 1) * self.period_ns
-        t = now_ns * 1e-9
+        # Sample k at k * sample_time exactly, whatever the IMU's period.
+        grid_ns = now_ns // self.period_ns * self.period_ns
+        self.next_ns = grid_ns + self.period_ns
+        quaternion, rates = _interpolate(prev, sample, grid_ns)
+        t = grid_ns * 1e-9
         self._apply_schedule(t)
-        q, w = msg.orientation, msg.angular_velocity
         try:
-            euler = quaternion_to_euler([q.x, q.y, q.z, q.w])
-            rates = np.array([w.x, w.y, w.z], dtype=float)
+            euler = quaternion_to_euler(quaternion)
             demand = self.core.update(Measurement(t, euler, rates, self.depth))
         except (DesignError, ModelError) as exc:
             # No command: the interpreter's watchdog stops the thrusters if this persists.
@@ -169,7 +200,7 @@ class OrientationControllerNode(Node):
 
     # -- publishing --------------------------------------------------------------------------
 
-    def _send(self, demand: np.ndarray, imu: Imu) -> None:
+    def _send(self, demand: FloatArray, imu: Imu) -> None:
         self.seq = (self.seq + 1) & 0xFFFFFFFF
         cmd = BodyCommand()
         cmd.header.stamp = imu.header.stamp
