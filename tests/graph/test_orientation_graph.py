@@ -20,13 +20,16 @@ graph that samples irregularly, loses commands or runs the world away from its c
 from __future__ import annotations
 
 import math
+import os
+import subprocess
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
 from geometry_msgs.msg import Vector3Stamped
 
-from tests.graph.harness import QOS, Graph
+from tests.graph.harness import QOS, ROOT, Graph, executable, next_domain
 from uv_control_nodes.core.closed_loop import run_closed_loop
 from uv_control_nodes.core.design import step_metrics
 from uv_msgs.msg import ControllerStatus, VehicleState
@@ -126,3 +129,63 @@ def test_orientation_step_through_the_graph(graph: Graph) -> None:
     report = "\n".join(lines) + f"\nredesigns {last.redesigns}, overruns {last.overruns}"
     print(report)
     assert not failures, f"{failures} outside the criteria:\n{report}"
+
+
+def _env() -> dict[str, str]:
+    env = dict(os.environ)
+    env["ROS_DOMAIN_ID"] = str(next_domain())
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    return env
+
+
+def test_run_sh_closes_the_loop_for_mode_orientation(tmp_path: Path) -> None:
+    """run.sh starts orientation_controller (no command_player); its t = 0 answer starts the run."""
+    out = tmp_path / "out"
+    proc = subprocess.run(
+        ["bash", str(ROOT / "scripts" / "run.sh"), SCENARIO, "--duration", "2", "--out", str(out)],
+        capture_output=True, text=True, env=_env(), timeout=60.0, check=False,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    logs = out / "logs"
+    assert not (logs / "command_player.log").exists(), "the open-loop player ran too"
+    assert "orientation control of mdl6" in (logs / "orientation_controller.log").read_text()
+    sim_log = (logs / "simulator.log").read_text()
+    assert "scenario finished at t=2.000 s" in sim_log, sim_log
+    assert "starting without the graph" not in sim_log, "the start handshake timed out"
+
+
+def test_run_sh_still_refuses_other_control_modes(tmp_path: Path) -> None:
+    """A closed-loop scenario of a mode with no node yet: exit 2, nothing started."""
+    scenario = tmp_path / "position_mode.yaml"
+    shipped = ROOT / "uv_sim_node" / "uv_sim_node" / "data" / "scenarios" / f"{SCENARIO}.yaml"
+    scenario.write_text(shipped.read_text().replace("mode: orientation", "mode: position"))
+    out = tmp_path / "out"
+    proc = subprocess.run(
+        ["bash", str(ROOT / "scripts" / "run.sh"), str(scenario), "--out", str(out)],
+        capture_output=True, text=True, env=_env(), timeout=30.0, check=False,
+    )  # fmt: skip
+    assert proc.returncode == 2, proc.stderr
+    assert "control mode 'position'" in proc.stderr, proc.stderr
+    assert not out.exists(), "nothing should start"
+
+
+@pytest.mark.parametrize(
+    ("param", "named"),
+    [
+        ("sample_time:=0.01", "sample time"),
+        ("sample_time:=nan", "sample_time: must be finite"),
+        ("redesign:=1", "redesign"),
+        ("scenario:=default", "control: is required"),
+    ],
+)
+def test_bad_parameter_exits_2_with_one_line(param: str, named: str) -> None:
+    """A bad parameter (or a scenario without orientation control): exit 2, one error line."""
+    exe = executable("uv_control_nodes", "orientation_controller")
+    proc = subprocess.run(
+        [str(exe), "--ros-args", "-p", f"scenario:={SCENARIO}", "-p", param],
+        capture_output=True, text=True, env=_env(), timeout=30.0, check=False,
+    )  # fmt: skip
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1, proc.stderr
+    assert named.lower() in lines[0].lower(), lines[0]

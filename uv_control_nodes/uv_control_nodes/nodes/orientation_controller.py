@@ -23,7 +23,8 @@ z = psi) applies at once, until the next row. A refused set point (NaN, beyond t
 leaves the last good one in force and its reason goes out on the status topic.
 
 Parameters:
-    scenario: a shipped scenario name or file (its ``control.mode`` must be ``orientation``).
+    scenario: a shipped scenario name or file with a ``control`` section of mode
+        ``orientation``.
     sample_time: s, default the scenario's (>= 0.030, the report's rule).
     redesign: bool, default the scenario's: online redesign on (false: the fixed design).
 
@@ -55,7 +56,7 @@ from uv_control_nodes.core.closed_loop import control_from_mapping, orientation_
 from uv_control_nodes.core.measurement import Measurement
 from uv_msgs.msg import BodyCommand, ControllerStatus, Depth
 from uv_sim_node.core.allocation import Allocator
-from uv_sim_node.core.errors import ConfigError, ModelError
+from uv_sim_node.core.errors import MISSING, ConfigError, ModelError
 from uv_sim_node.core.kinematics import quaternion_to_euler
 from uv_sim_node.core.vehicle import load_vehicle
 from uv_sim_node.nodes.common import (
@@ -103,6 +104,11 @@ class OrientationControllerNode(Node):
         super().__init__("orientation_controller")
         scenario = declare_scenario(self)
         source = scenario.source
+        if not scenario.control:
+            raise ConfigError(
+                "control", "is required (this node runs the scenario's control section)",
+                MISSING, source=source,
+            )  # fmt: skip
         spec = control_from_mapping(scenario.control, source)
         if spec.mode != "orientation":
             raise ConfigError(
@@ -117,7 +123,7 @@ class OrientationControllerNode(Node):
         try:
             self.core = orientation_controller(scenario, spec, allocator)
         except DesignError as exc:
-            raise ConfigError("control", str(exc), source=source) from None
+            raise ConfigError("control", str(exc), MISSING, source=source) from None
         self.open_loop = scenario.body_wrench
         self.schedule_t = [float(t) for t in spec.setpoint_times]
         self.schedule = [list(map(float, row)) for row in spec.setpoints]
