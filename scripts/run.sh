@@ -109,6 +109,9 @@ died=""
 while [ "$stopping" -eq 0 ]; do
   if ! kill -0 "$sim_pid" 2>/dev/null; then break; fi
   for i in "${!pids[@]}"; do
+    # The simulator ending is the end of the run (checked above), not a death: skip it here,
+    # or its exit between the two checks would be misread as one.
+    [ "${pids[$i]}" = "$sim_pid" ] && continue
     if ! kill -0 "${pids[$i]}" 2>/dev/null; then died="${names[$i]}"; break 2; fi
   done
   sleep 0.2
