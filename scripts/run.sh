@@ -45,6 +45,8 @@ control="$(field control)"
 surface="command_player"
 if [ "$control" = "orientation" ]; then
   surface="orientation_controller"
+elif [ "$control" = "position" ]; then
+  surface="position_controller"
 elif [ -n "$control" ]; then
   # No node for this mode in the graph yet (issue 3): running this scenario here would
   # silently run it open loop.

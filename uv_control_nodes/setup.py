@@ -21,6 +21,7 @@ setup(
             "thruster_interpreter = uv_control_nodes.nodes.thruster_interpreter:main",
             "command_player = uv_control_nodes.nodes.command_player:main",
             "orientation_controller = uv_control_nodes.nodes.orientation_controller:main",
+            "position_controller = uv_control_nodes.nodes.position_controller:main",
             "batch = uv_control_nodes.tools.batch:main",
         ],
     },
