@@ -84,7 +84,8 @@ class LinkNode(Node):
         self.model = LinkModel(spec)
         self.spec = spec
         self.t = 0.0
-        self.range = 0.0
+        # Until the first fix arrives (1 Hz), the range is the scenario's starting point's.
+        self.range = float(np.linalg.norm(scenario.initial.position - ship))
         self.next_status = 0.0
         self.publishers_: dict[tuple[str, str], Any] = {}
         topics = relayed_topics(scenario.vehicle)
