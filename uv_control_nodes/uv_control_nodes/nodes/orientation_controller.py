@@ -5,17 +5,7 @@ Builds :class:`~uv_control_nodes.core.orientation.OrientationController` from th
 run) and closes the loop through the link: attitude and body rates come up as ``/surface/imu``,
 body moment demands go down as ``/surface/body_command``.
 
-**Pacing.** The controller is paced by its sensor messages, not by a sim-time timer (which
-falls behind above real time): the first IMU message stamped at or after each ``k *
-sample_time`` (sim time) triggers sample ``k``. The sample is the attitude and rates at exactly
-``k * sample_time``, interpolated between that message and the one before it, so the sampling
-stays regular, as the discrete design assumes, when the IMU period does not divide the sample
-time (50 Hz IMU, 50 ms sample: stamps 0, 20, 40, 60 ms, ...); the demand then goes out up to
-one IMU period late, like a transport delay. (Taking the 60 ms message as the 50 ms sample
-instead, the irregular 60/40 ms sampling of Fig. 4.6's step cost 0.65 s of yaw settling time
-against the batch run.) While the simulator holds the world at t = 0, every IMU message
-stamped 0 is answered with the first demand again (new seq): the first may be lost to
-discovery, and its arrival at the simulator starts the clock.
+**Pacing** and the start handshake: see :mod:`uv_control_nodes.nodes.controller_shell`.
 
 **Set points.** The scenario's ``control.setpoints`` rows are applied when the sim time reaches
 them; ``/surface/orientation/setpoint`` (geometry_msgs/Vector3Stamped, rad: x = phi, y = theta,
@@ -41,207 +31,32 @@ References:
 
 from __future__ import annotations
 
-import dataclasses
-import math
 import sys
-from typing import Any
 
-import numpy as np
 from geometry_msgs.msg import Vector3Stamped
-from rclpy.node import Node
-from sensor_msgs.msg import Imu
 
-from uv_control_nodes.core.axis_model import DesignError, FloatArray
-from uv_control_nodes.core.closed_loop import control_from_mapping, orientation_controller
-from uv_control_nodes.core.measurement import Measurement
-from uv_msgs.msg import BodyCommand, ControllerStatus, Depth
+from uv_control_nodes.core.closed_loop import ControlSpec, orientation_controller
+from uv_control_nodes.core.measurement import BodyController
+from uv_control_nodes.nodes.controller_shell import ControllerShell
 from uv_sim_node.core.allocation import Allocator
-from uv_sim_node.core.errors import MISSING, ConfigError, ModelError
-from uv_sim_node.core.kinematics import quaternion_to_euler
-from uv_sim_node.core.vehicle import load_vehicle
-from uv_sim_node.nodes.common import (
-    RELIABLE,
-    SENSOR,
-    declare_float,
-    declare_scenario,
-    run_node,
-)
-
-STATUS_PERIOD_NS = 200_000_000  # 5 Hz of sim time
-
-ImuSample = tuple[int, FloatArray, FloatArray]
-"""(stamp ns of sim time, quaternion [x, y, z, w], body rates [p, q, r] rad/s)."""
+from uv_sim_node.core.scenario import Scenario
+from uv_sim_node.nodes.common import run_node
 
 
-def _ns(stamp: Any) -> int:
-    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
-
-
-def _interpolate(
-    before: ImuSample | None, after: ImuSample, t_ns: int
-) -> tuple[FloatArray, FloatArray]:
-    """Attitude (normalised linear quaternion interpolation) and rates at ``t_ns``.
-
-    ``t_ns`` lies in ``(before, after]``; without a usable ``before`` the ``after`` sample is
-    returned. Over one IMU period (20 ms) the nlerp's angle error is far below the sensor's.
-    """
-    t_after, q_after, w_after = after
-    if before is None or not before[0] < t_ns < t_after:
-        return q_after, w_after
-    t_before, q_before, w_before = before
-    s = (t_ns - t_before) / (t_after - t_before)
-    if float(np.dot(q_before, q_after)) < 0.0:
-        q_before = -q_before  # the same attitude: take the short way
-    q: FloatArray = (1.0 - s) * q_before + s * q_after
-    rates: FloatArray = (1.0 - s) * w_before + s * w_after
-    return q, rates
-
-
-class OrientationControllerNode(Node):
-    """Thin shell around :class:`OrientationController`."""
+class OrientationControllerNode(ControllerShell):
+    """Thin shell around :class:`~uv_control_nodes.core.orientation.OrientationController`."""
 
     def __init__(self) -> None:
-        super().__init__("orientation_controller")
-        scenario = declare_scenario(self)
-        source = scenario.source
-        if not scenario.control:
-            raise ConfigError(
-                "control", "is required (this node runs the scenario's control section)",
-                MISSING, source=source,
-            )  # fmt: skip
-        spec = control_from_mapping(scenario.control, source)
-        if spec.mode != "orientation":
-            raise ConfigError(
-                "control.mode", "must be orientation for this node", spec.mode, source=source
-            )
-        sample_time = declare_float(self, "sample_time", spec.sample_time, minimum=0.0, strict=True)
-        redesign = self.declare_parameter("redesign", spec.redesign).value
-        if not isinstance(redesign, bool):
-            raise ConfigError("redesign", "must be true or false", redesign)
-        spec = dataclasses.replace(spec, sample_time=sample_time, redesign=redesign)
-        allocator = Allocator(load_vehicle(scenario.vehicle))
-        try:
-            self.core = orientation_controller(scenario, spec, allocator)
-        except DesignError as exc:
-            raise ConfigError("control", str(exc), MISSING, source=source) from None
-        self.open_loop = scenario.body_wrench
-        self.schedule_t = [float(t) for t in spec.setpoint_times]
-        self.schedule = [list(map(float, row)) for row in spec.setpoints]
-        self.row = -1
-        self.period_ns = round(sample_time * 1e9)
-        self.next_ns = 0
-        self.next_status_ns = 0
-        self.seq = 0
-        self.depth = math.nan
-        self.last_demand: FloatArray | None = None
-        self.prev_imu: ImuSample | None = None
-        self.published_reason: str | None = None
-        self.pub_cmd = self.create_publisher(BodyCommand, "/surface/body_command", RELIABLE)
-        self.pub_status = self.create_publisher(
-            ControllerStatus, "/surface/orientation/status", RELIABLE
-        )
-        self.create_subscription(Imu, "/surface/imu", self._on_imu, SENSOR)
-        self.create_subscription(Depth, "/surface/depth", self._on_depth, SENSOR)
-        self.create_subscription(
-            Vector3Stamped, "/surface/orientation/setpoint", self._on_setpoint, RELIABLE
-        )
-        imu_period = 1.0 / scenario.graph.imu_rate
-        ratio = sample_time / imu_period
-        jitter = "" if abs(ratio - round(ratio)) < 1e-6 else f", up to {imu_period:g} s late"
-        self.get_logger().info(
-            f"orientation control of {allocator.params.name}: axes {list(self.core.active_axes)}, "
-            f"sample {sample_time:g} s on the IMU's stamps{jitter}, redesign "
-            f"{'on' if redesign else 'off'}, {len(self.schedule)} scheduled set point(s)"
+        super().__init__(
+            "orientation_controller", "orientation", "/surface/orientation", Vector3Stamped
         )
 
-    # -- callbacks: translate, call the core, publish ---------------------------------------
+    def build(self, scenario: Scenario, spec: ControlSpec, allocator: Allocator) -> BodyController:
+        return orientation_controller(scenario, spec, allocator)
 
-    def _on_depth(self, msg: Depth) -> None:
-        self.depth = float(msg.depth)
-
-    def _on_setpoint(self, msg: Vector3Stamped) -> None:
-        v = msg.vector
-        reason = self.core.set_setpoint([v.x, v.y, v.z])
-        if reason:
-            self.get_logger().warning(f"set point refused: {reason}; keeping the last good one")
-        self._publish_status_if_changed(self.get_clock().now().to_msg())
-
-    def _on_imu(self, msg: Imu) -> None:
-        now_ns = _ns(msg.header.stamp)
-        q, w = msg.orientation, msg.angular_velocity
-        sample = (now_ns, np.array([q.x, q.y, q.z, q.w]), np.array([w.x, w.y, w.z]))
-        prev, self.prev_imu = self.prev_imu, sample
-        if now_ns < self.next_ns:
-            # The world held at t = 0: answer every sensor message until the clock runs.
-            if now_ns == 0 and self.last_demand is not None:
-                self._send(self.last_demand, msg)
-            return
-        # Sample k at k * sample_time exactly, whatever the IMU's period.
-        grid_ns = now_ns // self.period_ns * self.period_ns
-        self.next_ns = grid_ns + self.period_ns
-        quaternion, rates = _interpolate(prev, sample, grid_ns)
-        t = grid_ns * 1e-9
-        self._apply_schedule(t)
-        try:
-            euler = quaternion_to_euler(quaternion)
-            demand = self.core.update(Measurement(t, euler, rates, self.depth))
-        except (DesignError, ModelError) as exc:
-            # No command: the interpreter's watchdog stops the thrusters if this persists.
-            self.get_logger().warning(f"no update at t={t:.3f} s: {exc}", throttle_duration_sec=2.0)
-            self._publish_status(msg.header.stamp, reason=f"no update: {exc}")
-            return
-        self.last_demand = demand + self.open_loop.at(t)
-        self._send(self.last_demand, msg)
-        if now_ns >= self.next_status_ns:
-            self._publish_status(msg.header.stamp)
-        else:
-            self._publish_status_if_changed(msg.header.stamp)
-
-    def _apply_schedule(self, t: float) -> None:
-        while self.row + 1 < len(self.schedule_t) and self.schedule_t[self.row + 1] <= t + 1e-9:
-            self.row += 1
-            reason = self.core.set_setpoint(self.schedule[self.row])
-            if reason:
-                self.get_logger().warning(f"scheduled set point refused: {reason}")
-
-    # -- publishing --------------------------------------------------------------------------
-
-    def _send(self, demand: FloatArray, imu: Imu) -> None:
-        self.seq = (self.seq + 1) & 0xFFFFFFFF
-        cmd = BodyCommand()
-        cmd.header.stamp = imu.header.stamp
-        cmd.header.frame_id = "base_link_frd"
-        cmd.seq = self.seq
-        cmd.source = "orientation_controller"
-        f, m = cmd.wrench.force, cmd.wrench.torque
-        f.x, f.y, f.z, m.x, m.y, m.z = (float(v) for v in demand)
-        self.pub_cmd.publish(cmd)
-
-    def _publish_status_if_changed(self, stamp: Any) -> None:
-        if self.core.status().reason != self.published_reason:
-            self._publish_status(stamp)
-
-    def _publish_status(self, stamp: Any, reason: str | None = None) -> None:
-        s = self.core.status()
-        self.next_status_ns = _ns(stamp) + STATUS_PERIOD_NS
-        msg = ControllerStatus()
-        msg.header.stamp = stamp
-        msg.name = s.name
-        msg.active_axes = list(s.active_axes)
-        msg.setpoint = [float(v) for v in s.setpoint]
-        msg.sample_time = float(self.core.sample_time)
-        msg.poles = [float(v) for a in s.active_axes for pole in s.poles.get(a, []) for v in pole]
-        msg.gains = [float(v) for a in s.active_axes for v in s.gains.get(a, [])]
-        msg.model = [
-            float(s.model[a][k]) for a in s.active_axes if a in s.model
-            for k in ("K1", "T", "K2", "J", "C")
-        ]  # fmt: skip
-        msg.redesigns = int(s.redesigns)
-        msg.overruns = int(s.overruns)
-        msg.saturated = bool(s.saturated)
-        msg.reason = s.reason if reason is None else reason
-        self.published_reason = s.reason if reason is None else None
-        self.pub_status.publish(msg)
+    def setpoint_values(self, msg: Vector3Stamped) -> list[float]:
+        v = msg.vector  # rad: x = phi, y = theta, z = psi
+        return [v.x, v.y, v.z]
 
 
 def main(args: list[str] | None = None) -> int:
