@@ -130,6 +130,30 @@ class Graph:
             )
         _live.append(self.procs[exe])
 
+    def start_closed_loop(
+        self,
+        scenario: Path | str,
+        controller: str,
+        *,
+        rtf: float = 1.0,
+        duration: float | None = None,
+    ) -> None:
+        """The vehicle graph with a surface controller, the world held until all listen.
+
+        Starts link, thruster_interpreter and ``controller``, then the simulator, which waits
+        for their /clock subscriptions, this observer's /sim/state and the first command.
+        """
+        params = (f"scenario:={scenario}",)
+        self.start("uv_sim_node", "link", *params)
+        self.start("uv_control_nodes", "thruster_interpreter", *params)
+        self.start("uv_control_nodes", controller, *params)
+        extra = () if duration is None else (f"duration:={duration}",)
+        self.start(
+            "uv_sim_node", "simulator", *params, f"realtime_factor:={rtf}", *extra,
+            "wait_for_subscribers:=['/clock=3', '/sim/state=1']", "wait_for_command:=true",
+            sim_time=False,
+        )  # fmt: skip
+
     def observer(self) -> Node:
         """The in-test node (created once)."""
         if self.node is None:

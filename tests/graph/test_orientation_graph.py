@@ -65,20 +65,7 @@ def test_orientation_step_through_the_graph(graph: Graph) -> None:
     setpoint = graph.observer().create_publisher(
         Vector3Stamped, "/surface/orientation/setpoint", QOS
     )
-    params = (f"scenario:={SCENARIO}",)
-    graph.start("uv_sim_node", "link", *params)
-    graph.start("uv_control_nodes", "thruster_interpreter", *params)
-    graph.start("uv_control_nodes", "orientation_controller", *params)
-    graph.start(
-        "uv_sim_node",
-        "simulator",
-        *params,
-        "realtime_factor:=1.0",
-        f"duration:={DURATION}",
-        "wait_for_subscribers:=['/clock=3', '/sim/state=1']",
-        "wait_for_command:=true",
-        sim_time=False,
-    )
+    graph.start_closed_loop(SCENARIO, "orientation_controller", rtf=1.0, duration=DURATION)
     sim = graph.procs["simulator"]
     now = lambda: _t(states[-1].header.stamp) if states else 0.0  # noqa: E731
     assert graph.spin_until(lambda: now() >= NAN_AT, NAN_AT + 25.0), "the run did not get going"

@@ -71,20 +71,7 @@ def test_position_step_through_the_graph(graph: Graph, tmp_path: Path) -> None:
     states: list[VehicleState] = graph.collect(VehicleState, "/sim/state")
     status: list[ControllerStatus] = graph.collect(ControllerStatus, "/surface/position/status")
     setpoint = graph.observer().create_publisher(PointStamped, "/surface/position/setpoint", QOS)
-    params = (f"scenario:={scenario}",)
-    graph.start("uv_sim_node", "link", *params)
-    graph.start("uv_control_nodes", "thruster_interpreter", *params)
-    graph.start("uv_control_nodes", "position_controller", *params)
-    graph.start(
-        "uv_sim_node",
-        "simulator",
-        *params,
-        f"realtime_factor:={RTF}",
-        f"duration:={DURATION}",
-        "wait_for_subscribers:=['/clock=3', '/sim/state=1']",
-        "wait_for_command:=true",
-        sim_time=False,
-    )
+    graph.start_closed_loop(scenario, "position_controller", rtf=RTF, duration=DURATION)
     sim = graph.procs["simulator"]
     now = lambda: _t(states[-1].header.stamp) if states else 0.0  # noqa: E731
     assert graph.spin_until(lambda: now() >= NAN_AT, NAN_AT / RTF + 25.0), "no run"

@@ -6,10 +6,12 @@ import math
 
 import numpy as np
 import pytest
+from axis_cases import CASES, MDL6
+from axis_cases import rcv_yaw as _rcv
 from numpy.testing import assert_allclose
 from scipy.integrate import solve_ivp
 
-from uv_control_nodes.core.axis_model import AxisModel, DesignError, linearised_damping
+from uv_control_nodes.core.axis_model import AxisModel, DesignError
 from uv_control_nodes.core.design import (
     AxisDesign,
     design_axis,
@@ -18,27 +20,6 @@ from uv_control_nodes.core.design import (
     step_response,
 )
 from uv_control_nodes.core.observer import AxisController, Observer
-
-RCV_J = 107.879  # kg m^2, RCV-150 yaw inertia
-RCV_CQ = 203.373  # N m/(rad/s)^2, RCV-150 yaw quadratic drag
-RCV_LAG = 0.3  # s, thruster lag
-RCV_FLOOR = 1.0  # N m s/rad, damping used at rest
-MDL6 = AxisModel(K1=1.0, T=2.0, K2=1.0, J=4.0, C=24.0)  # the report's MDL6: 4, 24, TAU = 2 s
-MDL6_SPEC = (1.0, 0.7, 1.5)  # wn rad/s, zeta, p3 1/s
-RCV_SPEC = (1.5, 0.8, 2.0)
-
-
-def _rcv(rate: float) -> AxisModel:
-    """RCV-150 yaw linearised at a yaw rate (rad/s); K2 = 1 per N m from the aft pair."""
-    return AxisModel(1.0, RCV_LAG, 1.0, RCV_J, linearised_damping(RCV_CQ, rate, RCV_FLOOR))
-
-
-CASES = {
-    "mdl6": (MDL6, MDL6_SPEC),
-    "rcv_rest": (_rcv(0.0), RCV_SPEC),
-    "rcv_0.3": (_rcv(0.3), RCV_SPEC),
-    "rcv_1.0": (_rcv(1.0), RCV_SPEC),
-}
 
 
 def _design(name: str, h: float = 0.05) -> AxisDesign:
