@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import signal
 import sys
 from collections.abc import Callable
 from typing import TypeVar
@@ -14,6 +15,7 @@ from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedE
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 
 from uv_sim_node.core.errors import ConfigError, ModelError
 from uv_sim_node.core.scenario import Scenario, load_scenario
@@ -125,11 +127,21 @@ def spin(
             like the simulator, returns the time to its next step).
     """
     executor = make_executor(node, events=events)
-    while rclpy.ok(context=node.context) and not done():
+    while rclpy.ok(context=node.context) and not done() and not _stop_requested:
         executor.spin_once(timeout_sec=timeout())
 
 
 NodeT = TypeVar("NodeT", bound=Node)
+
+# SIGINT and SIGTERM only set this flag; the spin loop sees it within one wait (<= 0.1 s) and the
+# node then shuts down in order. rclpy's own handlers shut the context down from inside a
+# signal, racing publishes and wait sets, and a node on them was seen to hang on SIGINT.
+_stop_requested = False
+
+
+def _request_stop(signum: int, frame: object) -> None:
+    global _stop_requested  # noqa: PLW0603  (the one process-wide stop flag)
+    _stop_requested = True
 
 
 def run_node(
@@ -150,7 +162,9 @@ def run_node(
         0 after a clean stop (end, Ctrl-C, SIGTERM); 2 for a bad file or parameter (including
         a ``-p`` value of the wrong type); 3 when the model cannot go on (e.g. pitch at 90 deg).
     """
-    rclpy.init(args=args)
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGINT, _request_stop)
+    signal.signal(signal.SIGTERM, _request_stop)
     node: NodeT | None = None
     code = 0
     try:
