@@ -15,7 +15,7 @@ uv_inputs_digest() {
       { cat requirements.lock scripts/setup.sh scripts/_common.sh
         find uv_msgs uv_sim_node uv_control_nodes \
           \( -name package.xml -o -name setup.py -o -name setup.cfg -o -name CMakeLists.txt \
-             -o -name '*.msg' -o -path '*/resource/*' \) -type f -print0 | sort -z | xargs -0 cat
+             -o -name '*.msg' -o -name '*.srv' -o -path '*/resource/*' \) -type f -print0 | sort -z | xargs -0 cat
       } | sha256sum | cut -d' ' -f1
   )
 }

@@ -5,6 +5,10 @@
 set -euo pipefail
 . "$(dirname "${BASH_SOURCE[0]}")/_common.sh"
 
+# One set-up at a time on a checkout: two colcon builds in one workspace corrupt it (two test
+# runs, or a test run and a run.sh, may both find the stamp stale).
+exec 9>"$UV_ROOT/.setup-lock"
+flock 9
 if uv_is_set_up; then
   uv_log "already set up (venv $UV_VENV, build $UV_WS/install)"
   exit 0

@@ -15,6 +15,11 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/LinkStatus.msg"
   "msg/InterpreterStatus.msg"
   "msg/ControllerStatus.msg"
+  "msg/SupervisorStatus.msg"
+  "msg/BottomFollowStatus.msg"
+  "msg/AutopilotStatus.msg"
+  "srv/SetMode.srv"
+  "srv/SetSetpoint.srv"
   DEPENDENCIES std_msgs geometry_msgs
 )
 

@@ -22,6 +22,11 @@ setup(
             "simulator = uv_sim_node.nodes.simulator:main",
             "link = uv_sim_node.nodes.link:main",
             "batch = uv_sim_node.tools.batch:main",
+            "bag_record = uv_sim_node.nodes.bag_recorder:main",
+            "bag_play = uv_sim_node.nodes.bag_player:main",
+            "bag_info = uv_sim_node.tools.bag_info:main",
+            "plot = uv_sim_node.tools.plot:main",
+            "two_view = uv_sim_node.tools.two_view:main",
         ],
     },
 )

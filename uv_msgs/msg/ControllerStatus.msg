@@ -25,3 +25,6 @@ uint64 overruns
 bool saturated
 # Why the last set point (or measurement) was refused; "" when fine.
 string reason
+# True when the controller is in trouble (demand saturated too long, estimate diverging, no
+# measurement); the supervisor then falls back to manual with the reason.
+bool trouble
