@@ -41,6 +41,18 @@ defaults of :class:`~uv_control_nodes.core.position.PositionConfig`::
 
 ``damping_floor`` is orientation only; ``fix_rate`` to ``max_tilt_deg`` are position only.
 
+**Other modes** live in their own modules, named in :data:`EXTERNAL_MODES` and imported when a
+scenario uses them. Such a module defines ``parse_control(data, source)``, which validates the
+whole section and returns a config with the fields of :class:`ModeConfig`, and
+``make_controller(scenario, config, allocator)``.
+
+**Sonars.** Every sonar of the vehicle pings as the graph's simulator publishes it: at every
+``round(1 / (rate dt))`` physics steps from t = 0, against the scenario's terrain, at the angle
+then in force (a steerable sonar: the controller's last ``sonar_commands()``, applied from the
+step after the update, else the mounting pitch). A sample hands over the pings taken strictly
+before it (``Measurement.sonars``): in the graph the simulator sends a step's sonar pings after
+its IMU message, so the ping of the sample's own step arrives after the sample.
+
 The ship's tracking fix reaches every controller (``Measurement.position_fix``) as the graph's
 simulator publishes it: at every ``graph.position_fix_rate`` physics step (every
 ``round(1 / (rate dt))`` steps from t = 0) the true NED position plus seeded Gaussian noise of
@@ -55,17 +67,23 @@ References:
 
 from __future__ import annotations
 
+import importlib
 import math
 import time
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, replace
-from typing import Any
+from dataclasses import dataclass, field, replace
+from typing import Any, Protocol
 
 import numpy as np
 
 from uv_control_nodes.core.axis_model import DesignError, FloatArray
 from uv_control_nodes.core.design import MIN_SAMPLE_TIME, PoleSpec
-from uv_control_nodes.core.measurement import BodyController, ControllerStatus, Measurement
+from uv_control_nodes.core.measurement import (
+    BodyController,
+    ControllerStatus,
+    Measurement,
+    SonarEcho,
+)
 from uv_control_nodes.core.orientation import OrientationController, OrientationSettings
 from uv_control_nodes.core.position import PositionConfig, PositionController
 from uv_sim_node.core.allocation import Allocator
@@ -79,20 +97,30 @@ from uv_sim_node.core.config import (
 from uv_sim_node.core.errors import ConfigError
 from uv_sim_node.core.scenario import Scenario
 from uv_sim_node.core.simulation import simulation_from_scenario
+from uv_sim_node.core.sonar import measure
 from uv_sim_node.core.vehicle import load_vehicle
 
 __all__ = [
+    "EXTERNAL_MODES",
     "MODES",
     "ClosedLoopResult",
     "ControlSpec",
     "ControllerFactory",
+    "ModeConfig",
     "control_from_mapping",
+    "mode_of",
     "orientation_controller",
     "position_controller",
     "run_closed_loop",
 ]
 
-MODES = ("orientation", "position")
+BUILT_IN_MODES = ("orientation", "position")
+EXTERNAL_MODES: dict[str, str] = {
+    "bottom_follow": "uv_control_nodes.core.bottom_follow",
+    "alvin_autopilot": "uv_control_nodes.core.alvin_autopilot",
+}
+"""Mode -> the module that defines its ``parse_control`` and ``make_controller``."""
+MODES = (*BUILT_IN_MODES, *EXTERNAL_MODES)
 _POSITION_ONLY = (
     "fix_rate",
     "fix_period",
@@ -153,19 +181,60 @@ class ControlSpec:
     fix_period: float | None = None
 
 
-ControllerFactory = Callable[[Scenario, ControlSpec, Allocator], BodyController]
-"""Makes the controller of a run from the scenario, its control section and the allocator."""
+class ModeConfig(Protocol):
+    """What the batch runner and the node shell need of any mode's validated section."""
+
+    @property
+    def sample_time(self) -> float:
+        """s, >= 0.030."""
+
+    @property
+    def euler_noise(self) -> float:
+        """rad, standard deviation of the attitude sensor's noise."""
+
+    @property
+    def rates_noise(self) -> float:
+        """rad/s, standard deviation of the rate sensor's noise."""
+
+    @property
+    def setpoint_times(self) -> FloatArray:
+        """s, (k,) increasing."""
+
+    @property
+    def setpoints(self) -> FloatArray:
+        """(k, n) the scheduled set points, SI."""
 
 
-def control_from_mapping(data: Mapping[str, Any], source: str = "") -> ControlSpec:
+ControllerFactory = Callable[[Scenario, Any, Allocator], BodyController]
+"""Makes the controller of a run from the scenario, its validated control section (a
+:class:`ControlSpec` for the built-in modes, the mode module's config otherwise) and the
+allocator."""
+
+
+def mode_of(data: Mapping[str, Any], source: str = "") -> str:
+    """The ``control.mode`` of a section (default ``orientation``), checked against MODES."""
+    return get_str(data, "mode", "control", source, default="orientation", choices=MODES)
+
+
+def _external(mode: str) -> Any:
+    return importlib.import_module(EXTERNAL_MODES[mode])
+
+
+def control_from_mapping(data: Mapping[str, Any], source: str = "") -> Any:
     """Validate a scenario's ``control`` section (see the module docstring).
+
+    Returns:
+        A :class:`ControlSpec` for the built-in modes; the mode module's config (with the
+        fields of :class:`ModeConfig`) for the modes of :data:`EXTERNAL_MODES`.
 
     Raises:
         ConfigError: the first bad field, named (``control.poles.wn``) with its value.
     """
     f = "control"
+    mode = mode_of(data, source)
+    if mode in EXTERNAL_MODES:
+        return _external(mode).parse_control(data, source)
     reject_unknown(data, _CONTROL_KEYS, f, source)
-    mode = get_str(data, "mode", f, source, default="orientation", choices=MODES)
     other = _POSITION_ONLY if mode == "orientation" else _ORIENTATION_ONLY
     for key in other:
         if key in data:
@@ -388,6 +457,7 @@ class ClosedLoopResult:
         demands: (k, 6) the controller's body wrench demand at each sample, N and N m.
         status: the controller's status at the end.
         wall_time: s, wall time of the loop (for the real-time factor).
+        log: the controller's per-sample ``log()`` values, name -> (k,), when it has one.
     """
 
     t: FloatArray
@@ -398,6 +468,7 @@ class ClosedLoopResult:
     demands: FloatArray
     status: ControllerStatus
     wall_time: float
+    log: dict[str, FloatArray] = field(default_factory=dict)
 
     @property
     def realtime_factor(self) -> float:
@@ -412,8 +483,10 @@ def run_closed_loop(
 
     Args:
         scenario: the scenario; its ``control`` section is validated here.
-        controller_factory: makes the controller (default: the built-in one of the mode). A
-            controller with a ``set_setpoint(values)`` method receives the schedule's rows.
+        controller_factory: makes the controller (default: the mode's own). A controller with
+            a ``set_setpoint(values)`` method receives the schedule's rows; one with
+            ``sonar_commands()`` points the steerable sonars; one with ``log()`` fills
+            ``ClosedLoopResult.log``.
 
     Raises:
         ConfigError: a bad ``control`` section, a sample time that is not an integer multiple
@@ -433,12 +506,19 @@ def run_closed_loop(
         )
     sim = simulation_from_scenario(scenario)
     allocator = Allocator(sim.vehicle)
-    factory = controller_factory if controller_factory is not None else _FACTORIES[spec.mode]
+    mode = mode_of(scenario.control, source)
+    factory = controller_factory
+    if factory is None:
+        factory = _FACTORIES[mode] if mode in _FACTORIES else _external(mode).make_controller
     try:
         controller = factory(scenario, spec, allocator)
     except DesignError as exc:
         raise ConfigError("control", str(exc), scenario.control, source=source) from None
     set_setpoint = getattr(controller, "set_setpoint", None)
+    sonar_commands = getattr(controller, "sonar_commands", None)
+    log_values = getattr(controller, "log", None)
+    log_rows: list[Mapping[str, float]] = []
+    sonars = _SonarBank(sim.vehicle.sonars, sim.terrain, scenario.dt)
 
     n = scenario.steps
     samples = math.ceil(n / every)
@@ -447,7 +527,8 @@ def run_closed_loop(
     thrust = np.empty((n + 1, m))
     states[0] = sim.state
     thrust[0] = sim.thrusters.thrust
-    setpoints = np.full((samples, 3), np.nan)
+    width = spec.setpoints.shape[1] if spec.setpoints.ndim == 2 else 3
+    setpoints = np.full((samples, width), np.nan)
     demands = np.empty((samples, 6))
     open_loop = scenario.body_wrench.per_step(n, scenario.dt)
     rng = np.random.default_rng(scenario.seed)
@@ -484,8 +565,15 @@ def run_closed_loop(
         if newest > last_fix_step:
             last_fix_step = newest
             fix = states[newest, :3] + fix_rng.normal(0.0, fix_noise, 3)
-        demand = controller.update(Measurement(t, euler, rates, float(x[2]), fix))
+        taken = sonars.take()  # the pings strictly before this sample
+        sonars.ping(step, states)  # this step's, at the last update's angles: the next sample's
+        measurement = Measurement(t, euler, rates, float(x[2]), fix, taken)
+        demand = controller.update(measurement)
         demands[k] = demand
+        if sonar_commands is not None:
+            sonars.point(sonar_commands())
+        if log_values is not None:
+            log_rows.append(dict(log_values()))
         alloc = allocator.allocate(demand + open_loop[step])
         count = min(every, n - step)
         thrust_block[:count] = alloc.thrust
@@ -493,7 +581,14 @@ def run_closed_loop(
         s, th = sim.advance(thrust_block[:count], angle_block[:count])
         states[step + 1 : step + count + 1] = s[1:]
         thrust[step + 1 : step + count + 1] = th[1:]
+        for j in range(step + 1, step + count):  # the block's pings, taken before the next sample
+            sonars.ping(j, states)
     wall = time.perf_counter() - start
+    log = (
+        {name: np.array([row[name] for row in log_rows]) for name in log_rows[0]}
+        if log_rows
+        else {}
+    )
     return ClosedLoopResult(
         t=np.arange(n + 1, dtype=float) * scenario.dt,
         states=states,
@@ -503,4 +598,48 @@ def run_closed_loop(
         demands=demands,
         status=controller.status(),
         wall_time=wall,
+        log=log,
     )
+
+
+class _SonarBank:
+    """The vehicle's sonars in a batch run, pinging on the simulator node's schedule."""
+
+    def __init__(self, specs: Any, terrain: Any, dt: float) -> None:
+        self.specs = tuple(specs)
+        self.terrain = terrain
+        self.dt = dt
+        self.every = [max(1, round(1.0 / (spec.rate * dt))) for spec in self.specs]
+        self.angle = {spec.name: spec.pitch for spec in self.specs}
+        self.pending: dict[str, list[SonarEcho]] = {}
+
+    def ping(self, step: int, states: FloatArray) -> None:
+        """The pings due at ``step`` (``states[step]`` is the state then), kept for the next
+        sample."""
+        for spec, every in zip(self.specs, self.every, strict=True):
+            if step % every:
+                continue
+            angle = self.angle[spec.name]
+            if self.terrain is None:
+                echo = SonarEcho(step * self.dt, spec.max_range, False, False, angle)
+            else:
+                x = states[step]
+                r = measure(self.terrain, x[0:3], x[3:6], spec, angle=angle,
+                            resolution=spec.resolution)  # fmt: skip
+                echo = SonarEcho(step * self.dt, r.range, r.valid, r.trusted, r.angle)
+            self.pending.setdefault(spec.name, []).append(echo)
+
+    def take(self) -> Mapping[str, tuple[SonarEcho, ...]]:
+        """The pings since the last call, per sonar, oldest first."""
+        out = {name: tuple(echoes) for name, echoes in self.pending.items()}
+        self.pending = {}
+        return out
+
+    def point(self, commands: Mapping[str, float]) -> None:
+        """Steer the steerable sonars (unknown or fixed names are ignored: the node shell
+        publishes the same commands, which the simulator ignores for fixed beams)."""
+        for spec in self.specs:
+            if spec.steerable and spec.name in commands:
+                value = float(commands[spec.name])
+                if math.isfinite(value):
+                    self.angle[spec.name] = value

@@ -8,6 +8,7 @@ from the simulated sensors at the same rates.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -15,6 +16,25 @@ import numpy as np
 import numpy.typing as npt
 
 FloatArray = npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class SonarEcho:
+    """One sonar ping as it reached the surface (``sensor_msgs/Range`` / ``uv_msgs/SonarPing``).
+
+    Args:
+        t: s, sim time of the ping.
+        range: m; ``max_range`` when not valid.
+        valid: an echo was detected within [min_range, max_range].
+        trusted: valid and within the sonar's trusted range (ALVIN: 40 ft, ch. 7 MATH).
+        angle: rad, beam elevation in the body x-z plane, positive nose-up (-pi/2 down).
+    """
+
+    t: float
+    range: float
+    valid: bool
+    trusted: bool
+    angle: float
 
 
 @dataclass(frozen=True)
@@ -28,6 +48,8 @@ class Measurement:
         depth: m, NED z of the body origin (pressure sensor).
         position_fix: m, NED, the ship's tracking fix, or None when no new fix arrived since
             the previous sample (it comes at ~1 Hz, ch. 5.4).
+        sonars: per sonar name (the vehicle file's ``sonars[].name``), the pings since the
+            previous sample, oldest first; a missing name or an empty tuple: no new ping.
     """
 
     t: float
@@ -35,6 +57,7 @@ class Measurement:
     rates: FloatArray
     depth: float
     position_fix: FloatArray | None = None
+    sonars: Mapping[str, tuple[SonarEcho, ...]] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -78,3 +101,21 @@ class BodyController(Protocol):
 
     def status(self) -> ControllerStatus:
         """The current status."""
+
+
+class SonarSteering(Protocol):
+    """A controller that points steerable sonars (ALVIN's sweep and track sonars, ch. 7).
+
+    Read after every update: the batch runner applies the angles from the next physics step,
+    the node shell publishes them on ``/surface/sonar_angle/<name>``.
+    """
+
+    def sonar_commands(self) -> Mapping[str, float]:
+        """rad, commanded beam elevation per steerable sonar name, positive nose-up."""
+
+
+class Logging(Protocol):
+    """A controller with per-sample values worth recording (``ClosedLoopResult.log``)."""
+
+    def log(self) -> Mapping[str, float]:
+        """Name -> value at the last update (the same names every sample)."""

@@ -19,6 +19,13 @@ topic, which applies at once, until the next row. A refused set point leaves the
 in force and its reason goes out on the status topic (uv_msgs/ControllerStatus, ~5 Hz of sim
 time and on every change of reason). The scenario's open-loop ``inputs.body_wrench`` is added to
 the demand, as in the batch run.
+
+**Sonars.** Every sonar of the vehicle is heard through the link: fixed beams on
+``/surface/sonar/<name>`` (sensor_msgs/Range, +Inf: no echo), steerable ones on
+``/surface/sonar_ping/<name>`` (uv_msgs/SonarPing). A sample hands the core the pings stamped
+strictly before it (``Measurement.sonars``), as the batch run does. A core with
+``sonar_commands()`` has them published on ``/surface/sonar_angle/<name>`` (std_msgs/Float64,
+rad) after every update, for its steerable sonars.
 """
 
 from __future__ import annotations
@@ -29,17 +36,18 @@ from typing import Any
 
 import numpy as np
 from rclpy.node import Node
-from sensor_msgs.msg import Imu
+from sensor_msgs.msg import Imu, Range
+from std_msgs.msg import Float64
 
 from uv_control_nodes.core.axis_model import DesignError, FloatArray
-from uv_control_nodes.core.closed_loop import ControlSpec, control_from_mapping
-from uv_control_nodes.core.measurement import BodyController, Measurement
-from uv_msgs.msg import BodyCommand, ControllerStatus, Depth
+from uv_control_nodes.core.closed_loop import ControlSpec, control_from_mapping, mode_of
+from uv_control_nodes.core.measurement import BodyController, Measurement, SonarEcho
+from uv_msgs.msg import BodyCommand, ControllerStatus, Depth, SonarPing
 from uv_sim_node.core.allocation import Allocator
 from uv_sim_node.core.errors import MISSING, ConfigError, ModelError
 from uv_sim_node.core.kinematics import quaternion_to_euler
 from uv_sim_node.core.scenario import Scenario
-from uv_sim_node.core.vehicle import load_vehicle
+from uv_sim_node.core.vehicle import SonarSpec, load_vehicle
 from uv_sim_node.nodes.common import RELIABLE, SENSOR, declare_float, declare_scenario
 
 STATUS_PERIOD_NS = 200_000_000  # 5 Hz of sim time
@@ -94,11 +102,12 @@ class ControllerShell(Node):
                 "control", "is required (this node runs the scenario's control section)",
                 MISSING, source=source,
             )  # fmt: skip
-        spec = control_from_mapping(scenario.control, source)
-        if spec.mode != mode:
+        scenario_mode = mode_of(scenario.control, source)
+        if scenario_mode != mode:
             raise ConfigError(
-                "control.mode", f"must be {mode} for this node", spec.mode, source=source
+                "control.mode", f"must be {mode} for this node", scenario_mode, source=source
             )
+        spec = control_from_mapping(scenario.control, source)
         sample_time = declare_float(self, "sample_time", spec.sample_time, minimum=0.0, strict=True)
         redesign = self.declare_parameter("redesign", spec.redesign).value
         if not isinstance(redesign, bool):
@@ -127,6 +136,10 @@ class ControllerShell(Node):
         self.create_subscription(Imu, "/surface/imu", self._on_imu, SENSOR)
         self.create_subscription(Depth, "/surface/depth", self._on_depth, SENSOR)
         self.create_subscription(setpoint_type, f"{topic}/setpoint", self._on_setpoint, RELIABLE)
+        self.pings: dict[str, list[tuple[int, SonarEcho]]] = {}
+        self.pub_sonar_angle: dict[str, Any] = {}
+        for sonar in self.vehicle.sonars:
+            self._listen_to_sonar(sonar)
         imu_period = 1.0 / scenario.graph.imu_rate
         ratio = sample_time / imu_period
         jitter = "" if abs(ratio - round(ratio)) < 1e-6 else f", up to {imu_period:g} s late"
@@ -168,6 +181,72 @@ class ControllerShell(Node):
         """Extra words at the end of the start-up log line."""
         return ""
 
+    def publish_extra_status(self, stamp: Any) -> None:
+        """Publish a mode's own status message next to ControllerStatus (default: none)."""
+
+    # -- sonars ------------------------------------------------------------------------------
+
+    def _listen_to_sonar(self, sonar: SonarSpec) -> None:
+        name = sonar.name
+        self.pings[name] = []
+        if sonar.steerable:
+            self.create_subscription(
+                SonarPing, f"/surface/sonar_ping/{name}",
+                lambda msg, spec=sonar: self._on_ping(spec, msg), SENSOR,
+            )  # fmt: skip
+            self.pub_sonar_angle[name] = self.create_publisher(
+                Float64, f"/surface/sonar_angle/{name}", RELIABLE
+            )
+        else:
+            self.create_subscription(
+                Range, f"/surface/sonar/{name}",
+                lambda msg, spec=sonar: self._on_range(spec, msg), SENSOR,
+            )  # fmt: skip
+
+    def _on_range(self, spec: SonarSpec, msg: Range) -> None:
+        t_ns = stamp_ns(msg.header.stamp)
+        value = float(msg.range)
+        valid = math.isfinite(value) and spec.min_range <= value <= spec.max_range
+        trusted = valid and (spec.trusted_range is None or value <= spec.trusted_range)
+        echo = SonarEcho(t_ns * 1e-9, value if valid else spec.max_range, valid, trusted,
+                         spec.pitch)  # fmt: skip
+        self.pings[spec.name].append((t_ns, echo))
+
+    def _on_ping(self, spec: SonarSpec, msg: SonarPing) -> None:
+        t_ns = stamp_ns(msg.header.stamp)
+        value, angle = float(msg.range), float(msg.angle)
+        valid = bool(msg.valid) and math.isfinite(value) and math.isfinite(angle)
+        echo = SonarEcho(
+            t=t_ns * 1e-9,
+            range=value if valid else spec.max_range,
+            valid=valid,
+            trusted=valid and bool(msg.trusted),
+            angle=angle if math.isfinite(angle) else spec.pitch,
+        )
+        self.pings[spec.name].append((t_ns, echo))
+
+    def _take_pings(self, grid_ns: int) -> dict[str, tuple[SonarEcho, ...]]:
+        """The pings stamped strictly before the sample, per sonar, oldest first."""
+        out: dict[str, tuple[SonarEcho, ...]] = {}
+        for name, pings in self.pings.items():
+            if not pings:
+                continue
+            pings.sort(key=lambda p: p[0])
+            due = [echo for t_ns, echo in pings if t_ns < grid_ns]
+            if due:
+                out[name] = tuple(due)
+                self.pings[name] = [p for p in pings if p[0] >= grid_ns]
+        return out
+
+    def _point_sonars(self) -> None:
+        commands = getattr(self.core, "sonar_commands", None)
+        if commands is None:
+            return
+        for name, value in commands().items():
+            pub = self.pub_sonar_angle.get(name)
+            if pub is not None and math.isfinite(float(value)):
+                pub.publish(Float64(data=float(value)))
+
     # -- callbacks: translate, call the core, publish ---------------------------------------
 
     def _on_depth(self, msg: Depth) -> None:
@@ -200,7 +279,8 @@ class ControllerShell(Node):
         try:
             euler = quaternion_to_euler(quaternion)
             fix = self.extra_fix(grid_ns)
-            demand = self.core.update(Measurement(t, euler, rates, self.depth, fix))
+            pings = self._take_pings(grid_ns)
+            demand = self.core.update(Measurement(t, euler, rates, self.depth, fix, pings))
         except (DesignError, ModelError) as exc:
             # No command: the interpreter's watchdog stops the thrusters if this persists.
             self.get_logger().warning(f"no update at t={t:.3f} s: {exc}", throttle_duration_sec=2.0)
@@ -208,6 +288,7 @@ class ControllerShell(Node):
             return
         self.last_demand = demand + self.open_loop.at(t)
         self._send(self.last_demand, msg)
+        self._point_sonars()
         if now_ns >= self.next_status_ns:
             self._publish_status(msg.header.stamp)
         else:
@@ -258,3 +339,4 @@ class ControllerShell(Node):
         msg.reason = s.reason if reason is None else reason
         self.published_reason = s.reason if reason is None else None
         self.pub_status.publish(msg)
+        self.publish_extra_status(stamp)

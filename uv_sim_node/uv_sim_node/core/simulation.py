@@ -298,7 +298,8 @@ class Simulation:
         rng: np.random.Generator | None = None,
         noise_std: float = 0.0,
     ) -> SonarReading:
-        """One ping of a body-mounted sonar against the terrain (invalid with no terrain)."""
+        """One ping of a body-mounted sonar against the terrain (invalid with no terrain),
+        quantised to the sonar's ``resolution``."""
         if self.terrain is None:
             return SonarReading(
                 range=spec.max_range,
@@ -314,6 +315,7 @@ class Simulation:
             angle=angle,
             rng=rng,
             noise_std=noise_std,
+            resolution=spec.resolution,
         )
 
     def altitude(self) -> float:
