@@ -14,6 +14,7 @@ from numpy.testing import assert_allclose
 from uv_sim_node.core.batch import CSV_COLUMNS, run_open_loop, write_csv
 from uv_sim_node.core.errors import ConfigError
 from uv_sim_node.core.scenario import Scenario, scenario_from_mapping
+from uv_sim_node.core.vehicle import load_vehicle
 
 LBF = 4.4482216152605  # N
 FT = 0.3048  # m
@@ -40,13 +41,17 @@ def test_csv_header_rows_and_times(tmp_path: Path) -> None:
     write_csv(result, path)
     with path.open(newline="", encoding="utf-8") as stream:
         rows = list(csv.reader(stream))
-    assert rows[0] == ["t", "x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r"]
-    assert tuple(rows[0]) == CSV_COLUMNS
+    assert rows[0][:13] == ["t", "x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r"]
+    assert tuple(rows[0][:13]) == CSV_COLUMNS
+    # Then the actual thrust per thruster (vehicle order), for the pictures.
+    names = [f"thrust_{spec.name}" for spec in load_vehicle("rcv150").thrusters]
+    assert rows[0][13:] == names
     body = np.array(rows[1:], dtype=np.float64)
     assert sc.steps == 75
-    assert body.shape == (sc.steps + 1, 13)
+    assert body.shape == (sc.steps + 1, 13 + len(names))
     assert_allclose(body[:, 0], np.arange(sc.steps + 1) * 0.02, rtol=0, atol=1e-12)
-    assert_allclose(body[:, 1:], result.states, rtol=1e-8, atol=1e-12)
+    assert_allclose(body[:, 1:13], result.states, rtol=1e-8, atol=1e-12)
+    assert_allclose(body[:, 13:], result.thrust, rtol=1e-8, atol=1e-9)
     assert_allclose(body[0, 1:4], [0.0, 0.0, 50.0], rtol=0, atol=0)
 
 

@@ -220,13 +220,15 @@ def test_run_writes_the_csv_of_the_in_process_run(tmp_path: Path) -> None:
     assert done.code == 0, done.stderr
     with out.open(newline="", encoding="utf-8") as stream:
         rows = list(csv.reader(stream))
-    assert rows[0] == ["t", "x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r"]
-    table = np.array(rows[1:], dtype=np.float64)
+    assert rows[0][:13] == ["t", "x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r"]
     sc = load_scenario("surge_open_loop")
-    assert table.shape == (sc.steps + 1, 13)
     result = run_open_loop(sc)
+    assert rows[0][13:] == list(result.columns)
+    table = np.array(rows[1:], dtype=np.float64)
+    assert table.shape == (sc.steps + 1, 13 + len(result.columns))
     assert_allclose(table[:, 0], result.t, rtol=0, atol=1e-12)
-    assert_allclose(table[:, 1:], result.states, rtol=1e-8, atol=1e-12)
+    assert_allclose(table[:, 1:13], result.states, rtol=1e-8, atol=1e-12)
+    assert_allclose(table[:, 13 : 13 + result.thrust.shape[1]], result.thrust, atol=1e-9)
     assert "wrote" in done.stderr
 
 

@@ -7,12 +7,23 @@ Same arguments, output and exit codes as ``uv_sim_node``'s ``batch`` (its module
 
 from __future__ import annotations
 
+import math
 import sys
 
-from uv_control_nodes.core.closed_loop import run_closed_loop
-from uv_sim_node.core.batch import BatchResult, run_open_loop
+import numpy as np
+
+from uv_control_nodes.core.axis_model import FloatArray
+from uv_control_nodes.core.closed_loop import ClosedLoopResult, mode_of, run_closed_loop
+from uv_sim_node.core.batch import BatchResult, extra_columns, run_open_loop
 from uv_sim_node.core.scenario import Scenario
+from uv_sim_node.core.terrain import load_terrain
+from uv_sim_node.core.vehicle import load_vehicle
 from uv_sim_node.tools import batch as sim_batch
+
+_SETPOINT_NAMES = {
+    "orientation": ("sp_roll", "sp_pitch", "sp_yaw"),
+    "position": ("sp_x", "sp_y", "sp_z"),
+}
 
 
 def run_any(scenario: Scenario) -> BatchResult:
@@ -20,7 +31,37 @@ def run_any(scenario: Scenario) -> BatchResult:
     if not scenario.control:
         return run_open_loop(scenario)
     result = run_closed_loop(scenario)
-    return BatchResult(t=result.t, states=result.states, thrust=result.thrust)
+    return BatchResult(
+        t=result.t,
+        states=result.states,
+        thrust=result.thrust,
+        columns=closed_loop_columns(scenario, result),
+    )
+
+
+def closed_loop_columns(scenario: Scenario, result: ClosedLoopResult) -> dict[str, FloatArray]:
+    """The CSV columns of a closed-loop run after the state: the thrust per thruster and the
+    altitude (as open loop), then, held from each controller sample to the next, the set point
+    (``sp_roll``... or ``sp_x``..., ``sp_<i>`` for other modes), the body demand
+    (``demand_X`` ... ``demand_N``) and every value of the controller's ``log()``."""
+    terrain = load_terrain(scenario.terrain) if scenario.terrain else None
+    vehicle = load_vehicle(scenario.vehicle)
+    columns = extra_columns(vehicle.thrusters, result.thrust, result.states, terrain)
+    steps = len(result.t)
+    if len(result.sample_t) == 0:
+        return columns
+    period = result.sample_t[1] - result.sample_t[0] if len(result.sample_t) > 1 else math.inf
+    every = max(1, round(period / scenario.dt)) if math.isfinite(period) else steps
+    held = np.minimum(np.arange(steps) // every, len(result.sample_t) - 1)
+    width = result.setpoints.shape[1]
+    names = _SETPOINT_NAMES.get(mode_of(scenario.control), tuple(f"sp_{i}" for i in range(width)))
+    for i, name in enumerate(names[:width]):
+        columns[name] = result.setpoints[held, i]
+    for i, axis in enumerate("XYZKMN"):
+        columns[f"demand_{axis}"] = result.demands[held, i]
+    for name, values in result.log.items():
+        columns[name if name not in columns else f"log_{name}"] = np.asarray(values)[held]
+    return columns
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -9,8 +9,11 @@ vehicle's allocator turns it into thruster commands (what ``thruster_interpreter
 from __future__ import annotations
 
 import csv
-from dataclasses import dataclass
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -19,6 +22,7 @@ from uv_sim_node.core.config import FloatArray
 from uv_sim_node.core.errors import ConfigError
 from uv_sim_node.core.scenario import Scenario
 from uv_sim_node.core.simulation import simulation_from_scenario
+from uv_sim_node.core.terrain import Terrain
 
 CSV_COLUMNS = ("t", "x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r")
 
@@ -31,11 +35,15 @@ class BatchResult:
         t: s, (n+1,) from 0.
         states: (n+1, 12) [x y z phi theta psi u v w p q r], SI, NED, rad.
         thrust: (n+1, m) actual thrust per thruster, N.
+        columns: further CSV columns after the state, name -> (n+1,), in order (the thrust
+            per thruster ``thrust_<name>``, set points ``sp_<axis>``, ``altitude``, the
+            controller's logged values: see :func:`extra_columns`).
     """
 
     t: FloatArray
     states: FloatArray
     thrust: FloatArray
+    columns: Mapping[str, FloatArray] = field(default_factory=dict)
 
 
 def run_open_loop(scenario: Scenario, *, command_delay_steps: int = 0) -> BatchResult:
@@ -63,7 +71,22 @@ def run_open_loop(scenario: Scenario, *, command_delay_steps: int = 0) -> BatchR
     )
     states, thrust = sim.advance(thrust_cmds, angle_cmds)
     t = np.arange(scenario.steps + 1, dtype=np.float64) * scenario.dt
-    return BatchResult(t=t, states=states, thrust=thrust)
+    columns = extra_columns(sim.vehicle.thrusters, thrust, states, sim.terrain)
+    return BatchResult(t=t, states=states, thrust=thrust, columns=columns)
+
+
+def extra_columns(
+    thrusters: Any, thrust: FloatArray, states: FloatArray, terrain: Terrain | None
+) -> dict[str, FloatArray]:
+    """The CSV columns every run has after the state: ``thrust_<name>`` (N) per thruster and,
+    over a terrain, ``altitude`` (m, bottom straight below the body origin minus its depth;
+    NaN where there is no bottom), the names ``uv_sim_node.core.run_data`` reads."""
+    columns = {f"thrust_{spec.name}": thrust[:, i] for i, spec in enumerate(thrusters)}
+    if terrain is not None:
+        bottom = [terrain.depth_below(float(x)) for x in states[:, 0]]
+        below = np.array([math.nan if b is None else b for b in bottom], dtype=np.float64)
+        columns["altitude"] = below - states[:, 2]
+    return columns
 
 
 def open_loop_commands(
@@ -111,10 +134,12 @@ def open_loop_commands(
 
 
 def write_csv(result: BatchResult, path: Path) -> None:
-    """Write ``t,x,y,z,phi,theta,psi,u,v,w,p,q,r``, one row per physics step from t = 0."""
+    """Write ``t,x,y,z,phi,theta,psi,u,v,w,p,q,r`` and then ``result.columns``, one row per
+    physics step from t = 0."""
     path.parent.mkdir(parents=True, exist_ok=True)
     with path.open("w", newline="", encoding="utf-8") as stream:
         writer = csv.writer(stream)
-        writer.writerow(CSV_COLUMNS)
-        table = np.column_stack([result.t, result.states])
+        writer.writerow([*CSV_COLUMNS, *result.columns])
+        extra = [np.asarray(v, dtype=np.float64) for v in result.columns.values()]
+        table = np.column_stack([result.t, result.states, *extra])
         writer.writerows([f"{v:.9g}" for v in row] for row in table)
