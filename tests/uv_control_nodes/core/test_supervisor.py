@@ -1,0 +1,333 @@
+"""Tests of the supervisor's mode machine: transitions, forwarding, refusals, every fallback."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from numpy.testing import assert_array_equal
+
+from uv_control_nodes.core.supervisor import (
+    Capabilities,
+    Mode,
+    Supervisor,
+    SupervisorConfig,
+    mode_availability,
+    routes,
+)
+from uv_sim_node.core.errors import ConfigError
+from uv_sim_node.core.vehicle import load_vehicle
+
+ALL = ("teleop", "orientation", "position", "bottom_follow", "alvin_autopilot")
+W = [10.0, 20.0, 30.0, 40.0, 50.0, 60.0]  # a demand whose components are told apart
+
+
+@pytest.fixture(scope="module")
+def rcv150() -> Capabilities:
+    return Capabilities.from_vehicle(load_vehicle("rcv150"))
+
+
+@pytest.fixture(scope="module")
+def mdl6() -> Capabilities:
+    return Capabilities.from_vehicle(load_vehicle("mdl6"))
+
+
+@pytest.fixture(scope="module")
+def alvin() -> Capabilities:
+    return Capabilities.from_vehicle(load_vehicle("alvin"))
+
+
+def _alive(sup: Supervisor, t: float, *, fix: bool = True) -> None:
+    """The link and every sensor heard at ``t``, valid."""
+    sup.on_link("imu", t)
+    sup.on_link("interpreter", t)
+    for name in ("imu", "depth") + (("position_fix",) if fix else ()):
+        sup.on_sensor(name, t, True)
+
+
+def _in(mode: Mode, caps: Capabilities, t: float = 0.0) -> Supervisor:
+    sup = Supervisor(caps)
+    _alive(sup, t)
+    answer = sup.request_mode(mode.value, "console", ALL)
+    assert answer.accepted, answer.reason
+    return sup
+
+
+def test_capabilities_from_the_vehicle_files(
+    rcv150: Capabilities, mdl6: Capabilities, alvin: Capabilities
+) -> None:
+    """RCV-150: surge/sway/heave/yaw, exclusive; mdl6: all six, not exclusive; ALVIN: sonars."""
+    assert rcv150.actuated_axes == (0, 1, 2, 5)
+    assert rcv150.exclusive
+    assert mdl6.actuated_axes == (0, 1, 2, 3, 4, 5)
+    assert not mdl6.exclusive
+    assert alvin.sonars == ("sweep", "track")
+    assert mode_availability(rcv150)[Mode.ALVIN_AUTOPILOT]  # not ALVIN
+    assert not mode_availability(alvin)[Mode.ALVIN_AUTOPILOT]
+    assert "no sonar" in mode_availability(mdl6)[Mode.BOTTOM_FOLLOW]
+    assert not mode_availability(rcv150)[Mode.BOTTOM_FOLLOW]
+
+
+def test_rcv150_position_keeps_only_yaw_hold(rcv150: Capabilities, mdl6: Capabilities) -> None:
+    """The report's rule (ch. 5.1): on the RCV-150 position forwards orientation's N only."""
+    assert [(r.source, r.axes, r.label) for r in routes(Mode.POSITION, rcv150)] == [
+        ("position", (0, 1, 2), "position"),
+        ("orientation", (5,), "orientation:yaw"),
+    ]
+    assert [(r.source, r.axes) for r in routes(Mode.POSITION, mdl6)] == [
+        ("position", (0, 1, 2)),
+        ("orientation", (3, 4, 5)),
+    ]
+    assert [(r.source, r.axes) for r in routes(Mode.BOTTOM_FOLLOW, rcv150)] == [
+        ("bottom_follow", (0, 1, 2, 5))
+    ]
+
+
+def test_forwarding_per_mode(rcv150: Capabilities, alvin: Capabilities) -> None:
+    """Each mode forwards exactly its table's components; other sources are dropped."""
+    sup = _in(Mode.MANUAL, rcv150)
+    assert_array_equal(sup.on_demand("teleop", 0.1, W), W)
+    assert sup.on_demand("orientation", 0.1, W) is None
+    sup = _in(Mode.ORIENTATION, rcv150)
+    assert_array_equal(sup.on_demand("orientation", 0.1, W), [0, 0, 0, 40, 50, 60])
+    assert sup.on_demand("teleop", 0.1, W) is None
+    sup = _in(Mode.POSITION, rcv150)
+    assert_array_equal(sup.on_demand("position", 0.1, W), [10, 20, 30, 0, 0, 0])
+    # The orientation demand adds its yaw to the newest position demand, nothing else.
+    assert_array_equal(
+        sup.on_demand("orientation", 0.12, [1, 2, 3, 4, 5, 6]), [10, 20, 30, 0, 0, 6]
+    )
+    sup = _in(Mode.BOTTOM_FOLLOW, rcv150)
+    assert_array_equal(sup.on_demand("bottom_follow", 0.1, W), [10, 20, 30, 0, 0, 60])
+    assert sup.on_demand("orientation", 0.1, W) is None
+    sup = Supervisor(alvin)
+    _alive(sup, 0.0)
+    assert sup.request_mode("alvin_autopilot", "console", ALL).accepted
+    assert_array_equal(sup.on_demand("alvin_autopilot", 0.1, W), W)
+
+
+def test_a_nan_demand_is_dropped(rcv150: Capabilities) -> None:
+    """Never NaN to a thruster: a non-finite demand is not forwarded (and not kept)."""
+    sup = _in(Mode.POSITION, rcv150)
+    assert sup.on_demand("position", 0.1, [math.nan, 0, 0, 0, 0, 0]) is None
+    assert_array_equal(sup.on_demand("orientation", 0.2, W), [0, 0, 0, 0, 0, 60])
+
+
+def test_every_transition_is_accepted(mdl6: Capabilities) -> None:
+    """From every mode to every other the vehicle allows (mdl6: not the sonar modes)."""
+    allowed = [Mode.MANUAL, Mode.ORIENTATION, Mode.POSITION]
+    for a in allowed:
+        for b in allowed:
+            sup = _in(a, mdl6)
+            answer = sup.request_mode(b.value, "console", ALL)
+            assert answer.accepted and answer.mode is b, (a, b, answer)
+            assert sup.state().owner == "console"
+            assert sup.state().mode is b
+
+
+def test_refusals_name_the_reason(rcv150: Capabilities, mdl6: Capabilities) -> None:
+    """Unknown mode, not on this vehicle, no controller, bad sensor, link down: refused."""
+    sup = _in(Mode.MANUAL, rcv150)
+    answer = sup.request_mode("hover", "console", ALL)
+    assert not answer.accepted
+    assert "unknown mode 'hover'" in answer.reason
+    answer = sup.request_mode("alvin_autopilot", "console", ALL)
+    assert not answer.accepted
+    assert "ALVIN" in answer.reason
+    assert answer.mode is Mode.MANUAL
+    answer = sup.request_mode("position", "console", ("teleop", "position"))
+    assert not answer.accepted
+    assert "/surface/orientation/body_command" in answer.reason  # the yaw hold is missing
+    sup.on_sensor("depth", 0.2, False)
+    answer = sup.request_mode("position", "console", ALL)
+    assert not answer.accepted
+    assert "depth" in answer.reason
+    sup = Supervisor(mdl6)
+    answer = sup.request_mode("bottom_follow", "console", ALL)
+    assert not answer.accepted
+    assert "no sonar" in answer.reason
+    sup.tick(2.0)  # nothing heard for 2 s > link_timeout
+    answer = sup.request_mode("orientation", "console", ALL)
+    assert not answer.accepted
+    assert "link lost" in answer.reason
+    assert "refused" in sup.state().last_request
+
+
+def test_a_set_point_needs_its_mode_and_the_rcv150_rule(rcv150: Capabilities) -> None:
+    """Set points go only to a routed controller; yaw hold under position takes yaw only."""
+    sup = _in(Mode.MANUAL, rcv150)
+    assert "not in force" in sup.check_setpoint("position", [1.0, 2.0, 3.0])
+    sup = _in(Mode.POSITION, rcv150)
+    assert sup.check_setpoint("position", [1.0, 2.0, 3.0]) == ""
+    assert "3 values" in sup.check_setpoint("position", [1.0, 2.0])
+    assert "finite" in sup.check_setpoint("position", [1.0, math.nan, 3.0])
+    assert sup.check_setpoint("orientation", [0.0, 0.0, 1.0]) == ""
+    reason = sup.check_setpoint("orientation", [0.1, 0.0, 1.0])
+    assert "roll" in reason
+    assert "ch. 5.1" in reason
+    assert "pitch" in sup.check_setpoint("orientation", [0.0, 0.2, 1.0])
+    assert "not in force" in sup.check_setpoint("bottom_follow", [3.0, 0.5])
+    sup = _in(Mode.ORIENTATION, rcv150)
+    assert sup.check_setpoint("orientation", [0.1, 0.0, 1.0]) == ""  # the controller checks
+
+
+def test_fallback_operator_lets_the_sticks_through(rcv150: Capabilities) -> None:
+    """An intervention: manual at once, reason operator, the stick demand forwarded."""
+    sup = _in(Mode.ORIENTATION, rcv150)
+    answer = sup.request_mode("manual", "operator")
+    assert answer.accepted
+    assert answer.mode is Mode.MANUAL
+    s = sup.state()
+    assert s.last_fallback_reason == "operator"
+    assert s.last_fallback_time == 0.0
+    assert not s.holding_zero
+    assert_array_equal(sup.on_demand("teleop", 0.1, W), W)
+
+
+def _fallen(sup: Supervisor) -> str:
+    assert sup.mode is Mode.MANUAL
+    s = sup.state()
+    assert s.holding_zero
+    assert s.owner == "fallback"
+    return s.last_fallback_reason
+
+
+def test_fallback_trouble_quotes_the_reason(rcv150: Capabilities) -> None:
+    """The active mode's status says trouble: manual, its reason quoted."""
+    sup = _in(Mode.POSITION, rcv150)
+    sup.on_status("position", 0.1, False, "")
+    assert sup.mode is Mode.POSITION
+    sup.on_status("orientation", 0.2, True, "estimate diverging")  # the yaw hold's trouble
+    assert _fallen(sup) == "trouble: orientation: estimate diverging"
+
+
+def test_fallback_trouble_of_an_inactive_mode_is_ignored(rcv150: Capabilities) -> None:
+    """A controller that is not forwarded may be in trouble: nothing happens."""
+    sup = _in(Mode.ORIENTATION, rcv150)
+    sup.on_status("position", 0.1, True, "no fix")
+    assert sup.mode is Mode.ORIENTATION
+
+
+@pytest.mark.parametrize("quiet", ["imu", "interpreter"])
+def test_fallback_link_lost(rcv150: Capabilities, quiet: str) -> None:
+    """No IMU (or no interpreter status) for more than link_timeout: manual, link lost."""
+    sup = _in(Mode.ORIENTATION, rcv150)
+    other = "interpreter" if quiet == "imu" else "imu"
+    for k in range(1, 16):  # 0.1 s steps to 1.5 s: at the timeout, not past it
+        t = 0.1 * k
+        sup.on_link(other, t)
+        sup.on_demand("orientation", t, W)
+    assert sup.mode is Mode.ORIENTATION
+    assert sup.link_ok()
+    sup.on_link(other, 1.51)
+    assert "link lost" in _fallen(sup)
+    assert ("/surface/imu" if quiet == "imu" else "/surface/interpreter/status") in (
+        sup.state().last_fallback_reason
+    )
+    assert not sup.state().link_ok
+
+
+def test_fallback_sensor_invalid_too_long(rcv150: Capabilities) -> None:
+    """Depth non-finite for more than sensor_timeout (3 s) in position mode: manual."""
+    sup = _in(Mode.POSITION, rcv150)
+    t = 0.0
+    while t < 3.0:
+        t = round(t + 0.1, 6)
+        sup.on_link("imu", t)
+        sup.on_link("interpreter", t)
+        sup.on_sensor("position_fix", t, True)
+        sup.on_sensor("depth", t, t < 0.5)  # invalid from 0.5 s
+        sup.on_demand("position", t, W)
+        sup.on_demand("orientation", t, W)
+    assert sup.mode is Mode.POSITION  # 2.5 s invalid: not yet
+    for t in (3.3, 3.6):
+        sup.on_link("imu", t)
+        sup.on_link("interpreter", t)
+        sup.on_sensor("depth", t, False)
+    assert "sensor invalid: depth" in _fallen(sup)
+
+
+def test_fallback_sensor_silent(rcv150: Capabilities) -> None:
+    """The position fix stops for more than sensor_timeout: manual."""
+    sup = _in(Mode.POSITION, rcv150)
+    for k in range(1, 40):
+        t = 0.1 * k
+        sup.on_link("imu", t)
+        sup.on_link("interpreter", t)
+        sup.on_sensor("depth", t, True)
+        sup.on_demand("position", t, W)
+        sup.on_demand("orientation", t, W)
+    assert "no position_fix" in _fallen(sup)
+
+
+def test_fallback_clearance_below_margin(rcv150: Capabilities) -> None:
+    """Bottom following reports a clearance below the margin: manual, reason clearance."""
+    sup = _in(Mode.BOTTOM_FOLLOW, rcv150)
+    sup.on_status("bottom_follow", 0.1, False, "", clearance=1.2)
+    assert sup.mode is Mode.BOTTOM_FOLLOW
+    sup.on_status("bottom_follow", 0.2, False, "", clearance=0.8)
+    assert _fallen(sup).startswith("clearance: 0.80 m below the margin 1 m")
+
+
+def test_fallback_silent_controller(rcv150: Capabilities) -> None:
+    """The active controller stops sending: manual after source_timeout."""
+    sup = _in(Mode.ORIENTATION, rcv150)
+    sup.on_demand("orientation", 0.1, W)
+    _alive(sup, 1.1)
+    assert sup.mode is Mode.ORIENTATION
+    _alive(sup, 1.2)
+    assert _fallen(sup).startswith("silent: orientation")
+
+
+def test_after_a_fallback_manual_holds_zero_until_the_operator_acts(
+    rcv150: Capabilities,
+) -> None:
+    """Deflected sticks at the fallback do not go through; neutral then moved does."""
+    sup = _in(Mode.ORIENTATION, rcv150)
+    sup.on_status("orientation", 0.1, True, "saturated too long")
+    assert_array_equal(sup.on_demand("teleop", 0.2, W), np.zeros(6))
+    assert_array_equal(sup.keepalive(1.0), np.zeros(6))  # stale teleop: zero
+    assert_array_equal(sup.on_demand("teleop", 1.1, np.zeros(6)), np.zeros(6))  # neutral
+    assert sup.state().holding_zero
+    assert_array_equal(sup.on_demand("teleop", 1.2, W), W)
+    assert not sup.state().holding_zero
+    # A mode request is the operator acting too.
+    sup = _in(Mode.ORIENTATION, rcv150)
+    sup.on_status("orientation", 0.1, True, "x")
+    assert sup.request_mode("manual", "console", ALL).accepted
+    assert_array_equal(sup.on_demand("teleop", 0.2, W), W)
+
+
+def test_keepalive_only_when_teleop_is_stale(rcv150: Capabilities) -> None:
+    """Manual sends zero at the IMU's pace only when the teleop stream is stale or absent."""
+    sup = _in(Mode.MANUAL, rcv150)
+    assert_array_equal(sup.keepalive(0.02), np.zeros(6))
+    sup.on_demand("teleop", 0.1, W)
+    assert sup.keepalive(0.5) is None
+    assert_array_equal(sup.keepalive(0.61), np.zeros(6))
+    sup = _in(Mode.ORIENTATION, rcv150)
+    assert sup.keepalive(0.1) is None
+
+
+def test_status_version_moves_on_every_change(rcv150: Capabilities) -> None:
+    """The node republishes on a change: the version must move with mode and link."""
+    sup = _in(Mode.MANUAL, rcv150)
+    v = sup.version
+    sup.tick(0.5)
+    assert sup.version == v
+    sup.request_mode("orientation", "console", ALL)
+    assert sup.version > v
+    v = sup.version
+    sup.tick(5.0)  # link lost and fallback
+    assert sup.version > v
+    assert not sup.state().link_ok
+    assert sup.state().sources == ("teleop",)
+
+
+def test_bad_config_and_initial_mode_name_the_field(rcv150: Capabilities) -> None:
+    """A non-positive timeout or an unavailable initial mode: ConfigError naming it."""
+    with pytest.raises(ConfigError, match="link_timeout"):
+        SupervisorConfig(link_timeout=0.0)
+    with pytest.raises(ConfigError, match=r"mode.*ALVIN"):
+        Supervisor(rcv150, mode=Mode.ALVIN_AUTOPILOT)

@@ -1,0 +1,613 @@
+"""The supervisor's mode machine: which source commands the thrusters, and when to fall back.
+
+The report's supervisory idea (ch. 1): the operator plans, teaches, monitors and intervenes;
+an automatic mode hands control back to manual when it gets into trouble. This module is the
+whole of that logic as plain Python; the ``supervisor`` node only translates messages.
+
+**Modes** (:class:`Mode`): ``manual`` (teleop), ``orientation``, ``position``,
+``bottom_follow``, ``alvin_autopilot``. Which ones a vehicle allows follows from its thrusters
+(:func:`mode_availability`); the report's rule that position and orientation control do not run
+together (ch. 5.1) holds for vehicles where one thruster serves both a force and a moment
+(:func:`~uv_control_nodes.core.position.exclusive_with_orientation`: the RCV-150, ALVIN): there
+``position`` keeps only the orientation controller's yaw hold.
+
+**Forwarding** (:func:`routes`): per mode, which wrench components of which source reach the
+vehicle. Every source publishes its own demand; the supervisor combines the newest demand of
+each routed source, component by component, and forwards the result as soon as one arrives.
+
+**Fallback to manual** (:meth:`Supervisor.tick` and the ``on_*`` inputs), each with a reason
+whose first word is its kind: ``operator`` (sticks moved in an automatic mode), ``trouble``
+(the active mode's status says so), ``link lost`` (no IMU or interpreter status for
+``link_timeout``), ``sensor invalid`` (a sensor the mode needs non-finite or missing for
+``sensor_timeout``), ``clearance`` (below ``clearance_margin``), ``silent`` (the active
+controller sent nothing for ``source_timeout``). After any fallback but ``operator``, manual
+forwards a zero wrench until the operator acts: a neutral teleop demand followed by a new one,
+or a mode request. (With ``operator`` the operator is already acting: the sticks go through.)
+
+References:
+    Kazerooni and Sheridan, MITSG 82-19 (1982), ch. 1 (supervisory control), ch. 5.1 (position
+    and orientation control not simultaneous), ch. 6-7 (bottom following, ALVIN's autopilot).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from enum import StrEnum
+
+import numpy as np
+
+from uv_control_nodes.core.axis_model import FloatArray
+from uv_control_nodes.core.position import exclusive_with_orientation
+from uv_sim_node.core.allocation import Allocator
+from uv_sim_node.core.errors import ConfigError
+from uv_sim_node.core.vehicle import VehicleParams
+
+__all__ = [
+    "AXIS_WORDS",
+    "Answer",
+    "Capabilities",
+    "Mode",
+    "Route",
+    "Supervisor",
+    "SupervisorConfig",
+    "SupervisorState",
+    "mode_availability",
+    "parse_mode",
+    "routes",
+]
+
+
+class Mode(StrEnum):
+    """The supervisor's modes; the value is the name on the wire and the source's topic."""
+
+    MANUAL = "manual"
+    ORIENTATION = "orientation"
+    POSITION = "position"
+    BOTTOM_FOLLOW = "bottom_follow"
+    ALVIN_AUTOPILOT = "alvin_autopilot"
+
+
+AUTOMATIC = (Mode.ORIENTATION, Mode.POSITION, Mode.BOTTOM_FOLLOW, Mode.ALVIN_AUTOPILOT)
+TELEOP = "teleop"
+"""The manual mode's source (its topic is ``/surface/teleop/body_command``)."""
+SOURCES = (TELEOP, *(m.value for m in AUTOMATIC))
+"""Every source of demands, by topic name."""
+AXIS_WORDS = ("surge", "sway", "heave", "roll", "pitch", "yaw")
+"""Names of the wrench components X, Y, Z, K, M, N."""
+SETPOINT_SIZES: dict[Mode, tuple[int, ...]] = {
+    Mode.ORIENTATION: (3,),
+    Mode.POSITION: (3,),
+    Mode.BOTTOM_FOLLOW: (2, 4),
+    Mode.ALVIN_AUTOPILOT: (2,),
+}
+"""How many values a set point of each mode has (uv_msgs/srv/SetSetpoint)."""
+INTERVENTION = "operator"
+"""The requester whose request for manual is an intervention (the sticks moved)."""
+
+
+def parse_mode(name: str) -> Mode | None:
+    """The mode called ``name`` (``bottom-follow`` is read as ``bottom_follow``), else None."""
+    try:
+        return Mode(name.strip().lower().replace("-", "_"))
+    except ValueError:
+        return None
+
+
+@dataclass(frozen=True)
+class SupervisorConfig:
+    """Timeouts and margins of the fallback rules (s of sim time, m).
+
+    Args:
+        link_timeout: s without ``/surface/imu`` or ``/surface/interpreter/status`` (5 Hz)
+            after which the link is lost.
+        sensor_timeout: s a sensor the mode needs may stay invalid (non-finite) or silent.
+        source_timeout: s the active automatic source may send nothing; also the age after
+            which a routed source's last demand no longer counts (its components go to zero).
+        teleop_timeout: s after which the teleop demand is stale: manual then sends zero.
+        clearance_margin: m, the smallest clearance an automatic mode over the bottom may keep.
+        status_period: s, the status is republished at least this often.
+    """
+
+    link_timeout: float = 1.5
+    sensor_timeout: float = 3.0
+    source_timeout: float = 1.0
+    teleop_timeout: float = 0.5
+    clearance_margin: float = 1.0
+    status_period: float = 0.5
+
+    def __post_init__(self) -> None:
+        for name in (
+            "link_timeout", "sensor_timeout", "source_timeout", "teleop_timeout",
+            "clearance_margin", "status_period",
+        ):  # fmt: skip
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
+                raise ConfigError(name, "must be a number > 0 (s or m)", value)
+
+
+@dataclass(frozen=True)
+class Capabilities:
+    """What the vehicle's thrusters and sensors allow.
+
+    Args:
+        vehicle: its name.
+        actuated_axes: wrench components the thrusters can produce (0..5: X, Y, Z, K, M, N).
+        exclusive: position and orientation control must not run together (ch. 5.1).
+        sonars: names of its sonars.
+    """
+
+    vehicle: str
+    actuated_axes: tuple[int, ...]
+    exclusive: bool
+    sonars: tuple[str, ...] = ()
+
+    @classmethod
+    def from_vehicle(cls, params: VehicleParams) -> Capabilities:
+        """Read them from the vehicle's parameters (its allocator and sonars)."""
+        axes = tuple(int(a) for a in Allocator(params).actuated_axes)
+        return cls(
+            vehicle=params.name,
+            actuated_axes=axes,
+            exclusive=exclusive_with_orientation(params),
+            sonars=tuple(s.name for s in params.sonars),
+        )
+
+
+def mode_availability(caps: Capabilities) -> dict[Mode, str]:
+    """Per mode, "" when the vehicle allows it, else why not."""
+    axes = set(caps.actuated_axes)
+    out: dict[Mode, str] = {Mode.MANUAL: ""}
+    out[Mode.ORIENTATION] = "" if axes & {3, 4, 5} else f"{caps.vehicle} actuates no rotation"
+    out[Mode.POSITION] = "" if axes & {0, 1, 2} else f"{caps.vehicle} actuates no translation"
+    if not caps.sonars:
+        out[Mode.BOTTOM_FOLLOW] = f"{caps.vehicle} has no sonar to follow the bottom with"
+    elif not {0, 2} <= axes:
+        out[Mode.BOTTOM_FOLLOW] = f"{caps.vehicle} cannot both surge and heave"
+    else:
+        out[Mode.BOTTOM_FOLLOW] = ""
+    # The autopilot is ALVIN's own (ch. 7): stern prop, vertical props and two steered sonars.
+    out[Mode.ALVIN_AUTOPILOT] = (
+        ""
+        if caps.vehicle.lower() == "alvin"
+        else f"the ALVIN autopilot is ALVIN's (not {caps.vehicle})"
+    )
+    return out
+
+
+@dataclass(frozen=True)
+class Route:
+    """Components ``axes`` (0..5) of ``source``'s demand are forwarded; ``label`` names it."""
+
+    source: str
+    axes: tuple[int, ...]
+    label: str
+
+
+def routes(mode: Mode, caps: Capabilities) -> tuple[Route, ...]:
+    """The forwarding table: which wrench components of which source reach the vehicle.
+
+    ``bottom_follow`` forwards the bottom follower's X, Y, Z and N: its core holds the yaw
+    itself. In ``position`` the orientation controller keeps the yaw (N) on a vehicle that
+    cannot do both (the RCV-150: "orientation:yaw"), and all its moments on one that can.
+    """
+    if mode is Mode.MANUAL:
+        return (Route(TELEOP, (0, 1, 2, 3, 4, 5), TELEOP),)
+    if mode is Mode.ORIENTATION:
+        return (Route("orientation", (3, 4, 5), "orientation"),)
+    if mode is Mode.POSITION:
+        out = [Route("position", (0, 1, 2), "position")]
+        if not caps.exclusive:
+            out.append(Route("orientation", (3, 4, 5), "orientation"))
+        elif 5 in caps.actuated_axes:
+            out.append(Route("orientation", (5,), "orientation:yaw"))
+        return tuple(out)
+    if mode is Mode.BOTTOM_FOLLOW:
+        return (Route("bottom_follow", (0, 1, 2, 5), "bottom_follow"),)
+    return (Route("alvin_autopilot", (0, 1, 2, 3, 4, 5), "alvin_autopilot"),)
+
+
+# Sensors each mode needs beyond the IMU (whose loss is the link's): name -> modes.
+_NEEDS: dict[Mode, tuple[str, ...]] = {
+    Mode.MANUAL: (),
+    Mode.ORIENTATION: ("imu",),
+    Mode.POSITION: ("imu", "depth", "position_fix"),
+    Mode.BOTTOM_FOLLOW: ("imu", "depth"),
+    Mode.ALVIN_AUTOPILOT: ("imu", "depth"),
+}
+
+
+@dataclass(frozen=True)
+class Answer:
+    """The answer to a request: accepted or not, why, and the mode in force after it."""
+
+    accepted: bool
+    reason: str
+    mode: Mode
+
+
+@dataclass(frozen=True)
+class SupervisorState:
+    """What the status topic carries (uv_msgs/SupervisorStatus)."""
+
+    mode: Mode
+    owner: str
+    available_modes: tuple[str, ...]
+    last_fallback_reason: str
+    last_fallback_time: float
+    last_request: str
+    sources: tuple[str, ...]
+    link_ok: bool
+    holding_zero: bool
+
+
+@dataclass
+class _Sensor:
+    last_heard: float | None = None
+    invalid_since: float | None = None
+
+
+@dataclass
+class _Demand:
+    t: float
+    wrench: FloatArray
+
+
+@dataclass
+class _Health:
+    """The newest status of one source."""
+
+    trouble: bool = False
+    reason: str = ""
+    clearance: float = math.nan
+
+
+@dataclass
+class Supervisor:
+    """The mode machine. Feed it sim time and messages; it says what to forward.
+
+    Args:
+        caps: what the vehicle allows.
+        config: timeouts and margins.
+        mode: the initial mode (the scenario's ``control.mode``, or manual).
+        owner: who chose it (``scenario``).
+        t0: s, sim time at start (the link's timeout counts from it).
+    """
+
+    caps: Capabilities
+    config: SupervisorConfig = field(default_factory=SupervisorConfig)
+    mode: Mode = Mode.MANUAL
+    owner: str = "scenario"
+    t0: float = 0.0
+
+    def __post_init__(self) -> None:
+        self._available = mode_availability(self.caps)
+        why = self._available[self.mode]
+        if why:
+            raise ConfigError("mode", f"not available: {why}", self.mode.value)
+        self._t = self.t0
+        self._mode_since = self.t0
+        self._routes = routes(self.mode, self.caps)
+        self._link: dict[str, float] = {"imu": self.t0, "interpreter": self.t0}
+        self._sensors: dict[str, _Sensor] = {}
+        self._demands: dict[str, _Demand] = {}
+        self._health: dict[str, _Health] = {}
+        self._fallback_reason = ""
+        self._fallback_time = math.nan
+        self._last_request = ""
+        self._holding_zero = False
+        self._teleop_neutral = False
+        self._published_link_ok = True
+        self._version = 0
+
+    # -- what is in force -------------------------------------------------------------------
+
+    @property
+    def t(self) -> float:
+        """s, the newest sim time seen."""
+        return self._t
+
+    @property
+    def version(self) -> int:
+        """Increases on every change of the published state (the node republishes then)."""
+        return self._version
+
+    def routes(self) -> tuple[Route, ...]:
+        """The forwarding table in force."""
+        return self._routes
+
+    def link_ok(self) -> bool:
+        """False while the IMU or the interpreter's status has been quiet for the timeout."""
+        return not self._link_quiet()
+
+    def state(self) -> SupervisorState:
+        """What the status topic carries."""
+        return SupervisorState(
+            mode=self.mode,
+            owner=self.owner,
+            available_modes=tuple(m.value for m, why in self._available.items() if not why),
+            last_fallback_reason=self._fallback_reason,
+            last_fallback_time=self._fallback_time,
+            last_request=self._last_request,
+            sources=tuple(r.label for r in self._routes),
+            link_ok=self.link_ok(),
+            holding_zero=self._holding_zero,
+        )
+
+    # -- requests ---------------------------------------------------------------------------
+
+    def request_mode(
+        self, name: str, requester: str, present: Iterable[str] | None = None
+    ) -> Answer:
+        """An operator's request for a mode: accepted, or refused with the reason.
+
+        Args:
+            name: the mode wanted.
+            requester: who asks (``console``, ``teleop``...); ``operator`` asking for manual
+                from an automatic mode is an intervention (fallback reason ``operator``).
+            present: sources that have a publisher in the graph (None: do not check).
+        """
+        mode = parse_mode(name)
+        who = requester or "?"
+        if mode is None:
+            choices = ", ".join(m.value for m in Mode)
+            return self._answer(False, f"unknown mode {name!r} (one of {choices})", name, who)
+        if mode is Mode.MANUAL and requester == INTERVENTION and self.mode is not Mode.MANUAL:
+            self._fall_back(INTERVENTION, hold=False)
+            return self._answer(True, "manual: the operator took over", name, who)
+        why = self._available[mode]
+        if why:
+            return self._answer(False, f"{mode.value} is not available: {why}", name, who)
+        if mode is not Mode.MANUAL:
+            if not self.link_ok():
+                return self._answer(
+                    False, f"{mode.value} refused: {self._link_reason()}", name, who
+                )
+            if present is not None:
+                missing = [r.source for r in routes(mode, self.caps) if r.source not in present]
+                if missing:
+                    topics = ", ".join(f"/surface/{s}/body_command" for s in missing)
+                    return self._answer(
+                        False, f"{mode.value} refused: no controller publishes {topics}", name, who
+                    )
+            bad = self._sensor_trouble(mode, now_only=True)
+            if bad:
+                return self._answer(False, f"{mode.value} refused: {bad}", name, who)
+        self._holding_zero = False
+        if mode is self.mode:
+            self.owner = who
+            self._touch()
+            return self._answer(True, f"already in {mode.value}", name, who)
+        self._set_mode(mode, who)
+        what = {
+            Mode.MANUAL: "manual: the sticks command the thrusters",
+            Mode.ORIENTATION: "orientation: holding the current attitude",
+            Mode.POSITION: "position: holding the current position"
+            + (" (yaw hold only: not with orientation control, ch. 5.1)"
+               if self.caps.exclusive else ""),
+            Mode.BOTTOM_FOLLOW: "bottom_follow: holding the current clearance",
+            Mode.ALVIN_AUTOPILOT: "alvin_autopilot: engaged",
+        }[mode]  # fmt: skip
+        return self._answer(True, what, name, who)
+
+    def check_setpoint(self, name: str, values: Sequence[float]) -> str:
+        """ "" when a set point for mode ``name`` may go to its controller, else the reason.
+
+        A set point goes only to a controller whose demands are forwarded now: the mode in
+        force, or the orientation controller's yaw hold under ``position``. On a vehicle that
+        cannot do both (ch. 5.1) the yaw hold takes a heading only: roll or pitch is refused.
+        The controller checks the values' ranges itself.
+        """
+        mode = parse_mode(name)
+        if mode is None or mode is Mode.MANUAL:
+            return (
+                f"no set point for mode {name!r} (one of {', '.join(m.value for m in AUTOMATIC)})"
+            )
+        sizes = SETPOINT_SIZES[mode]
+        if len(values) not in sizes:
+            want = " or ".join(str(n) for n in sizes)
+            return f"{mode.value} set point must have {want} values (got {len(values)})"
+        for i, v in enumerate(values):
+            if not math.isfinite(float(v)):
+                return f"{mode.value} set point value [{i}] = {v!r} refused: must be finite"
+        routed = [r for r in self._routes if r.source == mode.value]
+        if not routed:
+            return f"{mode.value} is not in force (mode {self.mode.value}): ask for the mode first"
+        if routed[0].axes == (5,):
+            for i, axis in ((0, "roll"), (1, "pitch")):
+                if float(values[i]) != 0.0:
+                    return (
+                        f"{axis} {float(values[i])!r} rad refused: {self.mode.value} mode on "
+                        f"{self.caps.vehicle} keeps only the yaw hold (position and orientation "
+                        "control not together, ch. 5.1); send [0, 0, yaw]"
+                    )
+        return ""
+
+    def note_request(self, text: str) -> None:
+        """Record a request and its answer for the status (``last_request``)."""
+        self._last_request = text
+        self._touch()
+
+    # -- inputs -----------------------------------------------------------------------------
+
+    def tick(self, t: float) -> None:
+        """Advance to sim time ``t`` (s) and apply the time-outs."""
+        self._t = max(self._t, t)
+        self._check()
+        if self.link_ok() != self._published_link_ok:
+            self._touch()
+
+    def on_link(self, kind: str, t: float) -> None:
+        """A message came up the link: ``imu`` or ``interpreter`` (status)."""
+        self._link[kind] = max(self._link.get(kind, t), t)
+        self.tick(t)
+
+    def on_sensor(self, name: str, t: float, valid: bool) -> None:
+        """A sensor sample (``imu``, ``depth``, ``position_fix``): valid = finite values."""
+        s = self._sensors.setdefault(name, _Sensor())
+        s.last_heard = t
+        if valid:
+            s.invalid_since = None
+        elif s.invalid_since is None:
+            s.invalid_since = t
+        self.tick(t)
+
+    def on_status(
+        self, source: str, t: float, trouble: bool, reason: str, clearance: float = math.nan
+    ) -> None:
+        """A source's status: its trouble flag, reason and (over the bottom) clearance, m."""
+        self._health[source] = _Health(trouble, reason, clearance)
+        self.tick(t)
+
+    def on_demand(self, source: str, t: float, wrench: Sequence[float]) -> FloatArray | None:
+        """A source's demand arrived: the wrench to forward now, or None (not routed).
+
+        The forwarded wrench takes each routed component from its source's newest demand
+        (zero when that is older than ``source_timeout``); the others are zero.
+        """
+        w = np.asarray(wrench, dtype=float).reshape(6)
+        if not np.all(np.isfinite(w)):
+            return None  # never NaN to a thruster: a bad demand is dropped
+        self._demands[source] = _Demand(t, w)
+        self.tick(t)
+        if source == TELEOP and self.mode is Mode.MANUAL and self._holding_zero:
+            # After a fallback: zero until the sticks have been neutral once, then moved.
+            if not np.any(w):
+                self._teleop_neutral = True
+            elif self._teleop_neutral:
+                self._holding_zero = False
+                self._touch()
+        if not any(r.source == source for r in self._routes):
+            return None
+        return self._combine()
+
+    def keepalive(self, t: float) -> FloatArray | None:
+        """In manual with no fresh teleop demand: the zero wrench that keeps the watchdog fed.
+
+        Called at the IMU's rate; None when the teleop's own stream is doing it.
+        """
+        self.tick(t)
+        if self.mode is not Mode.MANUAL:
+            return None
+        d = self._demands.get(TELEOP)
+        if d is not None and self._t - d.t <= self.config.teleop_timeout:
+            return None
+        return np.zeros(6)
+
+    # -- internals --------------------------------------------------------------------------
+
+    def _combine(self) -> FloatArray:
+        out = np.zeros(6)
+        if self.mode is Mode.MANUAL and self._holding_zero:
+            return out
+        for r in self._routes:
+            d = self._demands.get(r.source)
+            limit = self.config.teleop_timeout if r.source == TELEOP else self.config.source_timeout
+            if d is None or self._t - d.t > limit:
+                continue
+            for a in r.axes:
+                out[a] = d.wrench[a]
+        return out
+
+    def _check(self) -> None:
+        if self.mode is Mode.MANUAL:
+            return
+        reason = ""
+        if self._link_quiet():
+            reason = self._link_reason()
+        if not reason:
+            reason = self._sensor_trouble(self.mode, now_only=False)
+        if not reason:
+            for r in self._routes:
+                h = self._health.get(r.source)
+                if h is not None and h.trouble:
+                    reason = f"trouble: {r.source}: {h.reason or 'no reason given'}"
+                    break
+                if h is not None and h.clearance < self.config.clearance_margin:
+                    reason = (
+                        f"clearance: {h.clearance:.2f} m below the margin "
+                        f"{self.config.clearance_margin:g} m ({r.source})"
+                    )
+                    break
+        if not reason:
+            for r in self._routes:
+                d = self._demands.get(r.source)
+                since = self._mode_since if d is None else max(d.t, self._mode_since)
+                if self._t - since > self.config.source_timeout:
+                    reason = (
+                        f"silent: {r.source} sent no command for {self._t - since:.2f} s "
+                        f"(source_timeout {self.config.source_timeout:g} s)"
+                    )
+                    break
+        if reason:
+            self._fall_back(reason, hold=True)
+
+    def _link_quiet(self) -> bool:
+        return any(self._t - t > self.config.link_timeout for t in self._link.values())
+
+    def _link_reason(self) -> str:
+        quiet = {
+            "imu": "/surface/imu",
+            "interpreter": "/surface/interpreter/status",
+        }
+        for kind, t in self._link.items():
+            age = self._t - t
+            if age > self.config.link_timeout:
+                return (
+                    f"link lost: no {quiet.get(kind, kind)} for {age:.2f} s "
+                    f"(link_timeout {self.config.link_timeout:g} s)"
+                )
+        return ""
+
+    def _sensor_trouble(self, mode: Mode, *, now_only: bool) -> str:
+        """Why a sensor ``mode`` needs is unusable ("" when none is).
+
+        ``now_only``: invalid at all (a request), else invalid or silent for the timeout.
+        """
+        limit = self.config.sensor_timeout
+        for name in _NEEDS[mode]:
+            s = self._sensors.get(name)
+            if s is None:
+                # Never heard: silent since the mode started (the IMU is the link's).
+                if not now_only and name != "imu" and self._t - self._mode_since > limit:
+                    return f"sensor invalid: no {name} for {self._t - self._mode_since:.2f} s"
+                continue
+            if s.invalid_since is not None:
+                age = self._t - s.invalid_since
+                if now_only or age > limit:
+                    return (
+                        f"sensor invalid: {name} not finite for {age:.2f} s "
+                        f"(sensor_timeout {limit:g} s)"
+                    )
+            elif not now_only and name != "imu" and s.last_heard is not None:
+                since = max(s.last_heard, self._mode_since)
+                if self._t - since > limit:
+                    return f"sensor invalid: no {name} for {self._t - since:.2f} s"
+        return ""
+
+    def _fall_back(self, reason: str, *, hold: bool) -> None:
+        self._fallback_reason = reason
+        self._fallback_time = self._t
+        self._holding_zero = hold
+        self._teleop_neutral = False
+        self._set_mode(Mode.MANUAL, "fallback" if hold else INTERVENTION)
+
+    def _set_mode(self, mode: Mode, owner: str) -> None:
+        self.mode = mode
+        self.owner = owner
+        self._mode_since = self._t
+        self._routes = routes(mode, self.caps)
+        self._health = {}
+        # A demand from before the change is not the new mode's: each source starts afresh.
+        self._demands = {k: v for k, v in self._demands.items() if k == TELEOP}
+        self._touch()
+
+    def _touch(self) -> None:
+        self._published_link_ok = self.link_ok()
+        self._version += 1
+
+    def _answer(self, accepted: bool, reason: str, name: str, who: str) -> Answer:
+        word = "accepted" if accepted else "refused"
+        self.note_request(f"mode {name} by {who}: {word}: {reason}")
+        return Answer(accepted, reason, self.mode)
