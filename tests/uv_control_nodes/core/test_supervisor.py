@@ -121,7 +121,8 @@ def test_every_transition_is_accepted(mdl6: Capabilities) -> None:
         for b in allowed:
             sup = _in(a, mdl6)
             answer = sup.request_mode(b.value, "console", ALL)
-            assert answer.accepted and answer.mode is b, (a, b, answer)
+            assert answer.accepted, (a, b, answer)
+            assert answer.mode is b
             assert sup.state().owner == "console"
             assert sup.state().mode is b
 
