@@ -18,8 +18,13 @@ from uv_control_nodes.core.closed_loop import (
 )
 from uv_control_nodes.core.design import StepMetrics, design_axis, predicted_step, step_metrics
 from uv_control_nodes.core.measurement import ControllerStatus, Measurement
-from uv_control_nodes.core.orientation import OrientationController, OrientationSettings
 from uv_control_nodes.core.position import PositionConfig
+from uv_control_nodes.core.redesign_study import (
+    POINTS,
+    OperatingPoint,
+    format_table,
+    study_point,
+)
 from uv_sim_node.core.allocation import Allocator
 from uv_sim_node.core.config import FloatArray
 from uv_sim_node.core.errors import ConfigError
@@ -117,155 +122,33 @@ def test_yaw_step_rcv150() -> None:
 
 
 # --------------------------------------------------------------------------------------------
-# Redesign vs fixed: the same steps from several operating points
+# Redesign vs fixed: the same steps from several operating points (core/redesign_study.py)
 
 
-class _Tracking:
-    """A BodyController wrapper that moves the set point: a turn at ``rate`` plus a step.
-
-    The set point is ``psi0 + rate t`` (yaw) with its rate fed forward, plus ``step`` on
-    ``axis`` from ``t_step`` on; the other angles are held at ``hold``.
-    """
-
-    def __init__(
-        self,
-        inner: OrientationController,
-        *,
-        axis: int,
-        step: float,
-        t_step: float,
-        rate: float,
-        hold: tuple[float, float, float],
-    ) -> None:
-        self.inner = inner
-        self.axis = axis
-        self.step = step
-        self.t_step = t_step
-        self.rate = rate
-        self.hold = hold
-
-    @property
-    def sample_time(self) -> float:
-        return self.inner.sample_time
-
-    def update(self, m: Measurement) -> FloatArray:
-        sp = list(self.hold)
-        sp[2] += self.rate * m.t
-        if m.t >= self.t_step - 1e-9:
-            sp[self.axis] += self.step
-        sp[2] = (sp[2] + math.pi) % (2.0 * math.pi) - math.pi
-        reason = self.inner.set_setpoint(sp, [0.0, 0.0, self.rate])
-        assert reason == "", reason
-        return self.inner.update(m)
-
-    def status(self) -> ControllerStatus:
-        return self.inner.status()
-
-
-def _step_from(
-    vehicle: str,
-    *,
-    axis: int,
-    step_deg: float,
-    rate_deg_s: float,
-    pitch_deg: float,
-    redesign: bool,
-    poles: dict[str, float],
-) -> tuple[StepMetrics, ClosedLoopResult]:
-    """The step's metrics relative to the motion before it (the turn and its offset)."""
-    # The turn (and the thrusters, which start at zero) must be steady before the step.
-    t_step, duration = (10.0, 30.0) if rate_deg_s == 0.0 else (20.0, 40.0)
-    rate = math.radians(rate_deg_s)
-    data: dict[str, Any] = {
-        "vehicle": vehicle,
-        "duration": duration,
-        "dt": 0.01,
-        "initial": {
-            "position": [0.0, 0.0, 10.0],
-            "euler_deg": [0.0, pitch_deg, 0.0],
-            # Body rates giving psi_dot = rate at this pitch and phi = 0: omega = T^-1 Theta_dot.
-            "velocity": [
-                0.0,
-                0.0,
-                0.0,
-                -rate * math.sin(math.radians(pitch_deg)),
-                0.0,
-                rate * math.cos(math.radians(pitch_deg)),
-            ],
-        },
-        "control": {"mode": "orientation", "sample_time": 0.05, "poles": poles},
-    }
-    scenario = scenario_from_mapping(data)
-
-    def factory(sc: Scenario, spec: ControlSpec, alloc: Allocator) -> _Tracking:
-        settings = OrientationSettings(spec.sample_time, spec.poles, redesign=redesign)
-        return _Tracking(
-            OrientationController(alloc, settings),
-            axis=axis,
-            step=math.radians(step_deg),
-            t_step=t_step,
-            rate=rate,
-            hold=(0.0, math.radians(pitch_deg), 0.0),
-        )
-
-    result = run_closed_loop(scenario, factory)
-    angle = np.unwrap(result.states[:, 3 + axis])
-    base = math.radians(pitch_deg) if axis == 1 else 0.0
-    base_line = rate * result.t if axis == 2 else np.full_like(result.t, base)
-    error = angle - base_line
-    i0 = round(t_step / scenario.dt)
-    y = error[i0:] - error[i0 - 1]
-    return step_metrics(result.t[i0:] - t_step, y, math.radians(step_deg), BAND), result
-
-
-CASES = [
-    # vehicle, axis (1 pitch, 2 yaw), step deg, turn rate deg/s, pitch deg, poles
-    ("rcv150", 2, 10.0, 0.0, 0.0, {"wn": 1.0, "zeta": 0.6, "p3": 3.0}),
-    ("rcv150", 2, 10.0, 45.0, 0.0, {"wn": 1.0, "zeta": 0.6, "p3": 3.0}),
-    ("mdl6", 2, 10.0, 0.0, 0.0, {"wn": 0.7, "zeta": 0.6, "p3": 1.0}),
-    ("mdl6", 2, 10.0, 0.0, 25.0, {"wn": 0.7, "zeta": 0.6, "p3": 1.0}),
-    ("mdl6", 1, 10.0, 0.0, 0.0, {"wn": 0.7, "zeta": 0.6, "p3": 1.0}),
-    ("mdl6", 1, 10.0, 0.0, 25.0, {"wn": 0.7, "zeta": 0.6, "p3": 1.0}),
-    ("mdl6", 2, 10.0, 45.0, 25.0, {"wn": 0.7, "zeta": 0.6, "p3": 1.0}),
-]
-
-
-def _predicted_for(poles: dict[str, float]) -> StepMetrics:
-    # The step response of the placed poles hardly depends on the model (the ZOH zeros only).
-    design = design_axis(AxisModel(1.0, 0.3, 1.0, 107.879, 5.0), 0.05, **poles)
-    return predicted_step(design, BAND)
-
-
-@pytest.mark.parametrize(("vehicle", "axis", "step", "rate", "pitch", "poles"), CASES)
-def test_redesign_holds_the_design_where_fixed_drifts(
-    vehicle: str, axis: int, step: float, rate: float, pitch: float, poles: dict[str, float]
-) -> None:
-    """With online redesign the step stays within 15 % of the design at every operating point."""
-    predicted = _predicted_for(poles)
-    lines = []
-    measured: dict[bool, StepMetrics] = {}
-    for redesign in (True, False):
-        m, result = _step_from(
-            vehicle, axis=axis, step_deg=step, rate_deg_s=rate, pitch_deg=pitch,
-            redesign=redesign, poles=poles,
-        )  # fmt: skip
-        measured[redesign] = m
-        lines.append(
-            f"{'redesign' if redesign else 'fixed   '}: overshoot {m.overshoot:.4f} "
-            f"({100 * _off(m.overshoot, predicted.overshoot):+.1f} %), settling "
-            f"{m.settling_time:.2f} s ({100 * _off(m.settling_time, predicted.settling_time):+.1f}"
-            f" %), redesigns {result.status.redesigns}"
-        )
-    name = "pitch" if axis == 1 else "yaw"
-    report = (
-        f"{vehicle} {name} step {step:g} deg at pitch {pitch:g} deg, turning {rate:g} deg/s; "
-        f"design overshoot {predicted.overshoot:.4f}, settling {predicted.settling_time:.2f} s\n"
-        + "\n".join(lines)
-    )
+@pytest.mark.parametrize("point", POINTS, ids=lambda p: p.label())
+def test_redesign_holds_the_design_at_every_operating_point(point: OperatingPoint) -> None:
+    """With online redesign the step stays within 15 % of the design at every operating point
+    (the report's claim; ``scripts/redesign_study.sh`` prints the same table)."""
+    row = study_point(point)
+    report = format_table([row])
     print(report)
-    m = measured[True]
-    assert abs(_off(m.overshoot, predicted.overshoot)) <= TOL, report
-    assert abs(_off(m.settling_time, predicted.settling_time)) <= TOL, report
+    os_err, ts_err = row.off("redesign")
+    assert abs(os_err) <= TOL, report
+    assert abs(ts_err) <= TOL, report
+    assert row.within("redesign")
+
+
+def test_the_fixed_design_drifts_where_the_model_moved() -> None:
+    """The fixed design (made at rest) misses the design by more than 15 % while turning, and
+    matches it where the model did not move (MDL6 at rest): the study discriminates."""
+    turning = next(p for p in POINTS if p.vehicle == "rcv150" and p.rate_deg_s > 0.0)
+    at_rest = next(p for p in POINTS if p.vehicle == "mdl6" and p.rate_deg_s == 0.0
+                   and p.pitch_deg == 0.0 and p.axis == "yaw")  # fmt: skip
+    drifted = study_point(turning)
+    assert not drifted.within("fixed"), format_table([drifted])
+    assert max(abs(v) for v in drifted.off("fixed")) > 0.5
+    same = study_point(at_rest)
+    assert same.within("fixed", 0.01), format_table([same])
 
 
 # --------------------------------------------------------------------------------------------
