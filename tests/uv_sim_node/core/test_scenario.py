@@ -23,6 +23,8 @@ from uv_sim_node.core.scenario import (
     shipped_scenarios,
 )
 from uv_sim_node.core.simulation import simulation_from_scenario
+from uv_sim_node.core.terrain import TERRAIN_DIR
+from uv_sim_node.core.vehicle import VEHICLE_DIR
 
 # The issue's example form: vehicle, duration, dt, initial{position, euler_deg, velocity},
 # current{velocity_ned}, inputs.body_wrench rows.
@@ -325,3 +327,27 @@ def test_get_int_reads_and_defaults() -> None:
     assert get_int({}, "n", "", "", default=9) == 9
     with pytest.raises(ConfigError, match=r"^n: is required$"):
         get_int({}, "n", "", "")
+
+
+def test_relative_files_are_read_beside_the_scenario(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A scenario's relative vehicle and terrain paths resolve against its own folder."""
+    folder = tmp_path / "mission"
+    folder.mkdir()
+    (folder / "rov.yaml").write_text(VEHICLE_DIR.joinpath("rcv150.yaml").read_text())
+    (folder / "bottom.yaml").write_text(TERRAIN_DIR.joinpath("flat.yaml").read_text())
+    (folder / "run.yaml").write_text(
+        "vehicle: ./rov.yaml\nterrain: bottom.yaml\nduration: 1.0\n", encoding="utf-8"
+    )
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    sc = load_scenario(folder / "run.yaml")
+    assert Path(sc.vehicle) == folder / "rov.yaml"
+    assert Path(sc.terrain) == folder / "bottom.yaml"
+    assert simulation_from_scenario(sc).vehicle.name == "rcv150"
+    # Missing beside the scenario and here: named, with the path as written.
+    (folder / "bad.yaml").write_text("vehicle: ./none.yaml\nduration: 1.0\n", encoding="utf-8")
+    with pytest.raises(ConfigError, match="not an existing file"):
+        load_scenario(folder / "bad.yaml")

@@ -199,9 +199,11 @@ def scenario_from_mapping(
     vehicle = get_str(data, "vehicle", "", source)
     if not vehicle.strip():
         raise ConfigError("vehicle", "must not be empty", vehicle, source=source)
+    vehicle = _beside(vehicle, source)
     _check_file("vehicle", vehicle, resolve_vehicle_path, source)
     terrain = get_str(data, "terrain", "", source, default="")
     if terrain:
+        terrain = _beside(terrain, source)
         _check_file("terrain", terrain, terrain_path, source)
     duration = get_float(data, "duration", "", source, minimum=0.0, strict_minimum=True)
     dt = get_float(
@@ -255,6 +257,21 @@ def scenario_from_mapping(
         description=get_str(data, "description", "", source, default=""),
         control=get_mapping(data, "control", "", source, default={}),
     )
+
+
+def _beside(value: str, source: str) -> str:
+    """A relative file path in a scenario file, resolved against that file's folder (so a
+    scenario and its vehicle or terrain can be moved together and run from anywhere); a
+    shipped name, an absolute path, or a path that exists only relative to the current
+    folder is kept as written."""
+    looks_like_path = "/" in value or value.endswith((".yaml", ".yml"))
+    if not looks_like_path or Path(value).is_absolute() or not source:
+        return value
+    scenario_file = Path(source)
+    if not scenario_file.is_file():
+        return value
+    beside = scenario_file.parent / value
+    return str(beside) if beside.is_file() or not Path(value).is_file() else value
 
 
 def _check_file(field_name: str, value: str, resolve: Callable[[str], Path], source: str) -> None:
