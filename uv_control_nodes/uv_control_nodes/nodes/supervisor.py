@@ -1,0 +1,316 @@
+"""The ``supervisor`` node: the one writer of ``/surface/body_command`` (report ch. 1).
+
+A thin shell around :class:`~uv_control_nodes.core.supervisor.Supervisor`: every source of
+demands publishes on its own topic (``/surface/<source>/body_command``), and the supervisor
+forwards, per wrench component, what the mode in force allows (the table in
+docs/supervision.md), the moment a source's command arrives. In ``manual`` with no fresh teleop
+demand it sends a zero wrench at the IMU's pace, so the interpreter's watchdog stays fed and
+the thrusters stay still. It falls back to manual, with the reason, on an operator
+intervention, a mode in trouble, a lost link, a sensor invalid too long, a clearance below the
+margin or a silent controller.
+
+**Timing.** Sim time comes from the messages: ``/clock`` and the stamps of the IMU, the
+interpreter's status and the demands. No sim-time timer (they fall behind above real time): the
+time-outs are checked on every ``/clock`` message, the status is republished on every change
+and every ``status_period`` of sim time on the same messages.
+
+Parameters:
+    scenario: the scenario (its vehicle says which modes are allowed; its ``control.mode`` is
+        the default initial mode).
+    mode: the initial mode ("" = the scenario's ``control.mode``, or manual without one).
+    owner: who chose it (default ``scenario``).
+    link_timeout, sensor_timeout, source_timeout, teleop_timeout, clearance_margin,
+    status_period: see :class:`~uv_control_nodes.core.supervisor.SupervisorConfig`.
+
+Topics:
+    sub /clock, /surface/imu, /surface/interpreter/status, /surface/depth,
+        /surface/position_fix, /surface/<source>/body_command (teleop, orientation, position,
+        bottom_follow, alvin_autopilot), /surface/{orientation,position}/status
+        (uv_msgs/ControllerStatus), /surface/bottom_follow/status (uv_msgs/BottomFollowStatus),
+        /surface/alvin_autopilot/status (uv_msgs/AutopilotStatus)
+    pub /surface/body_command (uv_msgs/BodyCommand), /surface/supervisor/status
+        (uv_msgs/SupervisorStatus, transient local, depth 1)
+
+Services:
+    /surface/supervisor/set_mode (uv_msgs/srv/SetMode)
+    /surface/supervisor/set_setpoint (uv_msgs/srv/SetSetpoint): checked here (the mode in
+        force, the RCV-150 rule), then relayed to /surface/<mode>/set_setpoint; the
+        controller's answer comes back.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from geometry_msgs.msg import PointStamped
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Imu
+
+from uv_control_nodes.core.supervisor import (
+    AUTOMATIC,
+    SOURCES,
+    TELEOP,
+    Capabilities,
+    Mode,
+    Supervisor,
+    SupervisorConfig,
+    parse_mode,
+)
+from uv_msgs.msg import (
+    AutopilotStatus,
+    BodyCommand,
+    BottomFollowStatus,
+    ControllerStatus,
+    Depth,
+    InterpreterStatus,
+    SupervisorStatus,
+)
+from uv_msgs.srv import SetMode, SetSetpoint
+from uv_sim_node.core.errors import ConfigError
+from uv_sim_node.core.vehicle import load_vehicle
+from uv_sim_node.nodes.common import (
+    LATCHED,
+    LATEST,
+    RELIABLE,
+    SENSOR,
+    declare_float,
+    declare_scenario,
+    run_node,
+)
+
+
+def stamp_s(stamp: Any) -> float:
+    """A message stamp in seconds."""
+    return float(stamp.sec) + float(stamp.nanosec) * 1e-9
+
+
+def _wrench(msg: BodyCommand) -> list[float]:
+    f, m = msg.wrench.force, msg.wrench.torque
+    return [f.x, f.y, f.z, m.x, m.y, m.z]
+
+
+class SupervisorNode(Node):
+    """Mode machine, mux and request services of the surface side."""
+
+    def __init__(self) -> None:
+        super().__init__("supervisor")
+        scenario = declare_scenario(self)
+        d = SupervisorConfig()
+        config = SupervisorConfig(
+            **{
+                name: declare_float(self, name, getattr(d, name), minimum=0.0, strict=True)
+                for name in (
+                    "link_timeout",
+                    "sensor_timeout",
+                    "source_timeout",
+                    "teleop_timeout",
+                    "clearance_margin",
+                    "status_period",
+                )
+            }
+        )
+        default_mode = str(scenario.control.get("mode", "orientation")) if scenario.control else ""
+        name = str(self.declare_parameter("mode", "").value) or default_mode or "manual"
+        mode = parse_mode(name)
+        if mode is None:
+            raise ConfigError("mode", f"must be one of {', '.join(m.value for m in Mode)}", name)
+        owner = str(self.declare_parameter("owner", "scenario").value)
+        caps = Capabilities.from_vehicle(load_vehicle(scenario.vehicle))
+        self.core = Supervisor(caps, config, mode=mode, owner=owner)
+        self.seq = 0
+        self.published_version = -1
+        self.next_status = 0.0
+        self.logged_fallback = math.nan
+        self.pub_cmd = self.create_publisher(BodyCommand, "/surface/body_command", RELIABLE)
+        self.pub_status = self.create_publisher(
+            SupervisorStatus, "/surface/supervisor/status", LATCHED
+        )
+        self.create_subscription(Clock, "/clock", self._on_clock, LATEST)
+        self.create_subscription(Imu, "/surface/imu", self._on_imu, SENSOR)
+        self.create_subscription(
+            InterpreterStatus, "/surface/interpreter/status", self._on_interpreter, RELIABLE
+        )
+        self.create_subscription(Depth, "/surface/depth", self._on_depth, SENSOR)
+        self.create_subscription(PointStamped, "/surface/position_fix", self._on_fix, SENSOR)
+        for source in SOURCES:
+            self.create_subscription(
+                BodyCommand, f"/surface/{source}/body_command",
+                lambda msg, s=source: self._on_demand(s, msg), RELIABLE,
+            )  # fmt: skip
+        for source in ("orientation", "position"):
+            self.create_subscription(
+                ControllerStatus, f"/surface/{source}/status",
+                lambda msg, s=source: self._on_status(s, msg, math.nan), RELIABLE,
+            )  # fmt: skip
+        self.create_subscription(
+            BottomFollowStatus, "/surface/bottom_follow/status",
+            lambda msg: self._on_status("bottom_follow", msg, float(msg.clearance)), RELIABLE,
+        )  # fmt: skip
+        self.create_subscription(
+            AutopilotStatus, "/surface/alvin_autopilot/status",
+            lambda msg: self._on_status(
+                "alvin_autopilot", msg, float(msg.track_range) if msg.track_valid else math.nan
+            ),
+            RELIABLE,
+        )  # fmt: skip
+        # Reentrant: the set-point service awaits the controller's answer, which this
+        # (single-threaded) executor must be free to deliver meanwhile.
+        group = ReentrantCallbackGroup()
+        self.create_service(
+            SetMode, "/surface/supervisor/set_mode", self._on_set_mode, callback_group=group
+        )
+        self.create_service(
+            SetSetpoint, "/surface/supervisor/set_setpoint", self._on_set_setpoint,
+            callback_group=group,
+        )  # fmt: skip
+        self.clients_ = {
+            m: self.create_client(SetSetpoint, f"/surface/{m.value}/set_setpoint",
+                                  callback_group=group)
+            for m in AUTOMATIC
+        }  # fmt: skip
+        allowed = self.core.state().available_modes
+        self.get_logger().info(
+            f"supervising {caps.vehicle}: modes {list(allowed)}; initial {mode.value} "
+            f"(owner {owner}); forwarding {list(self.core.state().sources)}"
+            + ("; position keeps only the yaw hold (ch. 5.1)" if caps.exclusive else "")
+        )
+        self._publish_status()
+
+    # -- inputs ------------------------------------------------------------------------------
+
+    def _on_clock(self, msg: Clock) -> None:
+        self.core.tick(stamp_s(msg.clock))
+        self._publish_status_if_due()
+
+    def _on_imu(self, msg: Imu) -> None:
+        t = stamp_s(msg.header.stamp)
+        q = msg.orientation
+        self.core.on_link("imu", t)
+        self.core.on_sensor("imu", t, all(map(math.isfinite, (q.x, q.y, q.z, q.w))))
+        out = self.core.keepalive(t)
+        # While the world is held at t = 0 the teleop (or the command player) answers the
+        # sensors itself; its first command must be the first to reach the simulator.
+        if out is not None and (t > 0.0 or self.count_publishers(self._topic(TELEOP)) == 0):
+            self._forward(out, msg.header.stamp)
+        self._publish_status_if_due()
+
+    def _on_interpreter(self, msg: InterpreterStatus) -> None:
+        self.core.on_link("interpreter", stamp_s(msg.header.stamp))
+        self._publish_status_if_due()
+
+    def _on_depth(self, msg: Depth) -> None:
+        self.core.on_sensor("depth", stamp_s(msg.header.stamp), math.isfinite(msg.depth))
+        self._publish_status_if_due()
+
+    def _on_fix(self, msg: PointStamped) -> None:
+        p = msg.point
+        valid = all(map(math.isfinite, (p.x, p.y, p.z)))
+        self.core.on_sensor("position_fix", stamp_s(msg.header.stamp), valid)
+        self._publish_status_if_due()
+
+    def _on_status(self, source: str, msg: Any, clearance: float) -> None:
+        t = stamp_s(msg.header.stamp)
+        self.core.on_status(source, t, bool(msg.trouble), str(msg.reason), clearance)
+        self._publish_status_if_due()
+
+    def _on_demand(self, source: str, msg: BodyCommand) -> None:
+        out = self.core.on_demand(source, stamp_s(msg.header.stamp), _wrench(msg))
+        if out is not None:
+            self._forward(out, msg.header.stamp)
+        self._publish_status_if_due()
+
+    # -- services ----------------------------------------------------------------------------
+
+    def _on_set_mode(self, request: Any, response: Any) -> Any:
+        present = [s for s in SOURCES if self.count_publishers(self._topic(s)) > 0]
+        answer = self.core.request_mode(request.mode, request.requester, present)
+        response.accepted = answer.accepted
+        response.reason = answer.reason
+        response.mode = answer.mode.value
+        log = self.get_logger().info if answer.accepted else self.get_logger().warning
+        log(self.core.state().last_request)
+        self._publish_status_if_due()
+        return response
+
+    async def _on_set_setpoint(self, request: Any, response: Any) -> Any:
+        values: Sequence[float] = [float(v) for v in request.values]
+        who = request.requester or "?"
+        reason = self.core.check_setpoint(request.mode, values)
+        mode = parse_mode(request.mode)
+        if not reason and mode is not None:
+            client = self.clients_[mode]
+            if not client.service_is_ready():
+                reason = f"no {mode.value} controller answers /surface/{mode.value}/set_setpoint"
+            else:
+                forward = SetSetpoint.Request()
+                forward.mode, forward.values, forward.requester = mode.value, list(values), who
+                answer = await client.call_async(forward)
+                reason = "" if answer.accepted else (answer.reason or "refused by the controller")
+        response.accepted = not reason
+        response.reason = reason
+        word = "accepted" if not reason else f"refused: {reason}"
+        self.core.note_request(f"set point {request.mode} {list(values)} by {who}: {word}")
+        (self.get_logger().info if not reason else self.get_logger().warning)(
+            self.core.state().last_request
+        )
+        self._publish_status_if_due()
+        return response
+
+    # -- outputs -----------------------------------------------------------------------------
+
+    @staticmethod
+    def _topic(source: str) -> str:
+        return f"/surface/{source}/body_command"
+
+    def _forward(self, wrench: np.ndarray, stamp: Any) -> None:
+        self.seq = (self.seq + 1) & 0xFFFFFFFF
+        cmd = BodyCommand()
+        cmd.header.stamp = stamp
+        cmd.header.frame_id = "base_link_frd"
+        cmd.seq = self.seq
+        cmd.source = self.core.mode.value
+        f, m = cmd.wrench.force, cmd.wrench.torque
+        f.x, f.y, f.z, m.x, m.y, m.z = (float(v) for v in wrench)
+        self.pub_cmd.publish(cmd)
+
+    def _publish_status_if_due(self) -> None:
+        if self.core.version != self.published_version or self.core.t >= self.next_status:
+            self._publish_status()
+
+    def _publish_status(self) -> None:
+        s = self.core.state()
+        if s.last_fallback_reason and s.last_fallback_time != self.logged_fallback:
+            self.logged_fallback = s.last_fallback_time
+            self.get_logger().warning(
+                f"fallback to manual at t={s.last_fallback_time:.3f} s: {s.last_fallback_reason}"
+            )
+        self.published_version = self.core.version
+        self.next_status = self.core.t + self.core.config.status_period
+        msg = SupervisorStatus()
+        sec = math.floor(self.core.t)
+        msg.header.stamp.sec = int(sec)
+        msg.header.stamp.nanosec = min(round((self.core.t - sec) * 1e9), 999_999_999)
+        msg.mode = s.mode.value
+        msg.owner = s.owner
+        msg.available_modes = list(s.available_modes)
+        msg.last_fallback_reason = s.last_fallback_reason
+        msg.last_fallback_time = float(s.last_fallback_time)
+        msg.last_request = s.last_request
+        msg.sources = list(s.sources)
+        msg.link_ok = bool(s.link_ok)
+        self.pub_status.publish(msg)
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the supervisor until stopped."""
+    return run_node("supervisor", SupervisorNode, args=args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
