@@ -209,7 +209,7 @@ def load_csv(path: str | Path) -> RunData:
     t = col["t"]
     if np.any(np.diff(t) < 0.0):
         i = int(np.argmax(np.diff(t) < 0.0)) + 1
-        raise ConfigError(f"row {i + 1}.t", "time goes backwards", float(t[i]), source=source)
+        raise ConfigError(f"row {i + 2}.t", "time goes backwards", float(t[i]), source=source)
     states = np.column_stack([col[name] for name in STATE_COLUMNS])
     return _from_columns(source, t, states, col)
 
@@ -339,6 +339,12 @@ def load_bag(path: str | Path) -> RunData:
 
     p = Path(path)
     source = str(p)
+    if not (p / "metadata.yaml").is_file():
+        raise ConfigError(
+            "bag",
+            "no metadata.yaml (a killed recording? `bag_info --recover DIR` rebuilds it)",
+            source,
+        )
     store = typestore()
     messages: dict[str, list[tuple[int, Any]]] = {}
     try:
@@ -350,7 +356,7 @@ def load_bag(path: str | Path) -> RunData:
             for conn, timestamp, raw in reader.messages(connections=wanted):
                 msg = store.deserialize_cdr(raw, types[conn.id])
                 messages.setdefault(conn.topic, []).append((timestamp, msg))
-    except (ReaderError, BagError) as exc:
+    except (ReaderError, BagError, OSError) as exc:
         raise ConfigError("bag", f"cannot read: {exc}", source) from None
     return run_from_messages(source, messages)
 
