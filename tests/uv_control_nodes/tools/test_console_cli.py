@@ -1,0 +1,39 @@
+"""console's command line without a graph: bad arguments exit 2 with one line naming the value."""
+
+from __future__ import annotations
+
+import pytest
+
+from uv_control_nodes.tools.console import main
+
+
+@pytest.mark.parametrize(
+    ("argv", "named"),
+    [
+        (["mode", "hover"], "unknown mode 'hover'"),
+        (["set", "orientation", "1", "2"], "needs 3 numbers"),
+        (["set", "position", "1", "2", "nan"], "Z must be finite (got 'nan')"),
+        (["set", "alvin", "ten", "1"], "RANGE must be a number (got 'ten')"),
+    ],
+)
+def test_bad_request_exits_2_before_joining_the_graph(
+    argv: list[str], named: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A bad request is refused locally: exit 2, one line on stderr, nothing sent."""
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1, err
+    assert named in err[0], err
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [[], ["fly"], ["set", "hover", "1"], ["status", "--refresh", "0"], ["mode", "manual",
+     "--timeout", "-1"], ["topics", "--window", "x"]],
+)  # fmt: skip
+def test_argparse_errors_exit_2(argv: list[str], capsys: pytest.CaptureFixture[str]) -> None:
+    """Unknown verbs, targets and bad option values: argparse's exit code 2 and usage."""
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2
+    assert "usage: console" in capsys.readouterr().err
