@@ -1,26 +1,29 @@
 #!/usr/bin/env bash
 # Run a scenario through the whole node graph, one process per node, as `ros2 run` would.
 #
-#   scripts/run.sh [SCENARIO] [--bag DIR] [--realtime-factor X] [--duration S] [--out DIR]
+#   scripts/run.sh [SCENARIO] [--bag DIR | --record] [--realtime-factor X] [--duration S] [--out DIR]
 #
 # SCENARIO is a shipped name (uv_sim_node/uv_sim_node/data/scenarios/NAME.yaml) or a file; the
 # default is "default". The simulator stops at the scenario's duration; every node is then
 # stopped with SIGINT (Ctrl-C or SIGTERM to this script does the same). Exit code: 0 when every
 # node ended cleanly (after Ctrl-C too), 1 when a node died or stopped early, 2 for a bad
 # scenario or argument (a --duration or --realtime-factor the simulator refuses included).
+# --bag DIR records every topic into the rosbag2 (MCAP) bag DIR, --record into OUT/bag
+# (docs/bags.md); the recorder starts first and stops last, and its summary ends the run.
 set -euo pipefail
 . "$(dirname "${BASH_SOURCE[0]}")/_common.sh"
 
-usage() { sed -n '2,10p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,12p' "$0" | sed 's/^# \{0,1\}//'; }
 
-scenario="default" bag="" rtf="" duration="" out=""
+scenario="default" bag="" record=0 rtf="" duration="" out=""
 positional=0
 # An option's value, or exit 2 naming the option (`${2:?}` would exit 1).
 value() { if [ $# -lt 3 ] || [ -z "$3" ]; then uv_log "error: $1 needs $2"; exit 2; fi; }
 while [ $# -gt 0 ]; do
   case "$1" in
     -h|--help) usage; exit 0 ;;
-    --bag) value "$1" "a directory" "${2:-}"; bag="$2"; shift 2 ;;
+    --bag) value "$1" "a directory" "${2:-}"; bag="$2"; record=1; shift 2 ;;
+    --record) record=1; shift ;;
     --realtime-factor) value "$1" "a number" "${2:-}"; rtf="$2"; shift 2 ;;
     --duration) value "$1" "seconds" "${2:-}"; duration="$2"; shift 2 ;;
     --out) value "$1" "a directory" "${2:-}"; out="$2"; shift 2 ;;
@@ -31,8 +34,8 @@ while [ $# -gt 0 ]; do
 done
 
 uv_ensure_set_up
-if [ -n "$bag" ]; then
-  uv_log "note: --bag is not implemented yet (bag recording is its own issue); running without"
+if [ -n "$bag" ] && [ -e "$bag" ]; then
+  uv_log "error: --bag $bag exists already; a bag is never overwritten"; exit 2
 fi
 
 summary="$("$(uv_exe uv_sim_node batch)" --check "$scenario")" || exit 2
@@ -57,6 +60,7 @@ fi
 
 out="${out:-$UV_ROOT/runs/$name-$(date +%Y%m%d-%H%M%S)}"
 mkdir -p "$out/logs"
+if [ "$record" -eq 1 ] && [ -z "$bag" ]; then bag="$out/bag"; fi
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
 export RCUTILS_LOGGING_BUFFERED_STREAM=0
 
@@ -73,11 +77,25 @@ start_node() {
   pids+=("$!"); names+=("$exe")
 }
 
-stopping=0
+stopping=0 rec_pid=""
 stop_all() {
   stopping=1
   local i
-  for i in "${!pids[@]}"; do kill -INT "${pids[$i]}" 2>/dev/null || true; done
+  for i in "${!pids[@]}"; do
+    [ "${pids[$i]}" = "$rec_pid" ] || kill -INT "${pids[$i]}" 2>/dev/null || true
+  done
+  # The bag recorder stops last, once the others are gone, so that it has seen everything.
+  if [ -n "$rec_pid" ]; then
+    for _ in $(seq 50); do
+      local others=0
+      for i in "${!pids[@]}"; do
+        [ "${pids[$i]}" = "$rec_pid" ] || { kill -0 "${pids[$i]}" 2>/dev/null && others=1; }
+      done
+      [ "$others" -eq 0 ] && break
+      sleep 0.1
+    done
+    kill -INT "$rec_pid" 2>/dev/null || true
+  fi
   for _ in $(seq 50); do
     local alive=0
     for i in "${!pids[@]}"; do kill -0 "${pids[$i]}" 2>/dev/null && alive=1; done
@@ -96,6 +114,14 @@ trap 'uv_log "interrupted: stopping the graph"; stop_all' INT TERM
 ros_args=(--ros-args -p "scenario:=$source_file")
 sim_args=(-p "realtime_factor:=$rtf" -p "duration:=$duration")
 uv_log "scenario $name ($source_file): ${duration} s at ${rtf}x real time; logs in $out/logs"
+# The recorder first; the simulator below also waits for its ready subscription, which it
+# makes once it listens to every published topic (bag_record's settle_time).
+wait_rec=""
+if [ -n "$bag" ]; then
+  start_node uv_sim_node bag_record --ros-args -p "path:=$bag"
+  rec_pid="${pids[-1]}"; wait_rec=", '/bag_recorder/ready=1'"
+  uv_log "recording every topic into $bag"
+fi
 start_node uv_sim_node link "${ros_args[@]}" -p use_sim_time:=true
 start_node uv_control_nodes thruster_interpreter "${ros_args[@]}" -p use_sim_time:=true
 start_node uv_control_nodes "$surface" "${ros_args[@]}" -p use_sim_time:=true
@@ -103,7 +129,7 @@ start_node uv_control_nodes "$surface" "${ros_args[@]}" -p use_sim_time:=true
 # first thruster command has come back through the link and the interpreter (the controller
 # answers the sensors the simulator publishes, through the link, while it holds t = 0).
 start_node uv_sim_node simulator "${ros_args[@]}" "${sim_args[@]}" \
-  -p "wait_for_subscribers:=['/clock=3']" -p wait_for_command:=true
+  -p "wait_for_subscribers:=['/clock=3'$wait_rec]" -p wait_for_command:=true
 sim_pid="${pids[-1]}"
 
 # Wait for the simulator to finish its scenario, or for any node to die.
@@ -134,6 +160,10 @@ for i in "${!pids[@]}"; do
   fi
 done
 grep -h "scenario finished\|final" "$out/logs/simulator.log" 2>/dev/null | sed 's/^/  /' >&2 || true
+if [ -n "$bag" ]; then
+  uv_log "bag: $bag"
+  "$(uv_exe uv_sim_node bag_info)" "$bag" 2>&1 | sed 's/^/  /' >&2 || status=1
+fi
 if [ "$status" -eq 0 ]; then
   uv_log "done: every node stopped cleanly; logs in $out/logs"
 fi

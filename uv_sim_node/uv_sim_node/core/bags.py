@@ -415,14 +415,18 @@ def _open_reader(path: Path | str) -> Reader:
         if any(path.glob("*.mcap")):
             raise BagError(
                 f"{path}: no metadata.yaml: the recording was not closed (killed?); "
-                f"bag_info --recover {path} rebuilds a bag from its complete chunks"
+                f"bag_info {path} --recover OUT rebuilds a bag from its complete chunks"
             )
         raise BagError(f"{path}: not a bag (no metadata.yaml)")
     try:
         reader = Reader(path)
         reader.open()
     except (ReaderError, OSError, KeyError, ValueError, struct.error) as exc:
-        raise BagError(f"{path}: not a readable bag: {exc}") from None
+        why = " ".join(str(exc).split())[:300]  # one line: YAML errors span several
+        hint = ""
+        if any(_mcap_files(path)) and "end magic" in why:
+            hint = f"; if its recorder was killed, bag_info {path} --recover OUT rebuilds it"
+        raise BagError(f"{path}: not a readable bag: {why}{hint}") from None
     return reader
 
 

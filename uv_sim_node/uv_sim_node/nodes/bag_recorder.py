@@ -11,10 +11,12 @@ A sensor message therefore carries a bag time up to one ``/clock`` period (one p
 1x, a few above real time, where /clock is capped at 250 Hz of wall time) before its header
 stamp; the header stamps are in the messages, untouched.
 
-**Start.** ``/clock`` is subscribed last, once the list of published topics has not changed for
-``settle_time`` (wall s): a simulator that waits for its ``/clock`` subscribers
-(``wait_for_subscribers``, run.sh counts the recorder) then starts the world only after the
-recorder listens to every topic of the graph.
+**Start.** Once the list of published topics has not changed for ``settle_time`` (wall s) and
+``/clock`` (when published and selected) is subscribed, the recorder subscribes to
+``ready_topic`` (``/bag_recorder/ready``; nothing is published there): a simulator told to
+wait for it (``wait_for_subscribers:=['/bag_recorder/ready=1', ...]``, as run.sh does) starts
+the world only after the recorder listens to every topic of the graph. (Counting ``/clock``
+subscribers cannot tell: a node under use_sim_time that also ticks on /clock has two.)
 
 **Stop.** SIGINT or SIGTERM (run.sh's end of scenario, Ctrl-C) ends the spin loop; the recorder
 then takes what is still queued (until ``drain_time`` of quiet, at most 2 s), closes the last
@@ -34,6 +36,7 @@ from typing import Any
 
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import Empty
 
 from uv_sim_node.core.bags import (
     DEFAULT_CHUNK_SIZE,
@@ -50,6 +53,7 @@ from uv_sim_node.nodes.common import declare_float, declare_int, make_executor, 
 from uv_sim_node.nodes.link import message_class
 
 CLOCK = "/clock"
+READY = "/bag_recorder/ready"
 MAX_DRAIN = 2.0  # s (wall): the longest a stop waits for queued messages
 
 
@@ -88,6 +92,8 @@ class BagRecorderNode(Node):
         self.drain_time = declare_float(self, "drain_time", 0.2, minimum=0.0)
         chunk_size = declare_int(self, "chunk_size", DEFAULT_CHUNK_SIZE, minimum=1)
         self.depth = declare_int(self, "depth", 1000, minimum=1)
+        self.ready_topic = str(self.declare_parameter("ready_topic", READY).value)
+        self.ready: Any = None
         try:
             self.writer = BagWriter(
                 path,
@@ -133,9 +139,13 @@ class BagRecorderNode(Node):
         for name, types in sorted(topics.items()):
             if name in self.subs or name in self.skipped or not self.filter.selects(name):
                 continue
-            if name == CLOCK and now - self.changed_at < self.settle_time:
-                continue
             self._subscribe(name, types)
+        clock_wanted = CLOCK in topics and self.filter.selects(CLOCK) and CLOCK not in self.skipped
+        settled = now - self.changed_at >= self.settle_time and bool(self.subs)
+        if self.ready is None and settled and (CLOCK in self.subs or not clock_wanted):
+            # The recorder listens to the whole graph: say so to whoever waits for it.
+            self.ready = self.create_subscription(Empty, self.ready_topic, lambda _: None, 1)
+            self.get_logger().info(f"ready: listening to {len(self.subs)} topics")
 
     def _subscribe(self, name: str, types: list[str]) -> None:
         if len(types) != 1:
