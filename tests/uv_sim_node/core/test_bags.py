@@ -207,7 +207,8 @@ def test_kill_loses_only_the_open_chunk(tmp_path: Path) -> None:
     """Without a flush, the complete chunks survive and the loss is below one chunk's bytes."""
     chunk = 4096
     writer = _write_run(tmp_path / "bag", n=1000, chunk_size=chunk)
-    writer._writer.storage.bio.flush()  # what the OS has: every closed chunk
+    storage: Any = writer._writer.storage
+    storage.bio.flush()  # what the OS has: every closed chunk, not the open one
     _killed_copy(tmp_path / "bag", tmp_path / "killed")
     found = recover(tmp_path / "killed", tmp_path / "fixed")
     writer.close()
