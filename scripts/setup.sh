@@ -31,6 +31,19 @@ PYTHON="$(find_python)" || {
   exit 1
 }
 
+# tmux runs the console's display in a real terminal for its tests (tests/graph/
+# test_console_graph.py). The graph does not need it: without it set-up goes on, those tests skip.
+if ! command -v tmux >/dev/null; then
+  as_root=""
+  [ "$(id -u)" -eq 0 ] || as_root="sudo -n"
+  uv_log "installing tmux (apt-get${as_root:+ with $as_root}) for the console's terminal tests"
+  if ! { command -v apt-get >/dev/null && $as_root apt-get update -qq &&
+    $as_root env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq tmux; } >/dev/null 2>&1; then
+    uv_log "warning: tmux is missing and could not be installed (needs apt-get as root or" \
+      "password-less sudo); the console's terminal tests will skip: install tmux by hand"
+  fi
+fi
+
 if [ ! -x "$UV_VENV/bin/python" ]; then
   uv_log "creating venv $UV_VENV with $PYTHON"
   "$PYTHON" -m venv "$UV_VENV"

@@ -229,3 +229,11 @@ def stale_threshold(stale_after: float, rtf: float | None) -> float:
     if rtf is None or not math.isfinite(rtf) or rtf >= 1.0:
         return stale_after
     return stale_after / max(rtf, 0.05)
+
+
+CONSOLE_PREFIX = "console_"
+
+
+def is_console(node_name: str) -> bool:
+    """Whether a node is one of the consoles (``console_<pid>``): they are not the graph."""
+    return node_name.startswith(CONSOLE_PREFIX)

@@ -20,7 +20,13 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
-from uv_control_nodes.core.console_model import SET_MODE_SERVICE, Request, message_rate
+from uv_control_nodes.core.console_model import (
+    CONSOLE_PREFIX,
+    SET_MODE_SERVICE,
+    Request,
+    is_console,
+    message_rate,
+)
 from uv_msgs.srv import SetMode, SetSetpoint
 
 ACCEPTED, REFUSED, NO_GRAPH = 0, 1, 3
@@ -52,7 +58,7 @@ class _Session:
 
     def __enter__(self) -> Node:
         rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
-        self.node: Node = rclpy.create_node(f"console_{os.getpid()}")
+        self.node: Node = rclpy.create_node(f"{CONSOLE_PREFIX}{os.getpid()}")
         return self.node
 
     def __exit__(self, *exc: object) -> None:
@@ -121,7 +127,7 @@ def _full(ns: str, name: str) -> str:
 def _no_nodes(seconds: float) -> Outcome:
     return Outcome(
         NO_GRAPH,
-        f"the graph is not running: no nodes on ROS_DOMAIN_ID={domain_id()} "
+        f"the graph is not running: no nodes (but consoles) on ROS_DOMAIN_ID={domain_id()} "
         f"(listened {seconds:g} s)",
         error=True,
     )
@@ -132,7 +138,7 @@ def list_nodes(*, wait: float = 1.5, verbose: bool = False) -> Outcome:
     with _Session() as node:
         _discover(node, wait)
         others = _others(node)
-        if not others:
+        if not [n for _, n in others if not is_console(n)]:
             return _no_nodes(wait)
         lines = []
         for ns, name in others:
@@ -162,7 +168,7 @@ def list_topics(*, wait: float = 1.0, window: float = 2.0) -> Outcome:
     with _Session() as node:
         _discover(node, wait)
         topics = sorted(node.get_topic_names_and_types())
-        if not topics or not _others(node):
+        if not topics or not [n for _, n in _others(node) if not is_console(n)]:
             return _no_nodes(wait)
         arrivals: dict[str, list[float]] = {}
         for name, types in topics:

@@ -34,10 +34,12 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, Range
 
 from uv_control_nodes.core.console_model import (
+    CONSOLE_PREFIX,
     TALKERS,
     RateWindow,
     altitude,
     identify_vehicle,
+    is_console,
     stale_threshold,
     thruster_fraction,
 )
@@ -94,7 +96,7 @@ class ConsoleNode(Node):
     """Keeps the newest word of every surface topic and makes snapshots of them."""
 
     def __init__(self, *, vehicle: str | None = None, stale_after: float = 3.0) -> None:
-        super().__init__(f"console_{os.getpid()}")
+        super().__init__(f"{CONSOLE_PREFIX}{os.getpid()}")
         self.started = time.monotonic()
         self.stale_after = stale_after
         self.heard: dict[str, float] = {}  # topic -> wall time of its last message
@@ -167,8 +169,7 @@ class ConsoleNode(Node):
         """What the graph last said, for the view."""
         now = time.monotonic()
         latest = self.latest
-        own = self.get_name()
-        nodes = tuple(sorted(n for n in self.get_node_names() if n != own))
+        nodes = tuple(sorted(n for n in self.get_node_names() if not is_console(n)))
         clock = latest.get("/clock")
         rtf = self.rtf.rate()
         stale = stale_threshold(self.stale_after, rtf)

@@ -1,0 +1,134 @@
+"""console's request verbs against a stand-in supervisor, and every verb with no graph at all.
+
+The stand-in is the test's own node offering /surface/supervisor/set_mode and set_setpoint: it
+records what arrives (so the test sees the console's degrees become radians) and accepts or
+refuses by a rule of its own, whose reason the console must print. The real supervisor is in
+test_console_graph.py.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import subprocess
+import time
+from typing import Any
+
+import pytest
+from rclpy.task import Future
+
+from tests.graph.harness import Graph, executable, next_domain
+from uv_msgs.srv import SetMode, SetSetpoint
+
+pytestmark = pytest.mark.ros
+
+
+def console(env: dict[str, str], *args: str) -> subprocess.Popen[str]:
+    """The installed console with ``args``, on ``env``'s domain."""
+    return subprocess.Popen(
+        [str(executable("uv_control_nodes", "console")), *args],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+    )  # fmt: skip
+
+
+def finish(graph: Graph, proc: subprocess.Popen[str], timeout: float = 20.0) -> tuple[int, str]:
+    """Serve the stand-in while the console runs; its exit code and everything it printed."""
+    graph.spin_until(lambda: proc.poll() is not None, timeout)
+    out, err = proc.communicate(timeout=5.0)
+    return proc.returncode, out + err
+
+
+class StandIn:
+    """A supervisor that accepts modes it knows as available and set points with z >= 0."""
+
+    def __init__(self, graph: Graph) -> None:
+        self.got: list[tuple[str, str, list[float], str]] = []
+        node = graph.observer()
+        node.create_service(SetMode, "/surface/supervisor/set_mode", self.set_mode)
+        node.create_service(SetSetpoint, "/surface/supervisor/set_setpoint", self.set_setpoint)
+
+    def set_mode(self, request: Any, response: Any) -> Any:
+        self.got.append(("mode", request.mode, [], request.requester))
+        response.accepted = request.mode in ("manual", "orientation")
+        response.reason = "ok" if response.accepted else f"{request.mode} is not available here"
+        response.mode = request.mode if response.accepted else "manual"
+        return response
+
+    def set_setpoint(self, request: Any, response: Any) -> Any:
+        values = [float(v) for v in request.values]
+        self.got.append(("set", request.mode, values, request.requester))
+        bad = request.mode == "position" and values[2] < 0.0
+        response.accepted = not bad
+        response.reason = f"z = {values[2]!r} m refused: must be >= 0" if bad else ""
+        return response
+
+
+def test_requests_accepted_and_refused(graph: Graph) -> None:
+    """Accepted: exit 0 and the answer; refused: exit 1 and the reason; SI values arrive."""
+    stand_in = StandIn(graph)
+    env = graph.env()
+    cases = [
+        (["mode", "orientation"], 0, "accepted mode orientation: ok (mode in force: orientation)"),
+        (["mode", "bottom-follow"], 1, "refused mode bottom_follow: bottom_follow is not avail"),
+        (["set", "orientation", "10", "-5", "90"], 0, "accepted set orientation"),
+        (["set", "position", "1", "2", "-3"], 1, "refused set position [1.0, 2.0, -3.0]: z = -3.0"),
+        (["set", "bottom-follow", "2", "0.5", "--requester", "test"], 0, "accepted"),
+    ]  # fmt: skip
+    procs = [console(env, *args) for args, _, _ in cases]  # at once: each waits on discovery
+    graph.spin_until(lambda: all(p.poll() is not None for p in procs), 30.0)
+    for (args, code, said), proc in zip(cases, procs, strict=True):
+        out, err = proc.communicate(timeout=5.0)
+        assert proc.returncode == code, f"{args}: exit {proc.returncode}, not {code}:\n{out}{err}"
+        assert said in out, f"{args}: {said!r} not on stdout:\n{out}{err}"
+    got = {(g[0], g[1]): (g[2], g[3]) for g in stand_in.got}
+    assert sorted(got) == sorted(
+        [("mode", "orientation"), ("mode", "bottom_follow"), ("set", "orientation"),
+         ("set", "position"), ("set", "bottom_follow")]
+    )  # fmt: skip
+    radians = [math.radians(10.0), math.radians(-5.0), math.radians(90.0)]
+    assert got["set", "orientation"][0] == pytest.approx(radians, abs=1e-12), "deg not sent as rad"
+    assert got["set", "position"][0] == [1.0, 2.0, -3.0]
+    assert got["set", "bottom_follow"] == ([2.0, 0.5], "test")
+    assert got["mode", "orientation"][1] == "console"
+
+
+def test_every_verb_says_the_graph_is_not_running() -> None:
+    """On an empty domain: requests, nodes and topics exit 3 naming the domain; status says so."""
+    domain = next_domain()
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    procs = {
+        "mode": console(env, "mode", "manual", "--timeout", "1"),
+        "set": console(env, "set", "orientation", "0", "0", "10", "--timeout", "1"),
+        "nodes": console(env, "nodes", "--wait", "1"),
+        "topics": console(env, "topics", "--wait", "1", "--window", "0.5"),
+        "status": console(env, "status", "--once", "1.5"),
+    }
+    start = time.monotonic()
+    results = {name: (p.wait(timeout=30.0), p.communicate()) for name, p in procs.items()}
+    elapsed = time.monotonic() - start
+    for name in ("mode", "set", "nodes", "topics"):
+        code, (out, err) = results[name]
+        assert code == 3, f"{name}: exit {code}\n{out}{err}"
+        assert "the graph is not running" in err, f"{name}: {err!r}"
+        assert f"ROS_DOMAIN_ID={domain}" in err, err
+        assert len(err.strip().splitlines()) == 1, f"{name}: not one line: {err!r}"
+    assert "no supervisor offers /surface/supervisor/set_mode" in results["mode"][1][1]
+    code, (out, err) = results["status"]
+    assert code == 0, err
+    flat = " ".join(out.split())
+    assert f"The graph is not running: no /clock and no nodes on ROS_DOMAIN_ID={domain}" in flat
+    assert elapsed < 15.0, f"the verbs took {elapsed:.1f} s to give up"
+
+
+def test_no_answer_in_time_is_not_a_refusal(graph: Graph) -> None:
+    """A supervisor that is there but never answers: exit 3, not 1 (nothing was refused)."""
+    never: Future = Future()
+
+    async def hang(request: Any, response: Any) -> Any:
+        await never
+        return response
+
+    graph.observer().create_service(SetMode, "/surface/supervisor/set_mode", hang)
+    code, text = finish(graph, console(graph.env(), "mode", "manual", "--timeout", "1.5"))
+    assert code == 3, text
+    assert "does not answer" in text, text
