@@ -19,7 +19,7 @@ the world only after the recorder listens to every topic of the graph. (Counting
 subscribers cannot tell: a node under use_sim_time that also ticks on /clock has two.)
 
 **Stop.** SIGINT or SIGTERM (run.sh's end of scenario, Ctrl-C) ends the spin loop; the recorder
-then takes what is still queued (until ``drain_time`` of quiet, at most 2 s), closes the last
+then takes what is still queued (until ``drain_time`` of quiet, at most 1 s), closes the last
 chunk and writes the MCAP summary and metadata.yaml: nothing that was received is lost. A
 SIGKILL loses the chunk being filled, at most ``flush_period`` (wall s) of messages or
 ``chunk_size`` bytes, and leaves no metadata.yaml: ``bag_info --recover`` rebuilds the bag from
@@ -54,7 +54,7 @@ from uv_sim_node.nodes.link import message_class
 
 CLOCK = "/clock"
 READY = "/bag_recorder/ready"
-MAX_DRAIN = 2.0  # s (wall): the longest a stop waits for queued messages
+MAX_DRAIN = 1.0  # s (wall): the longest a stop takes (a graph still publishing)
 
 
 def declare_strings(node: Node, name: str) -> tuple[str, ...]:
