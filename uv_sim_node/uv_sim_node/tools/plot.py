@@ -261,11 +261,13 @@ def thrusters_figure(run: RunData, ctx: Context) -> Figure | None:
             v = series.values[k, i]
             color = colors[actual.names.index(name)] if name in actual.names else None
             label = name if style == "-" or run.thrust is None else None
-            axes[0].plot(series.t[k], v, style, color=color, lw=1.2, label=label)
+            # A command holds until the next one; the actual thrust is sampled.
+            draw = "steps-post" if style == "--" else "default"
+            axes[0].plot(series.t[k], v, style, color=color, lw=1.2, label=label, drawstyle=draw)
             if percent and name in limits:
                 fwd, rev = limits[name]
                 scaled = np.where(v >= 0.0, v / fwd, v / max(rev, 1e-12)) * 100.0
-                axes[1].plot(series.t[k], scaled, style, color=color, lw=1.2)
+                axes[1].plot(series.t[k], scaled, style, color=color, lw=1.2, drawstyle=draw)
     axes[0].set_ylabel("thrust (N)")
     if percent:
         axes[1].set_ylabel("thrust (% of limit)")

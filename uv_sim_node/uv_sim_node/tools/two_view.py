@@ -88,7 +88,7 @@ def plan_frames(
     if not (math.isfinite(step) and step > 0.0):
         raise ConfigError("--every", "must be > 0 s", every)
     t0, t1 = float(run.t[0]), float(run.t[-1])
-    step = max(step, (t1 - t0) / max(max_frames - 1, 1) * (1.0 + 1e-9))
+    step = max(step, (t1 - t0) / max(max_frames - 1, 1))
     return FramePlan(times=frame_times(t0, t1, step), rows=None)
 
 

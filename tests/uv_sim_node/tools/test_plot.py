@@ -1,0 +1,116 @@
+"""plot: the report's figures as PNG files from a batch CSV and from a bag, and non-trivial."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from tests.uv_sim_node.pictures_data import ALVIN_SCENARIO, alvin_csv, graph_bag
+from uv_sim_node.core.run_data import load_run
+from uv_sim_node.tools import plot
+
+
+def _pixels(path: Path) -> np.ndarray:
+    with Image.open(path) as im:
+        return np.asarray(im.convert("RGB"), dtype=np.int16)
+
+
+def assert_drawn(path: Path, size: tuple[int, int]) -> np.ndarray:
+    """The PNG has the size and is not blank: many colours, a good share of non-white."""
+    px = _pixels(path)
+    assert (px.shape[1], px.shape[0]) == size
+    wide = px.astype(np.int32)
+    packed = (wide[..., 0] << 16) | (wide[..., 1] << 8) | wide[..., 2]
+    assert len(np.unique(packed)) > 30  # colours (np.unique(axis=0) is 100x slower)
+    non_white = np.mean(np.any(px < 245, axis=2))
+    assert non_white > 0.03
+    return px
+
+
+@pytest.fixture(scope="module")
+def csv_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The ALVIN open-loop scenario run in batch: a real CSV."""
+    return alvin_csv(tmp_path_factory.mktemp("alvin") / "alvin.csv")
+
+
+def test_plots_of_a_batch_csv(
+    csv_run: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """From a batch CSV with its scenario: every figure the data allows, 1000 x 750 px, drawn,
+    printed one per line; no demand (open loop); the mode bar says open_loop."""
+    out = tmp_path / "plots"
+    code = plot.main([str(csv_run), "--scenario", str(ALVIN_SCENARIO), "--out", str(out)])
+    assert code == 0
+    printed = capsys.readouterr().out.split()
+    names = [Path(p).stem for p in printed]
+    assert names == ["attitude", "position", "track", "velocity", "clearance", "thrusters", "modes"]
+    pictures = {}
+    for path in map(Path, printed):
+        assert path.parent == out
+        width = plot.FIG_SIZE[0] * plot.DPI
+        if path.stem == "modes":
+            assert _pixels(path).shape[1] == width
+            continue
+        pictures[path.stem] = assert_drawn(path, (int(width), int(plot.FIG_SIZE[1] * plot.DPI)))
+    # Different figures are different pictures (not one image written many times).
+    assert np.any(pictures["attitude"] != pictures["position"])
+
+
+def test_clearance_is_the_distance_to_the_terrain(csv_run: Path) -> None:
+    """The clearance curve is the terrain's distance: 12 m at the start over the 80 m flat,
+    and below the altitude (straight down) once the bottom rises ahead (nearest <= vertical)."""
+    ctx = plot.context_for(str(ALVIN_SCENARIO))
+    run = load_run(csv_run)
+    assert ctx.terrain is not None
+    nearest = plot.nearest_clearance(ctx.terrain, run.states)
+    assert nearest[0] == pytest.approx(12.0)
+    assert run.altitude is not None
+    assert np.all(nearest <= run.altitude.values[:, 0] + 1e-9)
+    # At the end it is over the ridge's first flank, 16.077 m up in 60 m (15.0 deg): the
+    # nearest bottom is the altitude times the flank's cosine.
+    flank = np.arctan2(80.0 - 63.923, 60.0)
+    assert 400.0 < run.states[-1, 0] < 460.0
+    assert nearest[-1] == pytest.approx(run.altitude.values[-1, 0] * np.cos(flank), rel=1e-6)
+
+
+def test_plots_of_a_bag(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """From a graph bag without a scenario: set points, thrust (actual and commanded), demand
+    and the supervisor's modes; no profile terrain needed."""
+    bag = graph_bag(tmp_path / "bag")
+    out = tmp_path / "plots"
+    assert plot.main([str(bag), "--out", str(out)]) == 0
+    names = [Path(p).stem for p in capsys.readouterr().out.split()]
+    assert names == [
+        "attitude", "position", "track", "velocity", "clearance", "thrusters", "demand", "modes",
+    ]  # fmt: skip
+    assert_drawn(out / "modes.png", (1000, int((1.2 + 0.6 * 2) * plot.DPI)))
+    assert_drawn(out / "thrusters.png", (1000, 750))
+
+
+def test_modes_follow_the_supervisor(tmp_path: Path) -> None:
+    """The timeline's spans are the supervisor's changes, the last to the end of the run."""
+    run = load_run(graph_bag(tmp_path / "bag"))
+    spans = plot.mode_spans(run, plot.Context())
+    assert [s[2] for s in spans] == ["manual", "orientation", "manual"]
+    assert spans[-1][1] == pytest.approx(1.5)
+
+
+def test_only_and_bad_arguments(
+    csv_run: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """--only picks figures; an unknown figure, file or scenario is one line and exit 2."""
+    out = tmp_path / "p"
+    assert plot.main([str(csv_run), "--only", "attitude,thrusters", "--out", str(out)]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["attitude.png", "thrusters.png"]
+    capsys.readouterr()
+    assert plot.main([str(csv_run), "--only", "nothing", "--out", str(out)]) == 2
+    assert "plot: error: --only: unknown figure" in capsys.readouterr().err
+    assert plot.main([str(tmp_path / "missing.csv")]) == 2
+    assert "run: no such file or bag directory" in capsys.readouterr().err
+    assert plot.main([str(csv_run), "--scenario", "no_such_scenario"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("plot: error:")
+    assert len(err.strip().splitlines()) == 1
