@@ -233,8 +233,7 @@ class SupervisorNode(Node):
         response.accepted = answer.accepted
         response.reason = answer.reason
         response.mode = answer.mode.value
-        log = self.get_logger().info if answer.accepted else self.get_logger().warning
-        log(self.core.state().last_request)
+        self._log_request(answer.accepted)
         self._publish_status_if_due()
         return response
 
@@ -256,11 +255,16 @@ class SupervisorNode(Node):
         response.reason = reason
         word = "accepted" if not reason else f"refused: {reason}"
         self.core.note_request(f"set point {request.mode} {list(values)} by {who}: {word}")
-        (self.get_logger().info if not reason else self.get_logger().warning)(
-            self.core.state().last_request
-        )
+        self._log_request(not reason)
         self._publish_status_if_due()
         return response
+
+    def _log_request(self, accepted: bool) -> None:
+        # One call site per severity: rclpy refuses a severity change at one site.
+        if accepted:
+            self.get_logger().info(self.core.state().last_request)
+        else:
+            self.get_logger().warning(self.core.state().last_request)
 
     # -- outputs -----------------------------------------------------------------------------
 

@@ -246,9 +246,10 @@ class TeleopNode(Node):
         answer = future.result()
         if answer is None:
             return
-        word = "accepted" if answer.accepted else "refused"
-        log = self.get_logger().info if answer.accepted else self.get_logger().warning
-        log(f"mode {mode}: {word}: {answer.reason}")
+        if answer.accepted:
+            self.get_logger().info(f"mode {mode}: accepted: {answer.reason}")
+        else:
+            self.get_logger().warning(f"mode {mode}: refused: {answer.reason}")
 
 
 def main(args: list[str] | None = None) -> int:
