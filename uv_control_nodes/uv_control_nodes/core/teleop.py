@@ -185,7 +185,7 @@ class TeleopConfig:
         max_horizontal: m, the largest |x|, |y| position set point.
     """
 
-    gains: tuple[float, float, float, float, float, float]
+    gains: tuple[float, ...]
     dead_zone: float = 0.1
     joy_timeout: float = 1.0
     intervention_threshold: float = 0.5
