@@ -136,6 +136,8 @@ class Renderer:
             for piece in clip_polyline(terrain.points, far):
                 bottom.fill_between(piece[:, 0], piece[:, 1], far.z1, color="tan")
                 bottom.plot(piece[:, 0], piece[:, 1], color="saddlebrown", lw=1.2)
+        for ax in (top, bottom):
+            ax.axhline(0.0, color="steelblue", lw=1.5)  # the sea surface, when in view
         top.set_aspect("equal", adjustable="box")
         (self.track,) = bottom.plot([], [], color="navy", lw=0.8, alpha=0.7)
         (self.far_marker,) = bottom.plot([], [], "o", color="orange", mec="k", ms=5)
