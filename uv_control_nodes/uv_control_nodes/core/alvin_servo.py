@@ -79,6 +79,12 @@ class BangBangServo:
         self._dead_zone = dead_zone
         self._hysteresis = hysteresis
 
+    def stop(self) -> None:
+        """Switch off now (a switching if it was on): the caller's rest rule."""
+        if self._state != 0:
+            self._state = 0
+            self._switchings += 1
+
     def update(self, error: float) -> int:
         """The output for a new range error.
 
