@@ -68,16 +68,27 @@ def test_csv_round_trip_of_every_known_column(tmp_path: Path) -> None:
 
 
 def test_csv_sonar_and_generic_setpoint_columns(tmp_path: Path) -> None:
-    """sonar_<n> / sonar_angle_<n> become a sonar track; sp_<i> another mode's set point."""
+    """sonar_<n> / sonar_angle_<n> and a log's <n>_range / <n>_angle become sonar tracks;
+    sp_<i> another mode's set point."""
     path = tmp_path / "run.csv"
-    header = "t,x,y,z,phi,theta,psi,u,v,w,p,q,r,sonar_sweep,sonar_angle_sweep,sp_1,sp_0"
-    rows = ["0,1,2,3,0,0,0,0,0,0,0,0,0,10.5,-1.2,7,8", "0.5,1,2,3,0,0,0,0,0,0,0,0,0,nan,-1.0,7,9"]
+    header = (
+        "t,x,y,z,phi,theta,psi,u,v,w,p,q,r,sonar_sweep,sonar_angle_sweep,sp_1,sp_0,"
+        "track_range,track_angle,track_valid,wanted_range"
+    )
+    rows = [
+        "0,1,2,3,0,0,0,0,0,0,0,0,0,10.5,-1.2,7,8,12,-0.9,1,12.2",
+        "0.5,1,2,3,0,0,0,0,0,0,0,0,0,nan,-1.0,7,9,33,-0.7,0,12.2",
+    ]
     path.write_text("\n".join([header, *rows]) + "\n", encoding="utf-8")
     run = load_csv(path)
     sweep = run.sonars["sweep"]
     assert_allclose(sweep.column("range")[:1], [10.5])
     assert_allclose(sweep.column("valid"), [1.0, 0.0])
     assert_allclose(sweep.column("angle"), [-1.2, -1.0])
+    track = run.sonars["track"]  # an autopilot's log of the sonar it steers
+    assert_allclose(track.values, [[12.0, 1.0, -0.9], [33.0, 0.0, -0.7]])
+    assert "wanted" not in run.sonars  # a range without an angle is just a logged value
+    assert "wanted_range" in run.extra
     generic = run.setpoints["setpoint"]
     assert generic.names == ("0", "1")  # in index order, not column order
     assert_allclose(generic.values, [[8.0, 7.0], [9.0, 7.0]])

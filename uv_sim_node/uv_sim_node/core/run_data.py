@@ -11,8 +11,8 @@ CSV (``scripts/batch.sh NAME --csv OUT``): the header must hold ``t`` and the 12
 ``docs/pictures.md``): ``thrust_<name>`` (N), ``sp_roll``/``sp_pitch``/``sp_yaw`` (rad),
 ``sp_x``/``sp_y``/``sp_z`` (m), ``sp_<i>`` (another mode's set point), ``demand_X`` ...
 ``demand_N`` (N, N m), ``altitude`` and ``clearance`` (m), ``sonar_<name>`` (m) with
-``sonar_angle_<name>`` (rad); every other column (a controller's logged values) lands in
-``extra``.
+``sonar_angle_<name>`` (rad), or a controller's ``<name>_range`` with ``<name>_angle`` (and
+``<name>_valid``); every other column (a controller's logged values) lands in ``extra``.
 
 Bag: the topics of ``docs/supervision.md`` and the README's topic table; message time is the
 header stamp (sim time), not the recording time.
@@ -50,6 +50,7 @@ CSV_CONVENTIONS: Mapping[str, str] = {
     "clearance": "m, the controller's clearance to the bottom",
     "sonar_<name>": "m, sonar range (NaN or > max_range: no echo)",
     "sonar_angle_<name>": "rad, that sonar's beam elevation, nose-up",
+    "<name>_range, <name>_angle [, <name>_valid]": "a steered sonar as a controller logs it",
 }
 """Extra batch-CSV columns this reader understands, and their units."""
 
@@ -278,6 +279,15 @@ def _from_columns(
             valid = np.isfinite(rng).astype(np.float64)
             sonars[name] = Series(t, np.column_stack([rng, valid, angle]), SONAR_CHANNELS)
             known.update({c, f"sonar_angle_{name}"})
+    for c in col:
+        # A controller's log of a sonar it steers: <name>_range and <name>_angle (ALVIN's
+        # autopilot logs track_range, track_angle, track_valid). Kept in extra as well.
+        name = c[: -len("_range")]
+        if c.endswith("_range") and f"{name}_angle" in col and name and name not in sonars:
+            rng = col[c]
+            valid = col.get(f"{name}_valid", np.isfinite(rng).astype(np.float64))
+            values = np.column_stack([rng, valid, col[f"{name}_angle"]])
+            sonars[name] = Series(t, values, SONAR_CHANNELS)
     single = {
         name: Series(t, col[name][:, None], (name,))
         for name in ("altitude", "clearance")
