@@ -44,19 +44,22 @@ name="$(field name)"; source_file="$(field source)"
 [ -n "$rtf" ] || rtf="$(field realtime_factor)"
 [ -n "$duration" ] || duration="$(field duration)"
 control="$(field control)"
-# The surface side: the open-loop schedule, or the controller of the scenario's control mode.
-surface="command_player"
-if [ "$control" = "orientation" ]; then
-  surface="orientation_controller"
-elif [ "$control" = "position" ]; then
-  surface="position_controller"
-elif [ -n "$control" ]; then
-  # No node for this mode in the graph yet (issue 3): running this scenario here would
-  # silently run it open loop.
-  uv_log "error: scenario $name is closed loop (control mode '$control'); its controller node"
-  uv_log "  is not in the graph yet: run it in-process with scripts/batch.sh $scenario --csv OUT"
-  exit 2
-fi
+# The surface side (docs/supervision.md): the supervisor is the one writer of
+# /surface/body_command; every source publishes on /surface/<source>/body_command. Open loop:
+# command_player plays the schedule as the manual source (no teleop). Closed loop: teleop is
+# the manual source and the scenario's mode has its controller, one line per mode:
+surface=""
+case "$control" in
+  "") ;;
+  orientation) surface="orientation_controller" ;;
+  position) surface="position_controller" ;;
+  *)
+    # No node for this mode in the graph yet: running this scenario here would silently run
+    # it open loop.
+    uv_log "error: scenario $name is closed loop (control mode '$control'); its controller node"
+    uv_log "  is not in the graph yet: run it in-process with scripts/batch.sh $scenario --csv OUT"
+    exit 2 ;;
+esac
 
 out="${out:-$UV_ROOT/runs/$name-$(date +%Y%m%d-%H%M%S)}"
 mkdir -p "$out/logs"
@@ -124,12 +127,25 @@ if [ -n "$bag" ]; then
 fi
 start_node uv_sim_node link "${ros_args[@]}" -p use_sim_time:=true
 start_node uv_control_nodes thruster_interpreter "${ros_args[@]}" -p use_sim_time:=true
-start_node uv_control_nodes "$surface" "${ros_args[@]}" -p use_sim_time:=true
-# The simulator holds the world at t = 0 until the three nodes above listen to its clock and the
+clock_nodes=2  # the sim-time nodes the simulator waits for: link, interpreter, and these
+start_node uv_control_nodes supervisor "${ros_args[@]}" -p use_sim_time:=true \
+  -p "mode:=${control:-manual}" -p owner:=scenario
+if [ -n "$surface" ]; then
+  start_node uv_control_nodes teleop "${ros_args[@]}" -p use_sim_time:=true
+  # The controller's output on its own topic, which the supervisor forwards.
+  start_node uv_control_nodes "$surface" "${ros_args[@]}" -p use_sim_time:=true \
+    -r "/surface/body_command:=/surface/$control/body_command"
+  clock_nodes=$((clock_nodes + 3))
+else
+  start_node uv_control_nodes command_player "${ros_args[@]}" -p use_sim_time:=true \
+    -r /surface/body_command:=/surface/teleop/body_command
+  clock_nodes=$((clock_nodes + 2))
+fi
+# The simulator holds the world at t = 0 until the nodes above listen to its clock and the
 # first thruster command has come back through the link and the interpreter (the controller
 # answers the sensors the simulator publishes, through the link, while it holds t = 0).
 start_node uv_sim_node simulator "${ros_args[@]}" "${sim_args[@]}" \
-  -p "wait_for_subscribers:=['/clock=3'$wait_rec]" -p wait_for_command:=true
+  -p "wait_for_subscribers:=['/clock=$clock_nodes'$wait_rec]" -p wait_for_command:=true
 sim_pid="${pids[-1]}"
 
 # Wait for the simulator to finish its scenario, or for any node to die.

@@ -137,9 +137,9 @@ def test_refusals_name_the_reason(rcv150: Capabilities, mdl6: Capabilities) -> N
     assert not answer.accepted
     assert "ALVIN" in answer.reason
     assert answer.mode is Mode.MANUAL
-    answer = sup.request_mode("position", "console", ("teleop", "position"))
+    answer = sup.request_mode("position", "console", ("teleop", "orientation"))
     assert not answer.accepted
-    assert "/surface/orientation/body_command" in answer.reason  # the yaw hold is missing
+    assert "/surface/position/body_command" in answer.reason
     sup.on_sensor("depth", 0.2, False)
     answer = sup.request_mode("position", "console", ALL)
     assert not answer.accepted
@@ -153,6 +153,23 @@ def test_refusals_name_the_reason(rcv150: Capabilities, mdl6: Capabilities) -> N
     assert not answer.accepted
     assert "link lost" in answer.reason
     assert "refused" in sup.state().last_request
+
+
+def test_the_yaw_hold_follows_the_orientation_controller(rcv150: Capabilities) -> None:
+    """Position runs without an orientation controller; the yaw hold joins when one comes."""
+    sup = Supervisor(rcv150)
+    _alive(sup, 0.0)
+    answer = sup.request_mode("position", "console", ("teleop", "position"))
+    assert answer.accepted, answer.reason
+    assert sup.state().sources == ("position",)
+    v = sup.version
+    sup.set_present(("teleop", "position", "orientation"))
+    assert sup.state().sources == ("position", "orientation:yaw")
+    assert sup.version > v
+    for k in range(1, 30):  # the yaw hold never sends: no silent fallback for it
+        _alive(sup, 0.1 * k)
+        sup.on_demand("position", 0.1 * k, W)
+    assert sup.mode is Mode.POSITION
 
 
 def test_a_set_point_needs_its_mode_and_the_rcv150_rule(rcv150: Capabilities) -> None:

@@ -178,11 +178,16 @@ def mode_availability(caps: Capabilities) -> dict[Mode, str]:
 
 @dataclass(frozen=True)
 class Route:
-    """Components ``axes`` (0..5) of ``source``'s demand are forwarded; ``label`` names it."""
+    """Components ``axes`` (0..5) of ``source``'s demand are forwarded; ``label`` names it.
+
+    A route that is not ``required`` is in force only while its source is in the graph (the
+    yaw hold under ``position``): the mode runs without it, and it does not fall silent.
+    """
 
     source: str
     axes: tuple[int, ...]
     label: str
+    required: bool = True
 
 
 def routes(mode: Mode, caps: Capabilities) -> tuple[Route, ...]:
@@ -190,7 +195,8 @@ def routes(mode: Mode, caps: Capabilities) -> tuple[Route, ...]:
 
     ``bottom_follow`` forwards the bottom follower's X, Y, Z and N: its core holds the yaw
     itself. In ``position`` the orientation controller keeps the yaw (N) on a vehicle that
-    cannot do both (the RCV-150: "orientation:yaw"), and all its moments on one that can.
+    cannot do both (the RCV-150: "orientation:yaw"), and all its moments on one that can;
+    both only while an orientation controller is in the graph (not ``required``).
     """
     if mode is Mode.MANUAL:
         return (Route(TELEOP, (0, 1, 2, 3, 4, 5), TELEOP),)
@@ -199,9 +205,9 @@ def routes(mode: Mode, caps: Capabilities) -> tuple[Route, ...]:
     if mode is Mode.POSITION:
         out = [Route("position", (0, 1, 2), "position")]
         if not caps.exclusive:
-            out.append(Route("orientation", (3, 4, 5), "orientation"))
+            out.append(Route("orientation", (3, 4, 5), "orientation", required=False))
         elif 5 in caps.actuated_axes:
-            out.append(Route("orientation", (5,), "orientation:yaw"))
+            out.append(Route("orientation", (5,), "orientation:yaw", required=False))
         return tuple(out)
     if mode is Mode.BOTTOM_FOLLOW:
         return (Route("bottom_follow", (0, 1, 2, 5), "bottom_follow"),)
@@ -288,7 +294,8 @@ class Supervisor:
             raise ConfigError("mode", f"not available: {why}", self.mode.value)
         self._t = self.t0
         self._mode_since = self.t0
-        self._routes = routes(self.mode, self.caps)
+        self._present: frozenset[str] | None = None
+        self._routes = self._in_force(self.mode)
         self._link: dict[str, float] = {"imu": self.t0, "interpreter": self.t0}
         self._sensors: dict[str, _Sensor] = {}
         self._demands: dict[str, _Demand] = {}
@@ -365,7 +372,12 @@ class Supervisor:
                     False, f"{mode.value} refused: {self._link_reason()}", name, who
                 )
             if present is not None:
-                missing = [r.source for r in routes(mode, self.caps) if r.source not in present]
+                self._present = frozenset(present)
+                missing = [
+                    r.source
+                    for r in routes(mode, self.caps)
+                    if r.required and r.source not in self._present
+                ]
                 if missing:
                     topics = ", ".join(f"/surface/{s}/body_command" for s in missing)
                     return self._answer(
@@ -423,6 +435,23 @@ class Supervisor:
                         "control not together, ch. 5.1); send [0, 0, yaw]"
                     )
         return ""
+
+    def set_present(self, sources: Iterable[str]) -> None:
+        """The sources that have a publisher in the graph now (optional routes follow them)."""
+        present = frozenset(sources)
+        if present != self._present:
+            self._present = present
+            routes_now = self._in_force(self.mode)
+            if routes_now != self._routes:
+                self._routes = routes_now
+                self._touch()
+
+    def _in_force(self, mode: Mode) -> tuple[Route, ...]:
+        return tuple(
+            r
+            for r in routes(mode, self.caps)
+            if r.required or self._present is None or r.source in self._present
+        )
 
     def note_request(self, text: str) -> None:
         """Record a request and its answer for the status (``last_request``)."""
@@ -532,6 +561,8 @@ class Supervisor:
                     break
         if not reason:
             for r in self._routes:
+                if not r.required:
+                    continue
                 d = self._demands.get(r.source)
                 since = self._mode_since if d is None else max(d.t, self._mode_since)
                 if self._t - since > self.config.source_timeout:
@@ -597,7 +628,7 @@ class Supervisor:
         self.mode = mode
         self.owner = owner
         self._mode_since = self._t
-        self._routes = routes(mode, self.caps)
+        self._routes = self._in_force(mode)
         self._health = {}
         # A demand from before the change is not the new mode's: each source starts afresh.
         self._demands = {k: v for k, v in self._demands.items() if k == TELEOP}

@@ -174,13 +174,13 @@ class SupervisorNode(Node):
                                   callback_group=group)
             for m in AUTOMATIC
         }  # fmt: skip
+        self._publish_status()
         allowed = self.core.state().available_modes
         self.get_logger().info(
             f"supervising {caps.vehicle}: modes {list(allowed)}; initial {mode.value} "
             f"(owner {owner}); forwarding {list(self.core.state().sources)}"
             + ("; position keeps only the yaw hold (ch. 5.1)" if caps.exclusive else "")
         )
-        self._publish_status()
 
     # -- inputs ------------------------------------------------------------------------------
 
@@ -228,8 +228,7 @@ class SupervisorNode(Node):
     # -- services ----------------------------------------------------------------------------
 
     def _on_set_mode(self, request: Any, response: Any) -> Any:
-        present = [s for s in SOURCES if self.count_publishers(self._topic(s)) > 0]
-        answer = self.core.request_mode(request.mode, request.requester, present)
+        answer = self.core.request_mode(request.mode, request.requester, self._present())
         response.accepted = answer.accepted
         response.reason = answer.reason
         response.mode = answer.mode.value
@@ -287,7 +286,13 @@ class SupervisorNode(Node):
         if self.core.version != self.published_version or self.core.t >= self.next_status:
             self._publish_status()
 
+    def _present(self) -> list[str]:
+        """The sources that have a publisher now."""
+        return [s for s in SOURCES if self.count_publishers(self._topic(s)) > 0]
+
     def _publish_status(self) -> None:
+        # Optional routes (the yaw hold under position) follow the controllers in the graph.
+        self.core.set_present(self._present())
         s = self.core.state()
         if s.last_fallback_reason and s.last_fallback_time != self.logged_fallback:
             self.logged_fallback = s.last_fallback_time
