@@ -78,6 +78,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from uv_control_nodes.core.axis_model import DesignError, FloatArray, check_real
 from uv_control_nodes.core.design import (
@@ -125,7 +126,14 @@ __all__ = [
 MODE = "bottom_follow"
 _SMALL_LIMIT = 1e-9  # N: the feedback part's limit when the feedforward uses the whole axis
 _N_MIN = 0.5  # the smallest |normal component| a distance servo divides by
-_MAX_MOVE = 2.0  # m: the largest set-point offset a distance servo asks for in one sample
+_RISE = math.tan(math.radians(5.0))  # a down sonars' front rising more than this is extended
+_MAX_MOVE = 2.0
+_EXTEND_BASE = 0.5  # m: a track's direction at its newest end is taken over this length
+# rad: in type 2 the speed splits by the slope clipped to +-60 deg, not +-45: rounding an edge
+# (a crest, the lip of a drop) the bottom as seen is steeper than the type says until A or B
+# sees the wall, and a 45 deg split leaves the vehicle 1.5 m too far out by then (drop: 4.4 m
+# for 3 m); at 60 deg the horizontal speed stays at half the set speed (no stall at a crest).
+_LEVEL_MAX = math.radians(60.0)  # m: the largest set-point offset a distance servo asks for in one sample
 
 
 # ------------------------------------------------------------------------------------------
@@ -415,28 +423,39 @@ def _setpoints(
 # The along-track speed observer
 
 
-class TrackObserver:
-    """Along-track position, speed and water force ``[s, u, b]`` from the thrust model and fix.
+def _drag(plant: AxisPlant, v: float) -> float:
+    """N, the axis's drag at the speed through the water ``v`` (m/s): c |v| v + c_lin v."""
+    return plant.drag_quadratic * abs(v) * v + plant.drag_linear * v
 
-    Model (one axis, level vehicle): ``s' = u``, ``m u' = F - D(u) + b``, ``b' = 0``, with the
-    drag ``D`` linearised at the estimated speed (slope ``C`` and its affine term, so the
-    prediction is exact to first order there) and ``F`` the thrust (the caller's replica of
-    the thrusters' lag). ZOH at the sample time ``h``. Between fixes the estimate is only
-    predicted; at a fix it is corrected with ``Lc = Phi_M^-1 L_M``, ``L_M`` placing
-    ``eig(Phi_M - L_M C)`` at ``exp(-rates M h)`` for the M-sample transition ``Phi_M``: the
+
+class TrackObserver:
+    """Along-track position, speed and water current ``[s, u, c]`` from the thrust model and fix.
+
+    Model (one axis, level vehicle): ``s' = u``, ``m u' = F - D(u - c)``, ``c' = 0``: the drag
+    ``D`` acts on the speed through the water (DESIGN §3), ``c`` the current along the track,
+    ``F`` the thrust (the caller's replica of the thrusters' lag). ``D`` is linearised at the
+    estimated relative speed (its slope ``C`` and affine term, so the prediction is exact to
+    first order there), ZOH at the sample time ``h``. Between fixes the estimate is only
+    predicted; at a fix it is corrected with ``Lc = Phi_M^+ L_M``, ``L_M`` placing
+    ``eig(Phi_M - L_M C)`` over the M-sample transition ``Phi_M`` (:attr:`fix_poles`): the
     error then decays at those poles from fix to fix (the defining property, tested).
+
+    Why a current and not a constant force: the current's force is ``D(u - c) - D(u)``, which
+    changes with the speed; a force state estimated while cruising is wrong by ~300 N when a
+    wall stops the vehicle (0.15 m/s against at 0.4 m/s), and the servo drifts off the wall.
 
     Args:
         plant: the axis's mass and drag (``position.AxisPlant``).
         sample_time: s.
         fix_samples: M, samples between fixes, >= 1.
-        rates: 1/s, the three error decay rates over a fix interval.
+        rates: 1/s, the error decay rates over a fix interval of the position, speed and
+            current modes (a faster drag mode is left where it is).
         speed_floor: m/s, the drag is linearised at least at this speed.
         redesign_threshold: relative change of ``C`` that recomputes the gains.
 
     References:
-        Franklin, Powell and Workman, sec. 8.2.3 (current estimator), 8.5.2 (a constant
-        disturbance as an extra state).
+        Franklin, Powell and Workman, sec. 8.2.3 (current estimator), 8.5.2 (an unknown
+        constant as an extra state).
     """
 
     def __init__(
@@ -462,7 +481,7 @@ class TrackObserver:
 
     @property
     def x_hat(self) -> FloatArray:
-        """[s m, u m/s, b N] (a copy)."""
+        """[s m, u m/s, c m/s] (a copy)."""
         return self._x.copy()
 
     @property
@@ -487,11 +506,11 @@ class TrackObserver:
 
     def _design(self, c: float) -> None:
         mass = self._plant.mass
-        a = np.array([[0.0, 1.0, 0.0], [0.0, -c / mass, 1.0 / mass], [0.0, 0.0, 0.0]])
+        a = np.array([[0.0, 1.0, 0.0], [0.0, -c / mass, c / mass], [0.0, 0.0, 0.0]])
         b = np.array([0.0, 1.0 / mass, 0.0])
         phi, gamma = discretise_zoh(a, b, self._h)
         phi_m = np.linalg.matrix_power(phi, self._m)
-        # The two integrators (position, water force) are placed at the rates; the drag mode
+        # The integrators (position, current) are placed at the rates; the drag mode
         # exp(-C/m M h) is left where it is when faster (forcing it slower would need gains of
         # exp(C/m M h): 1e2 at 0.4 m/s, which amplify the fix noise), as position.py does.
         targets = np.sort(np.exp(-np.array(self._rates) * self._m * self._h))[::-1]
@@ -510,26 +529,25 @@ class TrackObserver:
         return out
 
     def reset(self, x0: Sequence[float]) -> None:
-        """Restart at ``[s, u, b]``."""
+        """Restart at ``[s, u, c]``."""
         self._x = np.array(x0, dtype=float).reshape(3)
         self._started = True
 
     def correct(self, s_fix: float) -> None:
         """A fix (m, along track): the first starts the estimate, later ones correct it."""
         if not self._started:
-            self.reset([s_fix, 0.0, 0.0])
+            self.reset([s_fix, float(self._x[1]), float(self._x[2])])
             return
         self._x = self._x + self._lc * (s_fix - float(self._x[0]))
 
     def predict(self, thrust: float) -> None:
         """Advance one sample under the thrust ``thrust`` (N), held over it."""
-        u = float(self._x[1])
-        c_new = self._plant.damping(u, self._floor)
+        rel = float(self._x[1] - self._x[2])
+        c_new = self._plant.damping(rel, self._floor)
         if abs(c_new - self._c) > self._threshold * self._c:
             self._design(c_new)
-        # D(u) = c|u|u + c_lin u ~ C u + (D(u0) - C u0): the affine term is an input.
-        drag = self._plant.drag_quadratic * abs(u) * u + self._plant.drag_linear * u
-        offset = drag - self._c * u
+        # D(v) = c|v|v + c_lin v ~ C v + (D(v0) - C v0) at v = u - c: the affine term is an input.
+        offset = _drag(self._plant, rel) - self._c * rel
         self._x = self._phi @ self._x + self._gamma * (thrust - offset)
 
 
@@ -539,13 +557,21 @@ class TrackObserver:
 
 class BottomMap:
     """Bottom points from the echoes, in the along-track odometry frame (s, z), and the hull's
-    clearance to the polyline they make.
+    clearance to the bottom they outline.
+
+    Each sonar's points are kept in the order they were seen: consecutive echoes of one beam
+    lie next to each other on the bottom while the vehicle moves (a track), so joining them in
+    time order outlines the bottom without mixing two beams whose points the odometry's drift
+    has shifted against each other (sorting every point by ``s`` zigzags on a steep slope seen
+    from above: 0.1 m of drift is 0.27 m of depth on a 70 deg face). A track is broken where
+    two consecutive points are more than ``gap`` apart (the beam jumped: an edge, a drop).
 
     Args:
         memory: s, points older than this are dropped.
         window: m, points farther than this (in s) from the vehicle are dropped.
-        gap: m, neighbours (by s) farther apart than this are not joined.
-        extend: m, the down sonars' front end is extended this far along its last segment.
+        gap: m, consecutive points of a track farther apart than this are not joined.
+        extend: m, the newest end of a track is extended this far where the bottom surely
+            goes on (:meth:`_extended`).
         spacing: m, a point closer than this to its sonar's previous one is not stored.
     """
 
@@ -557,48 +583,77 @@ class BottomMap:
         self.gap = gap
         self.extend = extend
         self.spacing = spacing
-        self._pts: list[tuple[float, float, float, bool]] = []  # s, z, t, from a down sonar
-        self._last: dict[str, tuple[float, float]] = {}
+        self._tracks: dict[str, list[tuple[float, float, float]]] = {}  # sonar -> [(s, z, t)]
+        self._down: dict[str, bool] = {}
 
     def __len__(self) -> int:
-        return len(self._pts)
+        return sum(len(v) for v in self._tracks.values())
 
     def clear(self) -> None:
         """Forget every point."""
-        self._pts.clear()
-        self._last.clear()
+        self._tracks.clear()
 
     def add(self, sonar: str, s: float, z: float, t: float, down: bool) -> None:
-        """A bottom point seen by ``sonar`` at sim time ``t`` (m, m, s)."""
-        last = self._last.get(sonar)
-        if last is not None and math.hypot(s - last[0], z - last[1]) < self.spacing:
+        """A bottom point seen by ``sonar`` at sim time ``t`` (m, m, s); ``down``: the sonar
+        looks down (C, D), else it looks level (A, B)."""
+        track = self._tracks.setdefault(sonar, [])
+        self._down[sonar] = down
+        if track and math.hypot(s - track[-1][0], z - track[-1][1]) < self.spacing:
             return
-        self._last[sonar] = (s, z)
-        self._pts.append((s, z, t, down))
+        track.append((s, z, t))
 
     def prune(self, t: float, s_now: float) -> None:
         """Drop points older than ``memory`` or farther than ``window`` from ``s_now``."""
-        keep = [p for p in self._pts if t - p[2] <= self.memory and abs(p[0] - s_now) <= self.window]
-        self._pts = keep
+        for name, track in self._tracks.items():
+            self._tracks[name] = [
+                p for p in track if t - p[2] <= self.memory and abs(p[0] - s_now) <= self.window
+            ]
 
     def polylines(self) -> list[FloatArray]:
-        """The pieces of the bottom as seen: (k, 2) arrays of [s, z], sorted by s."""
-        if not self._pts:
-            return []
-        arr = np.array([(p[0], p[1], 1.0 if p[3] else 0.0) for p in self._pts])
-        arr = arr[np.lexsort((arr[:, 1], arr[:, 0]))]
-        steps = np.hypot(np.diff(arr[:, 0]), np.diff(arr[:, 1]))
-        cuts = np.flatnonzero(steps > self.gap) + 1
+        """The pieces of the bottom as seen: (k, 2) arrays of [s, z] in time order."""
         pieces: list[FloatArray] = []
-        for piece in np.split(arr, cuts):
-            xy = piece[:, :2]
-            if self.extend > 0.0 and len(piece) >= 2 and piece[-1, 2] > 0.5:
-                d = xy[-1] - xy[-2]
-                norm = math.hypot(float(d[0]), float(d[1]))
-                if norm > 1e-9 and d[0] > 0.0:
-                    xy = np.vstack([xy, xy[-1] + d / norm * self.extend])
-            pieces.append(xy)
+        for name, track in self._tracks.items():
+            if not track:
+                continue
+            arr = np.array([(p[0], p[1]) for p in track])
+            steps = np.hypot(np.diff(arr[:, 0]), np.diff(arr[:, 1]))
+            cuts = np.flatnonzero(steps > self.gap) + 1
+            split = np.split(arr, cuts)
+            if self.extend > 0.0:
+                split[-1] = self._extended(split[-1], self._down[name])
+            pieces.extend(split)
         return pieces
+
+    def _extended(self, xy: FloatArray, down: bool) -> FloatArray:
+        """The newest piece of a track with its unseen continuation, where the bottom surely
+        goes on; the direction is the track's over its last ~0.5 m.
+
+        * A down sonar (C, D) moving forward over a bottom that rises ahead: the slope just
+          ahead of the beam is not yet sampled, and on an up-slope it is what is nearest; a
+          level or falling bottom is not extended (past a drop's edge the bottom is not
+          where it was).
+        * A level sonar (A, B) whose track goes down a wall: the face below the beam's height
+          is not sampled, and going down a drop it is what is nearest to the hull's lower
+          corner; a track going up is not extended (past a crest there is no wall above).
+        """
+        if len(xy) < 2:
+            return xy
+        end = xy[-1]
+        back = np.hypot(xy[:, 0] - end[0], xy[:, 1] - end[1])
+        far = np.flatnonzero(back >= _EXTEND_BASE)
+        ref = xy[far[-1]] if far.size else xy[0]
+        d = end - ref
+        norm = math.hypot(float(d[0]), float(d[1]))
+        if norm < 1e-6:
+            return xy
+        ds, dz = float(d[0]), float(d[1])
+        if down:
+            ok = ds > 0.0 and -dz > _RISE * ds
+        else:
+            ok = dz > 0.0
+        if not ok:
+            return xy
+        return np.vstack([xy, end + d / norm * self.extend])
 
     def clearance(
         self, s: float, z: float, half_length: float, half_height: float
@@ -617,50 +672,38 @@ class BottomMap:
         pieces = self.polylines()
         if not pieces:
             return math.nan, 0.0, 0.0
-        corners = np.array(
-            [[s - half_length, z - half_height], [s + half_length, z - half_height],
-             [s + half_length, z + half_height], [s - half_length, z + half_height]]
-        )  # fmt: skip
-        best = (math.inf, 0.0, 0.0)
-        for xy in pieces:
-            # Bottom vertices to the rectangle.
-            cs = np.clip(xy[:, 0], s - half_length, s + half_length)
-            cz = np.clip(xy[:, 1], z - half_height, z + half_height)
-            dv = np.hypot(cs - xy[:, 0], cz - xy[:, 1])
-            i = int(np.argmin(dv))
-            if dv[i] < best[0]:
-                best = _with_normal(float(dv[i]), cs[i] - xy[i, 0], cz[i] - xy[i, 1], xy, i)
-            if len(xy) < 2:
-                continue
-            # Hull corners to the bottom's segments.
-            a = xy[:-1]
-            e = np.diff(xy, axis=0)
-            ee = np.maximum(np.einsum("ij,ij->i", e, e), 1e-18)
-            for q in corners:
-                w = q - a
-                u = np.clip(np.einsum("ij,ij->i", w, e) / ee, 0.0, 1.0)
-                foot = a + e * u[:, None]
-                diff = q - foot
-                dist = np.hypot(diff[:, 0], diff[:, 1])
-                j = int(np.argmin(dist))
-                if dist[j] < best[0]:
-                    nrm = float(dist[j])
-                    if nrm > 1e-9:
-                        best = (nrm, float(diff[j, 0]) / nrm, float(diff[j, 1]) / nrm)
-                    else:
-                        best = (0.0, *_segment_normal(e[j]))
-        return best
-
-
-def _with_normal(
-    dist: float, ds: float, dz: float, xy: FloatArray, i: int
-) -> tuple[float, float, float]:
-    if dist > 1e-9:
-        return dist, ds / dist, dz / dist
-    j = min(i, len(xy) - 2)
-    if j < 0:
+        # Every vertex and every segment at once (vectorised over the pieces).
+        verts = np.concatenate(pieces)
+        segs = [p for p in pieces if len(p) >= 2]
+        lo_s, hi_s = s - half_length, s + half_length
+        lo_z, hi_z = z - half_height, z + half_height
+        cs = np.clip(verts[:, 0], lo_s, hi_s)
+        cz = np.clip(verts[:, 1], lo_z, hi_z)
+        dv = np.hypot(cs - verts[:, 0], cz - verts[:, 1])
+        i = int(np.argmin(dv))
+        best = (float(dv[i]), float(cs[i] - verts[i, 0]), float(cz[i] - verts[i, 1]))
+        seg_e: FloatArray | None = None
+        j_best = -1
+        if segs:
+            a = np.concatenate([p[:-1] for p in segs])
+            seg_e = np.concatenate([np.diff(p, axis=0) for p in segs])
+            ee = np.maximum(np.einsum("ij,ij->i", seg_e, seg_e), 1e-18)
+            corners = np.array([[lo_s, lo_z], [hi_s, lo_z], [hi_s, hi_z], [lo_s, hi_z]])
+            w = corners[:, None, :] - a[None, :, :]  # (4, n, 2)
+            u = np.clip(np.einsum("cij,ij->ci", w, seg_e) / ee, 0.0, 1.0)
+            diff = w - seg_e[None, :, :] * u[:, :, None]
+            dist = np.hypot(diff[..., 0], diff[..., 1])
+            k = int(np.argmin(dist))
+            ci, j = divmod(k, dist.shape[1])
+            if dist[ci, j] < best[0]:
+                best = (float(dist[ci, j]), float(diff[ci, j, 0]), float(diff[ci, j, 1]))
+                j_best = j
+        dist0, ds, dz = best
+        if dist0 > 1e-9:
+            return dist0, ds / dist0, dz / dist0
+        if seg_e is not None and j_best >= 0:
+            return (0.0, *_segment_normal(seg_e[j_best]))
         return 0.0, 0.0, -1.0
-    return (0.0, *_segment_normal(xy[j + 1] - xy[j]))
 
 
 def _segment_normal(e: FloatArray) -> tuple[float, float]:
@@ -955,9 +998,10 @@ class BottomFollower:
         # 4. Servos.
         saturated = False
         wrench = np.zeros(6)
-        for axis, ctrl, plant, y, speed in (
-            ("x", self._ctrl_x, self._plant_x, self._s, u_hat),
-            ("z", self._ctrl_z, self._plant_z, depth, w_hat),
+        water = float(self._track.x_hat[2])
+        for axis, ctrl, plant, y, speed, current in (
+            ("x", self._ctrl_x, self._plant_x, self._s, u_hat - water, water),
+            ("z", self._ctrl_z, self._plant_z, depth, w_hat, 0.0),
         ):
             r, r_dot = targets[axis]
             self._maybe_redesign(ctrl, plant, speed)
@@ -965,10 +1009,11 @@ class BottomFollower:
             mo = design.model
             r_eff = r + (float(design.K[1]) * r_dot + mo.C * r_dot) / design.N
             v = float(ctrl.x_hat[1])
-            drag = plant.drag_quadratic * abs(v) * v + plant.drag_linear * v
-            ff = drag - mo.C * v  # the drag's affine term at the operating point
+            # F = u_fb + D(v - c) - C v makes the plant J v' = F - D(v - c) the design
+            # model J v' = u_fb - C v: the drag through the water (x: the estimated current)
+            # beyond what the model has.
+            ff = _drag(plant, v - current) - mo.C * v
             if axis == "x":
-                ff -= float(self._track.x_hat[2])  # the water's force, estimated
                 limit = float(self._limits[0])
             else:
                 ff += self._buoyancy_ff
@@ -997,7 +1042,7 @@ class BottomFollower:
             "speed": speed_est,
             "u_hat": u_hat,
             "w_hat": w_hat,
-            "water_force": float(self._track.x_hat[2]),
+            "current": float(self._track.x_hat[2]),
             "slope_deg": self._slope_deg(),
             "trouble": 1.0 if self._trouble else 0.0,
         }
@@ -1125,7 +1170,7 @@ class BottomFollower:
         w_ref = 0.0
         if kind is TerrainType.LEVEL and math.isfinite(c):
             role = {"x": "speed", "z": "distance"}
-            a = min(max(alpha, -math.pi / 4), math.pi / 4)
+            a = min(max(alpha, -_LEVEL_MAX), _LEVEL_MAX)
             u_ref = v * math.cos(a)
             w_ref = -u_ref * math.tan(a)  # NED: a rising bottom makes the depth fall
         elif kind in (TerrainType.CLIMB, TerrainType.DROP) and math.isfinite(c):
