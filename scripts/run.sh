@@ -9,7 +9,7 @@
 # node ended cleanly (after Ctrl-C too), 1 when a node died or stopped early, 2 for a bad
 # scenario or argument (a --duration or --realtime-factor the simulator refuses included).
 # --bag DIR records every topic into the rosbag2 (MCAP) bag DIR, --record into OUT/bag
-# (docs/bags.md); the recorder starts first and stops last, and its summary ends the run.
+# (docs/bags.md); the recorder stops last, after every other node, and its summary ends the run.
 set -euo pipefail
 . "$(dirname "${BASH_SOURCE[0]}")/_common.sh"
 
@@ -117,14 +117,6 @@ trap 'uv_log "interrupted: stopping the graph"; stop_all' INT TERM
 ros_args=(--ros-args -p "scenario:=$source_file")
 sim_args=(-p "realtime_factor:=$rtf" -p "duration:=$duration")
 uv_log "scenario $name ($source_file): ${duration} s at ${rtf}x real time; logs in $out/logs"
-# The recorder first; the simulator below also waits for its ready subscription, which it
-# makes once it listens to every published topic (bag_record's settle_time).
-wait_rec=""
-if [ -n "$bag" ]; then
-  start_node uv_sim_node bag_record --ros-args -p "path:=$bag"
-  rec_pid="${pids[-1]}"; wait_rec=", '/bag_recorder/ready=1'"
-  uv_log "recording every topic into $bag"
-fi
 start_node uv_sim_node link "${ros_args[@]}" -p use_sim_time:=true
 start_node uv_control_nodes thruster_interpreter "${ros_args[@]}" -p use_sim_time:=true
 clock_nodes=2  # the sim-time nodes the simulator waits for: link, interpreter, and these
@@ -140,6 +132,17 @@ else
   start_node uv_control_nodes command_player "${ros_args[@]}" -p use_sim_time:=true \
     -r /surface/body_command:=/surface/teleop/body_command
   clock_nodes=$((clock_nodes + 2))
+fi
+# The bag recorder, just before the simulator: it is told every node of the graph and makes
+# its ready subscription, which the simulator waits for, once they are all there and it
+# listens to every topic they publish (bag_record's nodes, settle_time; /rosout is latched,
+# so the start-up logs are in the bag too).
+wait_rec=""
+if [ -n "$bag" ]; then
+  graph_nodes="$(printf "'%s', " "${names[@]}")'simulator'"
+  start_node uv_sim_node bag_record --ros-args -p "path:=$bag" -p "nodes:=[$graph_nodes]"
+  rec_pid="${pids[-1]}"; wait_rec=", '/bag_recorder/ready=1'"
+  uv_log "recording every topic into $bag"
 fi
 # The simulator holds the world at t = 0 until the nodes above listen to its clock and the
 # first thruster command has come back through the link and the interpreter (the controller
