@@ -10,7 +10,11 @@ Parameters: ``bag`` (the bag directory), ``rate`` (playback speed factor, > 0), 
 (names or globs to play, default all; ``/clock`` is played whenever ``clock`` is true),
 ``exclude``, ``remap`` (``['/from:=/to', ...]``), ``clock`` (publish /clock, default true),
 ``wait_for_subscribers`` (``['/topic=N', ...]``: hold the start until they listen, at most
-``startup_timeout`` s), ``start_delay`` (wall s before the first message, for discovery).
+``startup_timeout`` s), ``start_delay`` (wall s from then to the first message, so that the
+publishers are matched), ``wait_for_answer`` (a topic: after the messages of the bag's first
+instant, hold until a message arrives there, at most ``startup_timeout`` s; the simulator's own
+t = 0 handshake, so a node whose first answer is slow, a controller compiling its core, misses
+nothing).
 The node exits 0 at the end of the bag.
 """
 
@@ -58,6 +62,9 @@ class BagPlayerNode(Node):
         self.wait_for = parse_counts("wait_for_subscribers", waits)
         self.startup_timeout = declare_float(self, "startup_timeout", 10.0, minimum=0.0)
         self.start_delay = declare_float(self, "start_delay", 0.5, minimum=0.0)
+        self.answer_topic = str(self.declare_parameter("wait_for_answer", "").value)
+        self.answered = not self.answer_topic
+        self.hold_since = 0.0
         try:
             self.reader = BagReader(bag)
         except BagError as exc:
@@ -91,32 +98,57 @@ class BagPlayerNode(Node):
             if self.synthetic_clock
             else None
         )
+        if self.answer_topic:
+            self._listen_for_answer(self.answer_topic)
         self.messages: Iterator[tuple[str, int, bytes]] = self.reader.messages(sorted(self.pubs))
         self.pending: tuple[str, int, bytes] | None = next(self.messages, None)
         self.t0 = self.reader.start_ns
         self.created = time.monotonic()
         self.wall0 = 0.0
+        self.listeners_at = 0.0
         self.next_clock_ns = self.t0
         self.published = 0
         self.finished = False
         names = ", ".join(f"{t}->{remap[t]}" if t in remap else t for t in sorted(self.pubs))
         self.get_logger().info(f"playing {bag} at {self.rate:g}x: {names}")
 
+    def _listen_for_answer(self, topic: str) -> None:
+        """Subscribe (raw, any type: the bag's or the graph's) to the topic of the answer."""
+        msgtype = self.reader.topics[topic].msgtype if topic in self.reader.topics else ""
+        if not msgtype:
+            known = dict(self.get_topic_names_and_types())
+            if topic not in known:
+                raise ConfigError("wait_for_answer", "not in the bag nor in the graph", topic)
+            msgtype = known[topic][0]
+
+        def on_answer(_: bytes) -> None:
+            self.answered = True
+
+        self.create_subscription(message_class(msgtype), topic, on_answer, 10, raw=True)
+
     def _due(self, t_ns: int) -> float:
         """Wall time (monotonic s) at which the message of bag time ``t_ns`` goes out."""
         return self.wall0 + (t_ns - self.t0) * 1e-9 / self.rate
 
     def _started(self) -> bool:
+        """True once the subscribers are there (or the wait timed out) and start_delay passed.
+
+        The delay runs from the moment the subscribers are seen: a subscription counted in
+        the graph may not be matched to this node's publishers yet, and a volatile reader
+        misses what is published before the match.
+        """
         if self.wall0:
             return True
         now = time.monotonic()
-        if now - self.created < self.start_delay:
+        if not self.listeners_at:
+            missing = [t for t, n in self.wait_for.items() if self.count_subscribers(t) < n]
+            if missing and now - self.created < self.startup_timeout:
+                return False
+            if missing:
+                self.get_logger().warning(f"starting without subscribers on {missing}")
+            self.listeners_at = now
+        if now - self.listeners_at < self.start_delay:
             return False
-        missing = [t for t, n in self.wait_for.items() if self.count_subscribers(t) < n]
-        if missing and now - self.created < self.startup_timeout:
-            return False
-        if missing:
-            self.get_logger().warning(f"starting without subscribers on {missing}")
         self.wall0 = time.monotonic()
         return True
 
@@ -125,6 +157,14 @@ class BagPlayerNode(Node):
         if not self._started():
             return False
         now = time.monotonic()
+        if not self.answered and self.pending is not None and self.pending[1] > self.t0:
+            # Hold after the first instant until the answer comes (or the timeout passes).
+            self.hold_since = self.hold_since or now
+            if now - self.hold_since < self.startup_timeout:
+                self.wall0 = now - (self.pending[1] - self.t0) * 1e-9 / self.rate
+                return False
+            self.get_logger().warning(f"no answer on {self.answer_topic}: playing on")
+            self.answered = True
         while self.pending is not None and self._due(self.pending[1]) <= now:
             topic, t_ns, data = self.pending
             self._clock_until(t_ns)
@@ -151,7 +191,7 @@ class BagPlayerNode(Node):
 
     def wait(self) -> float:
         """Seconds until the next message is due (bounded, so a stop is seen quickly)."""
-        if not self.wall0 or self.pending is None:
+        if not self.wall0 or self.pending is None or not self.answered:
             return 0.02
         return min(0.05, max(0.0, self._due(self.pending[1]) - time.monotonic()))
 

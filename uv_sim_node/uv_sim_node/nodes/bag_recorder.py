@@ -11,12 +11,14 @@ A sensor message therefore carries a bag time up to one ``/clock`` period (one p
 1x, a few above real time, where /clock is capped at 250 Hz of wall time) before its header
 stamp; the header stamps are in the messages, untouched.
 
-**Start.** Once the list of published topics has not changed for ``settle_time`` (wall s) and
-``/clock`` (when published and selected) is subscribed, the recorder subscribes to
+**Start.** Once the nodes named in ``nodes`` are all in the graph, the list of published topics
+has not changed for ``settle_time`` (wall s) and ``/clock`` (when published and selected) is
+subscribed, the recorder subscribes to
 ``ready_topic`` (``/bag_recorder/ready``; nothing is published there): a simulator told to
 wait for it (``wait_for_subscribers:=['/bag_recorder/ready=1', ...]``, as run.sh does) starts
 the world only after the recorder listens to every topic of the graph. (Counting ``/clock``
-subscribers cannot tell: a node under use_sim_time that also ticks on /clock has two.)
+subscribers cannot tell: a node under use_sim_time that also ticks on /clock has two. Without
+``nodes``, a node that takes longer to start than ``settle_time`` would be missed.)
 
 **Stop.** SIGINT or SIGTERM (run.sh's end of scenario, Ctrl-C) ends the spin loop; the recorder
 then takes what is still queued (until ``drain_time`` of quiet, at most 1 s), closes the last
@@ -85,7 +87,7 @@ class BagRecorderNode(Node):
             path = f"bag-{datetime.now(UTC).strftime('%Y%m%d-%H%M%S')}"
         self.filter = TopicFilter(declare_strings(self, "topics"), declare_strings(self, "exclude"))
         self.discovery_period = declare_float(
-            self, "discovery_period", 0.25, minimum=0.0, strict=True
+            self, "discovery_period", 0.1, minimum=0.0, strict=True
         )
         self.settle_time = declare_float(self, "settle_time", 0.5, minimum=0.0)
         self.flush_period = declare_float(self, "flush_period", 1.0, minimum=0.0, strict=True)
@@ -94,6 +96,7 @@ class BagRecorderNode(Node):
         self.depth = declare_int(self, "depth", 1000, minimum=1)
         self.ready_topic = str(self.declare_parameter("ready_topic", READY).value)
         self.ready: Any = None
+        self.wait_nodes = declare_strings(self, "nodes")
         try:
             self.writer = BagWriter(
                 path,
@@ -141,6 +144,9 @@ class BagRecorderNode(Node):
                 continue
             self._subscribe(name, types)
         clock_wanted = CLOCK in topics and self.filter.selects(CLOCK) and CLOCK not in self.skipped
+        present = set(self.get_node_names()) if self.wait_nodes else set()
+        if self.wait_nodes and not present.issuperset(self.wait_nodes):
+            self.changed_at = now  # settle only once every awaited node is there
         settled = now - self.changed_at >= self.settle_time and bool(self.subs)
         if self.ready is None and settled and (CLOCK in self.subs or not clock_wanted):
             # The recorder listens to the whole graph: say so to whoever waits for it.

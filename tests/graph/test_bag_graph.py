@@ -1,0 +1,240 @@
+"""Bags of real graphs, read back with rosbags' own readers (not the recorder's code path).
+
+1. Three recorders on one simulator run: one stopped with SIGTERM after the scenario's end
+   (every message the simulator published after t = 0 is in the bag: the counts follow from
+   the duration, dt and the rates), one with SIGTERM in the middle of the run (a clean stop: the
+   bag closes and holds every message up to the stop without a gap), one killed with SIGKILL
+   at the same moment (no metadata.yaml; ``recover`` keeps the complete chunks, and what is
+   lost is bounded by the flush period: measured and asserted).
+2. A closed-loop orientation_step run recorded, then /surface/imu and /surface/depth (and
+   /clock) replayed from the bag into a fresh orientation_controller: its /surface/body_command
+   equals the recorded one, sample by sample.
+"""
+
+from __future__ import annotations
+
+import math
+import signal
+import subprocess
+from pathlib import Path
+from typing import Any
+
+import pytest
+from rosbags.highlevel import AnyReader
+
+from tests.graph.harness import Graph, executable, graph_fixture
+from uv_msgs.msg import BodyCommand, VehicleState
+from uv_sim_node.core.bags import BagError, recover, summarize, typestore
+from uv_sim_node.core.scenario import load_scenario
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+RTF = 2.0
+DURATION = 4.0  # s of sim time
+STOP_AT = 2.0  # s of sim time: SIGTERM to one recorder, SIGKILL to another
+FLUSH_PERIOD = 0.5  # s of wall time, the killed recorder's (default 1 s)
+# What a SIGKILL may lose: the chunk being filled, one flush period, plus the time the recorder
+# is behind the graph (this 2-core VM, shared, stalls processes for ~0.1-0.3 s).
+KILL_LOSS = FLUSH_PERIOD + 0.5  # s of wall time
+
+
+def _ns(stamp: Any) -> int:
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def _start_recorder(graph: Graph, key: str, path: Path, *params: str) -> subprocess.Popen[bytes]:
+    """A bag_record process of its own name (the harness keys processes by executable)."""
+    args = [str(executable("uv_sim_node", "bag_record")), "--ros-args", "-r", f"__node:={key}"]
+    for p in (f"path:={path}", *params):
+        args += ["-p", p]
+    with (graph.logdir / f"{key}.log").open("wb") as log:
+        proc = subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT, env=graph.env())
+    graph.procs[key] = proc
+    return proc
+
+
+def _read(path: Path) -> dict[str, list[tuple[int, Any]]]:
+    """(bag time, message) per topic, by rosbags' AnyReader with the Jazzy + uv_msgs types."""
+    out: dict[str, list[tuple[int, Any]]] = {}
+    with AnyReader([path], default_typestore=typestore()) as reader:
+        for conn in reader.connections:
+            out[conn.topic] = []
+        for conn, t_ns, raw in reader.messages():
+            out[conn.topic].append((t_ns, reader.deserialize(raw, conn.msgtype)))
+    return out
+
+
+def _types(path: Path) -> dict[str, str]:
+    with AnyReader([path], default_typestore=typestore()) as reader:
+        return {c.topic: c.msgtype for c in reader.connections}
+
+
+def _expected_after_zero(rate: float, dt: float, duration: float) -> int:
+    """Messages with stamp > 0 the simulator publishes at ``rate`` Hz (every n-th step)."""
+    every = max(1, round(1.0 / (rate * dt)))  # the simulator's _every
+    return round(duration / dt) // every
+
+
+def _stamps(messages: list[tuple[int, Any]]) -> list[int]:
+    return [_ns(m.header.stamp) for _, m in messages]
+
+
+def test_record_stop_and_kill(graph: Graph, tmp_path: Path) -> None:
+    """After the end and on SIGTERM nothing is lost; SIGKILL loses < one flush period."""
+    scenario = load_scenario("default")
+    dt, rates = scenario.dt, scenario.graph
+    states: list[VehicleState] = graph.collect(VehicleState, "/sim/state")
+    nodes = "nodes:=['simulator']"
+    end = _start_recorder(graph, "rec_end", tmp_path / "end", nodes)
+    term = _start_recorder(graph, "rec_term", tmp_path / "term", nodes)
+    kill = _start_recorder(
+        graph, "rec_kill", tmp_path / "kill", nodes, f"flush_period:={FLUSH_PERIOD}"
+    )
+    graph.start(
+        "uv_sim_node", "simulator", "scenario:=default", f"realtime_factor:={RTF}",
+        f"duration:={DURATION}", "wait_for_subscribers:=['/bag_recorder/ready=3', '/sim/state=4']",
+        sim_time=False,
+    )  # fmt: skip
+    now = lambda: _ns(states[-1].header.stamp) * 1e-9 if states else 0.0  # noqa: E731
+    assert graph.spin_until(lambda: now() >= STOP_AT, 40.0), "the run did not get going"
+    term.send_signal(signal.SIGTERM)
+    kill.kill()
+    at_stop = _ns(states[-1].header.stamp)
+    assert term.wait(timeout=10) == 0, graph.log("rec_term")
+    kill.wait(timeout=5)
+    del graph.procs["rec_kill"], graph.procs["rec_term"]  # ended on purpose
+    sim = graph.procs["simulator"]
+    assert graph.spin_until(lambda: sim.poll() is not None, DURATION / RTF + 20.0, ("simulator",))
+    assert sim.returncode == 0, graph.log("simulator")
+    graph.spin_for(0.3, ("simulator",))
+    end.send_signal(signal.SIGTERM)
+    assert end.wait(timeout=10) == 0, graph.log("rec_end")
+
+    # 1. Stopped after the end: every topic, with its type, and every message after t = 0.
+    types = _types(tmp_path / "end")
+    sonars = {f"/vehicle/sonar/{s.name}" for s in scenario_sonars(scenario)}
+    assert types["/clock"] == "rosgraph_msgs/msg/Clock"
+    assert types["/sim/state"] == "uv_msgs/msg/VehicleState"
+    assert types["/vehicle/imu"] == "sensor_msgs/msg/Imu"
+    assert types["/vehicle/depth"] == "uv_msgs/msg/Depth"
+    assert types["/surface/position_fix"] == "geometry_msgs/msg/PointStamped"
+    assert {t for t in types if t.startswith("/vehicle/sonar/")} == sonars
+    bag = _read(tmp_path / "end")
+    step = round(dt * 1e9)
+    for topic, rate in (
+        ("/sim/state", rates.state_rate),
+        ("/vehicle/imu", rates.imu_rate),
+        ("/vehicle/depth", rates.depth_rate),
+        ("/surface/position_fix", rates.position_fix_rate),
+    ):
+        after = [s for s in _stamps(bag[topic]) if s > 0]
+        every = max(1, round(1.0 / (rate * dt)))
+        assert after == [k * every * step for k in range(1, len(after) + 1)], topic
+        assert len(after) == _expected_after_zero(rate, dt, DURATION), topic
+    clocks = [_ns(m.clock) for _, m in bag["/clock"]]
+    assert clocks[-1] == round(DURATION / dt) * step
+    assert [t for t, _ in bag["/clock"]] == clocks  # a /clock's bag time is its own stamp
+    # The test's own subscriber saw the same /sim/state messages after t = 0.
+    seen = [_ns(s.header.stamp) for s in states if _ns(s.header.stamp) > 0]
+    assert [s for s in _stamps(bag["/sim/state"]) if s > 0] == seen
+    # Bag time = the newest /clock at reception: within a few steps of the header stamp.
+    for t_ns, msg in bag["/sim/state"]:
+        assert abs(_ns(msg.header.stamp) - t_ns) <= 0.1e9
+    info = summarize(tmp_path / "end")
+    assert info.end == pytest.approx(DURATION, abs=dt)
+
+    # 2. SIGTERM in the middle: a closed bag, no gap, nothing before the stop missing.
+    term_states = [s for s in _stamps(_read(tmp_path / "term")["/sim/state"]) if s > 0]
+    every = max(1, round(1.0 / (rates.state_rate * dt)))
+    assert term_states[0] == every * step
+    assert term_states == list(range(term_states[0], term_states[-1] + 1, every * step))
+    assert term_states[-1] >= at_stop, "messages published before the SIGTERM are missing"
+
+    # 3. SIGKILL: unreadable until recovered; the complete chunks come back, without a gap.
+    with pytest.raises(BagError, match="no metadata"):
+        summarize(tmp_path / "kill")
+    found = recover(tmp_path / "kill", tmp_path / "kill_fixed")
+    kill_states = [s for s in _stamps(_read(tmp_path / "kill_fixed")["/sim/state"]) if s > 0]
+    lost_sim = (at_stop - (kill_states[-1] if kill_states else 0)) * 1e-9
+    print(
+        f"SIGKILL at sim t={at_stop * 1e-9:.2f} s: recovered {found.messages} messages in "
+        f"{found.complete_chunks} chunks up to t={kill_states[-1] * 1e-9 if kill_states else 0:.2f}"
+        f" s; lost {lost_sim:.2f} s of sim time = {lost_sim / RTF:.2f} s wall"
+    )
+    assert kill_states == list(range(kill_states[0], kill_states[-1] + 1, every * step))
+    assert lost_sim / RTF <= KILL_LOSS
+
+
+def scenario_sonars(scenario: Any) -> list[Any]:
+    from uv_sim_node.core.vehicle import load_vehicle  # noqa: PLC0415
+
+    return list(load_vehicle(scenario.vehicle).sonars)
+
+
+REPLAY_DURATION = 3.0  # s of sim time: 60 samples of 50 ms, the step's fast part
+REPLAY_RTF = 3.0
+
+
+def test_replay_reproduces_the_controller(graph: Graph, tmp_path: Path) -> None:
+    """orientation_controller fed from the bag answers as it did in the recorded run."""
+    scenario = "scenario:=orientation_step"
+    rec = _start_recorder(
+        graph, "bag_record", tmp_path / "run",
+        "nodes:=['link', 'thruster_interpreter', 'orientation_controller', 'simulator']",
+    )  # fmt: skip
+    graph.start("uv_sim_node", "link", scenario)
+    graph.start("uv_control_nodes", "thruster_interpreter", scenario)
+    graph.start("uv_control_nodes", "orientation_controller", scenario)
+    graph.start(
+        "uv_sim_node", "simulator", scenario, f"realtime_factor:={REPLAY_RTF}",
+        f"duration:={REPLAY_DURATION}", "wait_for_command:=true",
+        "wait_for_subscribers:=['/clock=3', '/bag_recorder/ready=1']", sim_time=False,
+    )  # fmt: skip
+    sim = graph.procs["simulator"]
+    graph.observer()
+    assert graph.spin_until(lambda: sim.poll() is not None, 60.0, ("simulator",))
+    assert sim.returncode == 0, graph.log("simulator")
+    graph.spin_for(0.3, ("simulator",))
+    rec.send_signal(signal.SIGINT)
+    assert rec.wait(timeout=10) == 0, graph.log("bag_record")
+    recorded = {_ns(m.header.stamp): m for _, m in _read(tmp_path / "run")["/surface/body_command"]}
+    recorded = {t: m for t, m in recorded.items() if t > 0}
+    assert len(recorded) >= 0.95 * REPLAY_DURATION / 0.05, "too few recorded commands"
+
+    replay_dir = tmp_path / "replay"
+    replay_dir.mkdir()
+    gen = graph_fixture(replay_dir)
+    replay = next(gen)
+    try:
+        got: list[BodyCommand] = replay.collect(BodyCommand, "/surface/body_command")
+        replay.start("uv_control_nodes", "orientation_controller", scenario)
+        replay.start(
+            "uv_sim_node", "bag_play", f"bag:={tmp_path / 'run'}", f"rate:={REPLAY_RTF}",
+            "topics:=['/surface/imu', '/surface/depth']",
+            "wait_for_subscribers:=['/surface/imu=1', '/surface/depth=1', '/clock=1']",
+            "wait_for_answer:=/surface/body_command",
+            sim_time=False,
+        )  # fmt: skip
+        player = replay.procs["bag_play"]
+        wall = REPLAY_DURATION / REPLAY_RTF + 30.0
+        assert replay.spin_until(lambda: player.poll() is not None, wall, ("bag_play",))
+        assert player.returncode == 0, replay.log("bag_play")
+        replay.spin_for(0.5, ("bag_play",))
+    finally:
+        next(gen, None)  # stops the replay graph and checks its exit codes
+    replayed = {_ns(m.header.stamp): m for m in got if _ns(m.header.stamp) > 0}
+    common = sorted(set(recorded) & set(replayed))
+    assert len(common) >= len(recorded) - 1, (
+        f"replay answered {len(common)} of {len(recorded)} recorded samples"
+    )
+    worst = 0.0
+    for t in common:
+        a, b = recorded[t].wrench, replayed[t].wrench
+        for va, vb in zip(
+            (a.force.x, a.force.y, a.force.z, a.torque.x, a.torque.y, a.torque.z),
+            (b.force.x, b.force.y, b.force.z, b.torque.x, b.torque.y, b.torque.z),
+            strict=True,
+        ):
+            assert math.isfinite(vb)
+            worst = max(worst, abs(va - vb) / max(1.0, abs(va)))
+    print(f"replay: {len(common)} samples, worst relative difference {worst:.2e}")
+    assert worst <= 1e-9
