@@ -87,7 +87,8 @@ def test_log_names_and_trouble() -> None:
     result, clearance = _run("bottom_follow_wall")
     log = result.log
     for key in ("terrain_type", "clearance", "assignment", "speed", "trouble"):
-        assert key in log and log[key].shape == result.sample_t.shape
+        assert key in log
+        assert log[key].shape == result.sample_t.shape
     assert not np.any(log["trouble"] > 0.0)
     # The controller's own clearance estimate follows the true one (after the first echo).
     est = log["clearance"][10:]

@@ -74,11 +74,10 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
-import numpy.typing as npt
 
 from uv_control_nodes.core.axis_model import DesignError, FloatArray, check_real
 from uv_control_nodes.core.design import (
@@ -133,7 +132,9 @@ _EXTEND_BASE = 0.5  # m: a track's direction at its newest end is taken over thi
 # (a crest, the lip of a drop) the bottom as seen is steeper than the type says until A or B
 # sees the wall, and a 45 deg split leaves the vehicle 1.5 m too far out by then (drop: 4.4 m
 # for 3 m); at 60 deg the horizontal speed stays at half the set speed (no stall at a crest).
-_LEVEL_MAX = math.radians(60.0)  # m: the largest set-point offset a distance servo asks for in one sample
+_LEVEL_MAX = math.radians(
+    60.0
+)  # m: the largest set-point offset a distance servo asks for in one sample
 
 
 # ------------------------------------------------------------------------------------------
@@ -180,8 +181,8 @@ class BottomFollowConfig:
     speed: float = 0.3
     depth: float = math.nan
     yaw: float = math.nan
-    poles_x: PoleSpec = PoleSpec(0.6, 0.9, 0.8)
-    poles_z: PoleSpec = PoleSpec(0.8, 0.9, 1.0)
+    poles_x: PoleSpec = field(default_factory=lambda: PoleSpec(0.6, 0.9, 0.8))
+    poles_z: PoleSpec = field(default_factory=lambda: PoleSpec(0.8, 0.9, 1.0))
     redesign: bool = True
     redesign_threshold: float = 0.2
     observer_rates: tuple[float, float, float] = (0.5, 0.4, 0.15)
@@ -334,8 +335,15 @@ def parse_control(data: Mapping[str, Any], source: str) -> BottomFollowConfig:
     )  # fmt: skip
     trouble = get_mapping(data, "trouble", f, source, default={})
     reject_unknown(trouble, ("sonar_timeout", "clearance_margin"), "control.trouble", source)
-    sonar_timeout = get_float(trouble, "sonar_timeout", "control.trouble", source,
-                              default=d.sonar_timeout, minimum=0.0, strict_minimum=True)
+    sonar_timeout = get_float(
+        trouble,
+        "sonar_timeout",
+        "control.trouble",
+        source,
+        default=d.sonar_timeout,
+        minimum=0.0,
+        strict_minimum=True,
+    )
     margin = get_float(trouble, "clearance_margin", "control.trouble", source,
                        default=d.clearance_margin, minimum=0.0, maximum=1.0)  # fmt: skip
     noise = get_mapping(data, "noise", f, source, default={})
@@ -384,9 +392,7 @@ def _pole_spec(data: Mapping[str, Any], key: str, default: PoleSpec, source: str
     return PoleSpec(**values)
 
 
-def _setpoints(
-    rows: Any, d: BottomFollowConfig, source: str
-) -> tuple[FloatArray, FloatArray]:
+def _setpoints(rows: Any, d: BottomFollowConfig, source: str) -> tuple[FloatArray, FloatArray]:
     name = "control.setpoints"
     if rows is None:
         rows = []
@@ -497,7 +503,8 @@ class TrackObserver:
     @property
     def fix_poles(self) -> FloatArray:
         """The z-poles (over one fix interval) the estimate error is placed at."""
-        return self._poles.copy()
+        poles: FloatArray = self._poles.copy()
+        return poles
 
     @property
     def transition(self) -> tuple[FloatArray, FloatArray]:
@@ -647,10 +654,7 @@ class BottomMap:
         if norm < 1e-6:
             return xy
         ds, dz = float(d[0]), float(d[1])
-        if down:
-            ok = ds > 0.0 and -dz > _RISE * ds
-        else:
-            ok = dz > 0.0
+        ok = ds > 0.0 and -dz > _RISE * ds if down else dz > 0.0
         if not ok:
             return xy
         return np.vstack([xy, end + d / norm * self.extend])
@@ -976,7 +980,9 @@ class BottomFollower:
         if fix is not None:
             f = np.asarray(fix, dtype=float)
             if f.shape == (3,) and np.all(np.isfinite(f)):
-                self._track.correct(float(f[0]) * math.cos(psi_ref) + float(f[1]) * math.sin(psi_ref))
+                self._track.correct(
+                    float(f[0]) * math.cos(psi_ref) + float(f[1]) * math.sin(psi_ref)
+                )
         u_hat = float(self._track.x_hat[1])
         w_hat = float(self._ctrl_z.x_hat[1])
         # 2. Echoes: the classifier and the map.
@@ -1194,9 +1200,7 @@ class BottomFollower:
                 out[axis] = (ref, rate)
             elif r == "distance":
                 n_a = n_z if axis == "z" else n_s
-                if axis == "z":
-                    n_a = min(n_a, -_N_MIN)
-                elif kind is TerrainType.CLIMB:
+                if axis == "z" or kind is TerrainType.CLIMB:
                     n_a = min(n_a, -_N_MIN)
                 else:
                     n_a = max(n_a, _N_MIN)
@@ -1231,8 +1235,6 @@ def make_controller(
     The nominal fix interval is the scenario's ``1 / graph.position_fix_rate`` (at least one
     sample).
     """
-    from dataclasses import replace
-
     vehicle = load_vehicle(scenario.vehicle)
     period = max(config.sample_time, 1.0 / scenario.graph.position_fix_rate)
     return BottomFollower(vehicle, replace(config, fix_period=period), allocator)
