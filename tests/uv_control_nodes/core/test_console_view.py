@@ -165,6 +165,8 @@ def test_long_and_many_things_are_cut_not_wrapped() -> None:
         rtf=12.5,
         supervisor=SupervisorView("bottom_follow", long, ("manual",) * 8, long, 1.0, long),
         orientation=ControllerView("orientation", (), trouble=True, reason=long),
+        position=ControllerView("position", (), trouble=True, reason="z refused"),
+        interpreter=InterpreterView("WATCHDOG", "no command for 0.5 s"),
         thrusters=tuple(ThrusterView(f"thruster_with_a_long_name_{i}", 2.0, 1e6) for i in range(6)),
         sonars=tuple(SonarView(f"S{i}", 1.0, True) for i in range(8)),
         talkers=tuple(TalkerView(f"node{i}", f"/topic{i}", 50.0, False) for i in range(12)),
@@ -172,7 +174,8 @@ def test_long_and_many_things_are_cut_not_wrapped() -> None:
     lines = _screen(render(snap))
     _assert_fits(lines)
     text = "\n".join(lines)
-    assert "more" in text, "hidden warnings are not counted"
+    assert "stopped talking: node0 50s, node1 50s" in text, "the silences are not merged"
+    assert "... and 3 more" in text, "hidden warnings are not counted"
     assert "+200%" in text, "an over-limit demand is not shown as such"
 
 
@@ -240,3 +243,23 @@ def test_stopped_talking_lines() -> None:
     assert silent == "supervisor is in the graph but silent on /s"
     assert stopped_talking(TalkerView("supervisor", "/s", None, True), 3.0, 1.0) is None
     assert stopped_talking(TalkerView("supervisor", "/s", None, False), 3.0, 10.0) is None
+
+
+def test_silent_nodes_share_a_line_when_rows_run_out() -> None:
+    """At 80x24 three silent nodes and a lost link: the silences merge, nothing is hidden."""
+    talkers = (
+        TalkerView("link", "/link/status", 4.0, False),
+        TalkerView("thruster_interpreter", "/surface/interpreter/status", 3.9, True),
+        TalkerView("orientation_controller", "/surface/orientation/status", 3.8, True),
+    )
+    sup = SupervisorView("manual", "fallback", last_request="mode x: accepted", link_ok=False)
+    snap = Snapshot(uptime=9.0, graph_nodes=("a",), sim_time=1.0, supervisor=sup, talkers=talkers)
+    lines = _screen(render(snap))
+    _assert_fits(lines)
+    text = "\n".join(lines)
+    line = "stopped talking: link 4s, thruster_interpreter 4s, orientation_controller 4s"
+    assert line in text, text
+    assert "link not ok" in text, text
+    assert "more" not in text, text
+    tall = "\n".join(_screen(render(snap, height=30), height=30))
+    assert "link stopped talking 4.0 s ago (/link/status; gone from the graph)" in tall, tall

@@ -198,8 +198,12 @@ def graph_not_running(snap: Snapshot) -> str | None:
     return None
 
 
-def warnings(snap: Snapshot) -> list[Text]:
-    """One line per thing the operator should know: no clock, fallbacks, troubles, silences."""
+def warnings(snap: Snapshot, *, merge_silences: bool = False) -> list[Text]:
+    """One line per thing the operator should know, the most urgent first.
+
+    No /clock, then the nodes that stopped talking (one line each, or all on one line with
+    ``merge_silences``), then the supervisor's link, the modes' troubles and refusals.
+    """
     out: list[Text] = []
 
     def warn(message: str, style: str = "bold red") -> None:
@@ -210,6 +214,17 @@ def warnings(snap: Snapshot) -> list[Text]:
         warn(f"no /clock: the simulator is not running (nodes seen: {seen})")
     elif snap.clock_age is not None and snap.clock_age > snap.stale_after:
         warn(f"/clock silent for {snap.clock_age:.1f} s: the simulator stopped or ended")
+    silent = [
+        (t, line)
+        for t in snap.talkers
+        if (line := stopped_talking(t, snap.stale_after, snap.uptime)) is not None
+    ]
+    if merge_silences and len(silent) > 1:
+        ages = [t.node + ("" if t.age is None else f" {t.age:.0f}s") for t, _ in silent]
+        warn("stopped talking: " + ", ".join(ages))
+    else:
+        for _, line in silent:
+            warn(line)
     sup = snap.supervisor
     if sup is not None and not sup.link_ok:
         warn("supervisor: link not ok (the vehicle's messages have gone quiet)")
@@ -221,10 +236,6 @@ def warnings(snap: Snapshot) -> list[Text]:
             warn(f"{name}: TROUBLE {view.reason}", "yellow")
     if snap.interpreter is not None and snap.interpreter.reason:
         warn(f"interpreter {snap.interpreter.state}: {snap.interpreter.reason}", "yellow")
-    for talker in snap.talkers:
-        line = stopped_talking(talker, snap.stale_after, snap.uptime)
-        if line:
-            warn(line)
     return out
 
 
@@ -500,6 +511,8 @@ def messages_panel(snap: Snapshot, rows: int) -> Panel:
         ok = "talking: " + (", ".join(talking) if talking else "nobody yet")
         warns = [Text(ok, style="green", no_wrap=True, overflow="ellipsis")]
     room = max(1, rows - len(lines))
+    if len(warns) > room:
+        warns = warnings(snap, merge_silences=True)
     if len(warns) > room:
         hidden = len(warns) - room + 1
         warns = [*warns[: room - 1], Text(f"... and {hidden} more", style="bold red")]

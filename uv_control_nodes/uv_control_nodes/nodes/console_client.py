@@ -30,6 +30,8 @@ from uv_control_nodes.core.console_model import (
 from uv_msgs.srv import SetMode, SetSetpoint
 
 ACCEPTED, REFUSED, NO_GRAPH = 0, 1, 3
+SETTLE = 1.0  # s without a new node or topic before a listing is complete
+SETTLE_MAX = 3.0  # s of listening past the asked wait, at most
 # Any publisher matches a best-effort, volatile reader: counting never slows the graph down.
 COUNTING = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
@@ -109,10 +111,32 @@ def call(request: Request, *, requester: str = "console", timeout: float = 5.0) 
     return Outcome(REFUSED, f"refused {what}{reason}{in_force}")
 
 
-def _discover(node: Node, seconds: float) -> None:
+def _spin_for(node: Node, seconds: float) -> None:
     end = time.monotonic() + seconds
     while time.monotonic() < end:
         rclpy.spin_once(node, timeout_sec=0.05)
+
+
+def _discover(node: Node, seconds: float) -> None:
+    """Listen at least ``seconds``, and on while the graph still grows (up to SETTLE_MAX more).
+
+    DDS discovery of a busy graph on a loaded machine can take longer than any fixed wait (a
+    2-core VM with a 2x simulator and six processes starting missed two nodes in 1.5 s, and
+    one of five probes of a quiet graph saw a node only after 1.4 s); a list is only given once
+    no node or topic has appeared for SETTLE s.
+    """
+    start = time.monotonic()
+    last_change, seen = start, (-1, -1)
+    while True:
+        rclpy.spin_once(node, timeout_sec=0.05)
+        now = time.monotonic()
+        found = (len(node.get_node_names()), len(node.get_topic_names_and_types()))
+        if found != seen:
+            seen, last_change = found, now
+        if now - start >= seconds and now - last_change >= SETTLE:
+            return
+        if now - start >= seconds + SETTLE_MAX:
+            return
 
 
 def _others(node: Node) -> list[tuple[str, str]]:
@@ -133,7 +157,7 @@ def _no_nodes(seconds: float) -> Outcome:
     )
 
 
-def list_nodes(*, wait: float = 1.5, verbose: bool = False) -> Outcome:
+def list_nodes(*, wait: float = 2.0, verbose: bool = False) -> Outcome:
     """The graph's nodes, one a line; ``verbose``: with what each publishes and subscribes to."""
     with _Session() as node:
         _discover(node, wait)
@@ -159,7 +183,7 @@ def _message_class(type_name: str) -> Any | None:
         return None
 
 
-def list_topics(*, wait: float = 1.0, window: float = 2.0) -> Outcome:
+def list_topics(*, wait: float = 1.5, window: float = 2.0) -> Outcome:
     """Every topic with its type, publishers, subscribers and rate measured over ``window`` s.
 
     The rate counts the intervals between arrivals (wall time) of a best-effort reader, so it
@@ -180,7 +204,7 @@ def list_topics(*, wait: float = 1.0, window: float = 2.0) -> Outcome:
                 cls, name, lambda _m, got=arrivals[name]: got.append(time.monotonic()),
                 COUNTING, raw=True,
             )  # fmt: skip
-        _discover(node, window)
+        _spin_for(node, window)
         rows = []
         for name, types in topics:
             stamps = arrivals.get(name)

@@ -77,10 +77,10 @@ def parser() -> argparse.ArgumentParser:
 
     nodes = verbs.add_parser("nodes", help="the graph's nodes")
     nodes.add_argument("-v", "--verbose", action="store_true", help="with their topics")
-    nodes.add_argument("--wait", type=_positive, default=1.5, help="s of discovery (1.5)")
+    nodes.add_argument("--wait", type=_positive, default=2.0, help="s of discovery (2)")
     topics = verbs.add_parser("topics", help="the graph's topics with message rates")
     topics.add_argument("--window", type=_positive, default=2.0, help="s of counting (2)")
-    topics.add_argument("--wait", type=_positive, default=1.0, help="s of discovery (1)")
+    topics.add_argument("--wait", type=_positive, default=1.5, help="s of discovery (1.5)")
     return top
 
 

@@ -1,0 +1,307 @@
+"""The console against the real supervised graph, its display driven in a real 80x24 terminal.
+
+The graph: simulator, link, thruster_interpreter, orientation_controller (its demand remapped to
+/surface/orientation/body_command) and the supervisor, running the RCV-150's yaw step at real
+time. ``console status`` runs in a detached tmux session 80 columns by 24 lines; the test reads
+the screen with ``capture-pane`` and checks it against what the graph publishes: sim time
+advancing, the measured real-time factor, the heading the IMU reports, the heading moving to a
+set point the console sent through the supervisor, a node that stops talking, the supervisor's
+fallback; and that the panels' borders sit where the layout puts them (a wrapped line would
+push them down). The other verbs run against the same graph: ``nodes``, ``topics`` with the
+rate of /clock (one per 10 ms physics step: 100 Hz at 1x), and requests the real
+supervisor accepts and refuses.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import shutil
+import subprocess
+import time
+from pathlib import Path
+from typing import Any
+
+import pytest
+from geometry_msgs.msg import Vector3Stamped
+from rich.cells import cell_len
+from sensor_msgs.msg import Imu
+
+from tests.graph.harness import LATEST, QOS, Graph, executable
+from uv_msgs.msg import VehicleState
+from uv_msgs.srv import SetSetpoint
+from uv_sim_node.core.kinematics import quaternion_to_euler
+
+pytestmark = pytest.mark.ros
+SCENARIO = "yaw_step"  # RCV-150, orientation control, a 45 deg heading step from rest
+RTF = 1.0  # the stages are bound by wall time (discovery, process starts) anyway
+DURATION = 80.0  # s of sim time: more than the test needs; the test stops the graph
+CLOCK_HZ = 100.0 * RTF  # one /clock per 10 ms physics step, under the 250 Hz cap
+CLOCK_CAP = 250.0  # Hz of wall time (README, Timing)
+RATIO_TOPICS = {"/vehicle/imu": 1.0, "/surface/imu": 1.0, "/surface/sonar/A": 0.2}
+NEW_YAW = -30.0  # deg, the console's set point
+WIDTH, HEIGHT = 80, 24
+# s of sim time. With the defaults (1 s, 1.5 s) a stall of the 2-core VM while six consoles
+# start (at 2x real time: half a second; load average 25 with other test runs) made the
+# supervisor fall back ("orientation sent no command for 1.01 s") before the test's set point;
+# the fallback is tested on a real loss below.
+SUPERVISOR_TIMEOUTS = ("source_timeout:=3.0", "link_timeout:=3.0")
+
+
+class Terminal:
+    """A detached tmux session of WIDTH x HEIGHT on its own server (never the user's tmux)."""
+
+    def __init__(self, tmp_path: Path, command: str) -> None:
+        self.socket = f"uvsim-console-test-{tmp_path.name}-{time.monotonic_ns()}"
+        script = tmp_path / "terminal.sh"
+        script.write_text(f'{command}\necho "console exit $?"\nsleep 60\n')
+        # -u: UTF-8 whatever the locale; -f /dev/null: no user configuration.
+        self._tmux("new-session", "-d", "-s", "console", "-x", str(WIDTH), "-y", str(HEIGHT),
+                   f"bash {script}")  # fmt: skip
+
+    def _tmux(self, *args: str) -> str:
+        return subprocess.run(
+            ["tmux", "-u", "-L", self.socket, "-f", "/dev/null", *args],
+            capture_output=True, text=True, check=True, timeout=10.0,
+        ).stdout  # fmt: skip
+
+    def screen(self) -> list[str]:
+        return self._tmux("capture-pane", "-p", "-t", "console").rstrip("\n").split("\n")
+
+    def keys(self, *keys: str) -> None:
+        self._tmux("send-keys", "-t", "console", *keys)
+
+    def close(self) -> None:
+        subprocess.run(["tmux", "-L", self.socket, "kill-server"], capture_output=True, check=False)
+
+
+def _number(pattern: str, text: str) -> float | None:
+    found = re.search(pattern, text, re.MULTILINE)
+    return None if found is None else float(found.group(1))
+
+
+def assert_whole_layout(lines: list[str]) -> None:
+    """24 lines of at most 80 columns, the header first, every panel border where it belongs."""
+    shown = "\n".join(lines)
+    assert len(lines) == HEIGHT, f"{len(lines)} lines:\n{shown}"
+    assert all(cell_len(line) <= WIDTH for line in lines), shown
+    assert lines[0].startswith(" uv-sim console"), shown
+    for row in (1, 10, 18):
+        assert lines[row].startswith("╭"), f"line {row} is not a panel top:\n{shown}"
+    for row in (9, 17, 23):
+        assert lines[row].startswith("╰"), f"line {row} is not a panel bottom:\n{shown}"
+    for row in (*range(2, 9), *range(11, 17), *range(19, 23)):
+        assert lines[row].startswith("│"), f"line {row} wrapped or shifted:\n{shown}"
+        assert lines[row].endswith("│"), f"line {row} wrapped or shifted:\n{shown}"
+
+
+def _start_remapped(graph: Graph, exe: str, output: str, *params: str) -> None:
+    """Start a controller with its /surface/body_command remapped (what run.sh does)."""
+    args = [str(executable("uv_control_nodes", exe)), "--ros-args"]
+    for p in (*params, "use_sim_time:=true"):
+        args += ["-p", p]
+    args += ["-r", f"/surface/body_command:={output}"]
+    with (graph.logdir / f"{exe}.log").open("wb") as log:
+        graph.procs[exe] = subprocess.Popen(
+            args, stdout=log, stderr=subprocess.STDOUT, env=graph.env()
+        )
+
+
+def start_supervised(graph: Graph) -> None:
+    """The supervised graph of docs/supervision.md for an orientation scenario."""
+    params = (f"scenario:={SCENARIO}",)
+    graph.start("uv_sim_node", "link", *params)
+    graph.start("uv_control_nodes", "thruster_interpreter", *params)
+    _start_remapped(graph, "orientation_controller", "/surface/orientation/body_command", *params)
+    graph.start("uv_control_nodes", "supervisor", *params, *SUPERVISOR_TIMEOUTS)
+    graph.start(
+        "uv_sim_node", "simulator", *params, f"realtime_factor:={RTF}", f"duration:={DURATION}",
+        "wait_for_subscribers:=['/clock=4', '/sim/state=1']", "wait_for_command:=true",
+        sim_time=False,
+    )  # fmt: skip
+
+
+def relay_setpoints_if_needed(graph: Graph) -> None:
+    """Offer /surface/orientation/set_setpoint, relayed to the controller's set-point topic,
+    unless the controller offers it itself (the service the supervisor calls)."""
+    node = graph.observer()
+    if node.count_services("/surface/orientation/set_setpoint") > 0:
+        return
+    pub = node.create_publisher(Vector3Stamped, "/surface/orientation/setpoint", QOS)
+
+    def relay(request: Any, response: Any) -> Any:
+        msg = Vector3Stamped()
+        msg.vector.x, msg.vector.y, msg.vector.z = (float(v) for v in request.values)
+        pub.publish(msg)
+        response.accepted, response.reason = True, ""
+        return response
+
+    node.create_service(SetSetpoint, "/surface/orientation/set_setpoint", relay)
+
+
+_spawned: list[subprocess.Popen[str]] = []
+
+
+def console(graph: Graph, *args: str) -> subprocess.Popen[str]:
+    """A console verb on the graph's domain (reaped by :func:`reap` if a test fails early)."""
+    proc = subprocess.Popen(
+        [str(executable("uv_control_nodes", "console")), *args],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=graph.env(),
+    )  # fmt: skip
+    _spawned.append(proc)
+    return proc
+
+
+def reap() -> None:
+    while _spawned:
+        proc = _spawned.pop()
+        if proc.poll() is None:
+            proc.kill()
+        proc.communicate()
+
+
+@pytest.mark.skipif(shutil.which("tmux") is None, reason="tmux missing (scripts/setup.sh)")
+def test_console_on_the_supervised_graph(graph: Graph, tmp_path: Path) -> None:
+    """Every verb against the real graph; the live display in tmux follows what it publishes."""
+    states: list[VehicleState] = graph.collect(VehicleState, "/sim/state")
+    imu: list[Imu] = []
+    graph.observer().create_subscription(Imu, "/surface/imu", imu.append, LATEST)
+    began = time.monotonic()
+    phases: dict[str, float] = {}
+    mark = lambda name: phases.setdefault(name, round(time.monotonic() - began, 1))  # noqa: E731
+    start_supervised(graph)
+    t_sim = lambda: states[-1].header.stamp.sec + states[-1].header.stamp.nanosec * 1e-9  # noqa: E731
+    assert graph.spin_until(lambda: bool(states) and t_sim() > 0.5, 30.0), "the graph did not run"
+    relay_setpoints_if_needed(graph)
+    mark("graph running")
+
+    exe = executable("uv_control_nodes", "console")
+    env = graph.env()
+    term = Terminal(
+        tmp_path,
+        f"ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']} ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST "
+        f"{exe} status --refresh 5 --stale-after 1",
+    )
+    try:
+        verbs = {
+            "nodes": console(graph, "nodes", "--wait", "3"),
+            "topics": console(graph, "topics", "--wait", "3", "--window", "2"),
+            "mode": console(graph, "mode", "orientation"),
+            "refused_mode": console(graph, "mode", "bottom-follow"),
+            "refused_set": console(graph, "set", "position", "1", "2", "3"),
+        }
+        graph.spin_until(lambda: all(p.poll() is not None for p in verbs.values()), 30.0)
+        out = {k: (p.returncode, *p.communicate(timeout=5.0)) for k, p in verbs.items()}
+        _check_verbs(out)
+        mark("verbs answered")
+
+        def screen_has(what: str) -> bool:
+            return what in "\n".join(term.screen())
+
+        assert graph.spin_until(lambda: screen_has("orientation") and screen_has("hdg 0"), 15.0), (
+            "\n".join(term.screen())
+        )
+        mark("display up")
+        first = term.screen()
+        wall0 = time.monotonic()
+        graph.spin_for(1.5)
+        second = term.screen()
+        wall1 = time.monotonic()
+        for lines in (first, second):
+            assert_whole_layout(lines)
+        text0, text1 = "\n".join(first), "\n".join(second)
+        sim0, sim1 = _number(r"sim (\d+\.\d+) s", text0), _number(r"sim (\d+\.\d+) s", text1)
+        assert sim0 is not None, text0
+        assert sim1 is not None, text1
+        rate = (sim1 - sim0) / (wall1 - wall0)
+        assert 0.6 * RTF < rate < 1.4 * RTF, f"sim time on screen went {rate:.2f}x:\n{text1}"
+        shown_rtf = _number(r"RTF (\d+\.\d+)x", text1)
+        assert shown_rtf is not None, text1
+        assert abs(shown_rtf - RTF) < 0.3 * RTF, text1
+        q = imu[-1].orientation
+        yaw = math.degrees(quaternion_to_euler([q.x, q.y, q.z, q.w])[2])
+        on_screen = _number(r"yaw\s+([+-]\d+\.\d)°", text1)
+        assert on_screen is not None, text1
+        assert abs(on_screen - yaw) < 3.0, f"yaw {yaw:.1f}:\n{text1}"
+        for shown in ("rcv150", "mode   orientation", "tether", "ACTIVE", "port_aft"):
+            assert shown in text1, f"{shown!r} not on the screen:\n{text1}"
+        assert "stopped talking" not in text1, text1
+
+        mark("display checked")
+        answer = console(graph, "set", "orientation", "0", "0", f"{NEW_YAW:g}")
+        graph.spin_until(lambda: answer.poll() is not None, 20.0)
+        said = answer.communicate()
+        assert answer.returncode == 0, said
+        assert "accepted set orientation" in said[0], said
+
+        def turned() -> bool:
+            value = _number(r"yaw\s+([+-]\d+\.\d)°", "\n".join(term.screen()))
+            return value is not None and value < 0.0
+
+        assert graph.spin_until(turned, 15.0), "\n".join(term.screen())
+        mark("turned on screen")
+        turning = "\n".join(term.screen())
+        assert f"{NEW_YAW:+.1f}°" in turning, f"the set point is not shown:\n{turning}"
+        assert f"set {NEW_YAW % 360.0:05.1f}°" in turning, turning
+
+        graph.procs["link"].send_signal(2)  # SIGINT: the link stops talking
+
+        def fell_back() -> bool:
+            text = "\n".join(term.screen())
+            silent = "link stopped talking" in text or "stopped talking: link" in text
+            return silent and "mode   manual" in text
+
+        assert graph.spin_until(fell_back, 10.0, allow_exit=("link",)), "\n".join(term.screen())
+        mark("fallback on screen")
+        fallen = term.screen()
+        assert_whole_layout(fallen)
+        # The reason: "link lost: ..." or "silent: orientation ..." (its IMU came by the link).
+        assert re.search(r"fell   (link lost|silent)", "\n".join(fallen)), "\n".join(fallen)
+
+        term.keys("C-c")
+        assert graph.spin_until(lambda: screen_has("console exit 0"), 5.0, ("link",)), "\n".join(
+            term.screen()
+        )
+        mark("Ctrl-C")
+    finally:
+        term.close()
+        reap()
+        print(f"phases (wall s from the start): {phases}")
+    assert graph.procs["link"].wait(timeout=10.0) == 0, graph.log("link")
+
+
+def _check_verbs(out: dict[str, tuple[int, str, str]]) -> None:
+    code, nodes, err = out["nodes"]
+    assert code == 0, err
+    for name in ("simulator", "link", "thruster_interpreter", "orientation_controller",
+                 "supervisor"):  # fmt: skip
+        assert f"/{name}\n" in nodes + "\n", f"{name} not listed:\n{nodes}"
+    code, topics, err = out["topics"]
+    assert code == 0, err
+    clock = _number(r"^/clock\s+rosgraph_msgs/msg/Clock\s+1\s+\d+\s+(\d+\.\d) Hz", topics)
+    assert clock is not None, topics
+    # Nominal 100 Hz; a simulator catching up after a stall of the VM runs faster, up to the
+    # 250 Hz cap of /clock (254 Hz was measured over 1.5 s at 2x under load), or falls behind.
+    assert 0.5 * CLOCK_HZ < clock < 1.05 * CLOCK_CAP, f"/clock at {clock} Hz:\n{topics}"
+    # Whatever the pace: the link relays every IMU message, and the sonars ping at 10 Hz of
+    # sim time against the IMU's 50 Hz.
+    rate = {t: _number(rf"^{t}\s.*\s(\d+\.\d) Hz$", topics) for t in RATIO_TOPICS}
+    assert all(v is not None for v in rate.values()), topics
+    imu = rate["/vehicle/imu"]
+    assert imu is not None
+    for name, ratio in RATIO_TOPICS.items():
+        value = rate[name]
+        assert value is not None
+        assert value == pytest.approx(ratio * imu, rel=0.25), f"{name}: {value} Hz:\n{topics}"
+    assert "/surface/supervisor/status" in topics, topics
+    code, said, err = out["mode"]
+    assert code == 0, said + err
+    # "already in orientation", or "holding the current attitude" after a fallback of a stall
+    assert "accepted mode orientation: " in said, said
+    assert "(mode in force: orientation)" in said, said
+    code, said, err = out["refused_mode"]
+    assert code == 1, said + err
+    assert "refused mode bottom_follow: bottom_follow refused: " in said, said
+    code, said, err = out["refused_set"]
+    assert code == 1, said + err
+    assert "refused set position [1.0, 2.0, 3.0]: position is not in force" in said, said
