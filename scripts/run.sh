@@ -10,13 +10,15 @@
 # scenario or argument (a --duration or --realtime-factor the simulator refuses included).
 # --bag DIR records every topic into the rosbag2 (MCAP) bag DIR, --record into OUT/bag
 # (docs/bags.md); the recorder stops last, after every other node, and its summary ends the run.
+# --pictures (needs --bag or --record) then makes the figures and the two-view display from
+# the bag into OUT/pictures and names them in the summary (docs/pictures.md).
 set -euo pipefail
 . "$(dirname "${BASH_SOURCE[0]}")/_common.sh"
 
-usage() { sed -n '2,12p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,14p' "$0" | sed 's/^# \{0,1\}//'; }
 
 scenario="default" bag="" record=0 rtf="" duration="" out=""
-positional=0
+positional=0 pictures=0
 # An option's value, or exit 2 naming the option (`${2:?}` would exit 1).
 value() { if [ $# -lt 3 ] || [ -z "$3" ]; then uv_log "error: $1 needs $2"; exit 2; fi; }
 while [ $# -gt 0 ]; do
@@ -24,6 +26,7 @@ while [ $# -gt 0 ]; do
     -h|--help) usage; exit 0 ;;
     --bag) value "$1" "a directory" "${2:-}"; bag="$2"; record=1; shift 2 ;;
     --record) record=1; shift ;;
+    --pictures) pictures=1; shift ;;
     --realtime-factor) value "$1" "a number" "${2:-}"; rtf="$2"; shift 2 ;;
     --duration) value "$1" "seconds" "${2:-}"; duration="$2"; shift 2 ;;
     --out) value "$1" "a directory" "${2:-}"; out="$2"; shift 2 ;;
@@ -36,6 +39,10 @@ done
 uv_ensure_set_up
 if [ -n "$bag" ] && [ -e "$bag" ]; then
   uv_log "error: --bag $bag exists already; a bag is never overwritten"; exit 2
+fi
+if [ "$pictures" -eq 1 ] && [ "$record" -eq 0 ]; then
+  uv_log "error: --pictures needs --bag DIR or --record (the pictures are made from the bag)"
+  exit 2
 fi
 
 summary="$("$(uv_exe uv_sim_node batch)" --check "$scenario")" || exit 2
@@ -182,6 +189,21 @@ grep -h "scenario finished\|final" "$out/logs/simulator.log" 2>/dev/null | sed '
 if [ -n "$bag" ]; then
   uv_log "bag: $bag"
   "$(uv_exe uv_sim_node bag_info)" "$bag" 2>&1 | sed 's/^/  /' >&2 || status=1
+fi
+if [ "$pictures" -eq 1 ] && [ -f "$bag/metadata.yaml" ]; then
+  # The run's pictures from its bag (docs/pictures.md); a failure here is reported but the
+  # exit code stays the graph's.
+  pics="$out/pictures"
+  if files="$(bash "$UV_ROOT/scripts/pictures.sh" "$bag" --scenario "$source_file" \
+      --out "$pics" --quiet 2>"$out/logs/pictures.log")"; then
+    frames="$(grep -c '/frame_[0-9]*\.png$' <<<"$files" || true)"
+    uv_log "pictures in $pics:"
+    grep '/plots/' <<<"$files" | sed "s|^$pics/||" | tr '\n' ' ' | sed 's/^/  /; s/ $/\n/' >&2
+    grep '\.gif$' <<<"$files" | sed "s|^$pics/|  |; s|\$| ($frames frames: two_view/frame_*.png)|" >&2
+  else
+    uv_log "pictures: failed (log: $out/logs/pictures.log)"
+    tail -n 3 "$out/logs/pictures.log" | sed 's/^/    /' >&2
+  fi
 fi
 if [ "$status" -eq 0 ]; then
   uv_log "done: every node stopped cleanly; logs in $out/logs"
