@@ -16,7 +16,7 @@ from tests.graph.harness import ROOT, next_domain
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 RUN = ROOT / "scripts" / "run.sh"
 SHIPPED = ROOT / "uv_sim_node" / "uv_sim_node" / "data" / "scenarios"
-NODES = ("link", "thruster_interpreter", "command_player", "simulator")
+NODES = ("link", "thruster_interpreter", "supervisor", "command_player", "simulator")
 
 
 def _env() -> dict[str, str]:
