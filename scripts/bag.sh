@@ -4,6 +4,7 @@
 #   scripts/bag.sh info BAG [--json] [--recover OUT]
 #   scripts/bag.sh record DIR [--topics /a,/b*] [--exclude /c,...]      (until Ctrl-C)
 #   scripts/bag.sh play BAG [--rate X] [--topics /a,/b] [--remap /a:=/x,...] [--no-clock]
+#                           [--wait-for-answer TOPIC]
 #
 # info prints the summary (exit 1 for a missing, unfinished or corrupt bag); record records
 # every topic of the graph on this ROS_DOMAIN_ID; play publishes the bag (and /clock from it)
@@ -11,7 +12,7 @@
 set -euo pipefail
 . "$(dirname "${BASH_SOURCE[0]}")/_common.sh"
 
-usage() { sed -n '2,10p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,11p' "$0" | sed 's/^# \{0,1\}//'; }
 # "a,b" -> "['a', 'b']" (a ROS string-array parameter)
 as_list() { local IFS=','; local out="" x; for x in $1; do out+="'$x', "; done; echo "[${out%, }]"; }
 value() { if [ $# -lt 3 ] || [ -z "$3" ]; then uv_log "error: $1 needs $2"; exit 2; fi; }
@@ -42,6 +43,8 @@ while [ $# -gt 0 ]; do
     --remap) [ "$verb" = play ] || { uv_log "error: --remap is for play"; exit 2; }
       value "$1" "a list" "${2:-}"; params+=(-p "remap:=$(as_list "$2")"); shift 2 ;;
     --no-clock) params+=(-p clock:=false); shift ;;
+    --wait-for-answer) [ "$verb" = play ] || { uv_log "error: $1 is for play"; exit 2; }
+      value "$1" "a topic" "${2:-}"; params+=(-p "wait_for_answer:=$2"); shift 2 ;;
     *) uv_log "error: unknown option $1"; usage >&2; exit 2 ;;
   esac
 done
