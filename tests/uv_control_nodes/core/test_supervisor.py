@@ -13,6 +13,7 @@ from uv_control_nodes.core.supervisor import (
     Mode,
     Supervisor,
     SupervisorConfig,
+    control_section,
     mode_availability,
     routes,
 )
@@ -349,3 +350,15 @@ def test_bad_config_and_initial_mode_name_the_field(rcv150: Capabilities) -> Non
         SupervisorConfig(link_timeout=0.0)
     with pytest.raises(ConfigError, match=r"mode.*ALVIN"):
         Supervisor(rcv150, mode=Mode.ALVIN_AUTOPILOT)
+
+
+def test_control_section_defaults_only_when_asked() -> None:
+    """A controller of another mode: refused as before, or the mode's defaults if allowed."""
+    own = {"mode": "position", "sample_time": 0.1}
+    assert control_section(own, "position", "s.yaml", False) == (own, True)
+    with pytest.raises(ConfigError, match=r"control\.mode: must be orientation"):
+        control_section(own, "orientation", "s.yaml", False)
+    with pytest.raises(ConfigError, match="control: is required"):
+        control_section(None, "orientation", "s.yaml", False)
+    assert control_section(own, "orientation", "s.yaml", True) == ({"mode": "orientation"}, False)
+    assert control_section({}, "position", "s.yaml", True) == ({"mode": "position"}, False)

@@ -32,16 +32,18 @@ References:
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from enum import StrEnum
+from typing import Any
 
 import numpy as np
 
 from uv_control_nodes.core.axis_model import FloatArray
+from uv_control_nodes.core.closed_loop import mode_of
 from uv_control_nodes.core.position import exclusive_with_orientation
 from uv_sim_node.core.allocation import Allocator
-from uv_sim_node.core.errors import ConfigError
+from uv_sim_node.core.errors import MISSING, ConfigError
 from uv_sim_node.core.vehicle import VehicleParams
 
 __all__ = [
@@ -53,6 +55,7 @@ __all__ = [
     "Supervisor",
     "SupervisorConfig",
     "SupervisorState",
+    "control_section",
     "mode_availability",
     "parse_mode",
     "routes",
@@ -642,3 +645,27 @@ class Supervisor:
         word = "accepted" if accepted else "refused"
         self.note_request(f"mode {name} by {who}: {word}: {reason}")
         return Answer(accepted, reason, self.mode)
+
+
+def control_section(
+    control: Mapping[str, Any] | None, mode: str, source: str, default_control: bool
+) -> tuple[Mapping[str, Any], bool]:
+    """The control section a node of ``mode`` runs, and whether it is the scenario's own.
+
+    Raises:
+        ConfigError: no section, or one of another mode, unless ``default_control``.
+    """
+    if control:
+        scenario_mode = mode_of(control, source)
+        if scenario_mode == mode:
+            return control, True
+        if not default_control:
+            raise ConfigError(
+                "control.mode", f"must be {mode} for this node", scenario_mode, source=source
+            )
+    elif not default_control:
+        raise ConfigError(
+            "control", "is required (this node runs the scenario's control section)",
+            MISSING, source=source,
+        )  # fmt: skip
+    return {"mode": mode}, False
