@@ -111,7 +111,12 @@ class Renderer:
     """One figure, reused for every frame: only the moving artists change (fast: ~30 ms)."""
 
     def __init__(
-        self, run: RunData, vehicle: VehicleParams, terrain: ProfileTerrain | None, far: Window
+        self,
+        run: RunData,
+        vehicle: VehicleParams,
+        terrain: ProfileTerrain | None,
+        far: Window,
+        name: str = "",
     ) -> None:
         self.fig = Figure(figsize=SIZE, dpi=DPI)
         self.canvas = FigureCanvasAgg(self.fig)
@@ -120,7 +125,7 @@ class Renderer:
         self.close_ax: Axes = top
         self.far_ax: Axes = bottom
         self.title: Text = self.fig.suptitle("")
-        name = Path(run.source).stem
+        name = name or Path(run.source).stem
         length, _ = vehicle_dimensions(vehicle)
         top.set_title(f"close-up: {CLOSE_WIDTH:.0f} m (200 ft) following {vehicle.name} "
                       f"({length:.1f} m)", fontsize="medium")  # fmt: skip
@@ -215,16 +220,18 @@ def render(
     mp4: bool = False,
     fps: float = 10.0,
     progress: bool = True,
+    name: str = "",
 ) -> list[Path]:
     """Draw the frames and write them (``frame_0000.png`` ...), ``two_view.gif`` and, when asked
-    and ``ffmpeg`` exists, ``two_view.mp4``.
+    and ``ffmpeg`` exists, ``two_view.mp4``. ``name`` (default: the run's file name) is shown
+    in the far view's title.
 
     Returns:
         The written files: the PNG frames in order, then the animations.
     """
     out_dir.mkdir(parents=True, exist_ok=True)
     far = far_window(terrain, run.states[:, 0], run.states[:, 2], FAR_WIDTH)
-    renderer = Renderer(run, vehicle, terrain, far)
+    renderer = Renderer(run, vehicle, terrain, far, name)
     dims = vehicle_dimensions(vehicle)
     images: list[Image.Image] = []
     written: list[Path] = []
@@ -336,6 +343,7 @@ def run(argv: Sequence[str]) -> int:
             mp4=args.mp4,
             fps=args.fps,
             progress=not args.quiet,
+            name=ctx.title,
         )
     except OSError as exc:
         raise ConfigError("--out", f"cannot write: {exc.strerror}", str(out)) from None
