@@ -73,6 +73,8 @@ class Supervision:
         node = self.node
         node.core = self.rebuild()
         node.last_demand = None
+        for pings in getattr(node, "pings", {}).values():
+            pings.clear()  # echoes heard while inactive are not the fresh core's
         t = node.prev_imu[0] * 1e-9 if node.prev_imu is not None else 0.0
         # Scheduled set points already past are not replayed: the mode starts by holding.
         node.row = bisect.bisect_right(node.schedule_t, t + 1e-9) - 1
