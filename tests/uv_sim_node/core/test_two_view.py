@@ -4,6 +4,10 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -196,3 +200,20 @@ def test_frame_times() -> None:
     assert_allclose(frame_times(0.0, 0.5, 3.0), [0.0])
     with pytest.raises(ValueError, match=r"every must be > 0 s"):
         frame_times(0.0, 1.0, 0.0)
+
+
+def test_picture_cores_import_neither_rclpy_nor_matplotlib() -> None:
+    """run_data and two_view (and reading a CSV) stay plain: no rclpy, no matplotlib, and no
+    rosbags until a bag is read."""
+    code = (
+        "import sys\n"
+        "import uv_sim_node.core.run_data, uv_sim_node.core.two_view\n"
+        "bad = [m for m in ('rclpy', 'matplotlib', 'rosbags') if m in sys.modules]\n"
+        "sys.exit(', '.join(bad) if bad else 0)\n"
+    )
+    root = Path(__file__).resolve().parents[3]
+    env = {**os.environ, "PYTHONPATH": str(root / "uv_sim_node")}
+    done = subprocess.run(
+        [sys.executable, "-c", code], env=env, check=False, timeout=120, capture_output=True
+    )
+    assert done.returncode == 0, done.stderr
