@@ -267,3 +267,8 @@ def test_sticks_in_an_automatic_mode_are_an_intervention(graph: Graph) -> None:
     fake.until(lambda: False, 1.6)
     assert fake.out[-1].wrench.force.x == 0.0
     assert len(fake.out) > n
+    # The X button asks for orientation through the supervisor's service (requester teleop).
+    x_button = 2
+    fake.joy = ([0.0] * 8, [1 if i in (lb, x_button) else 0 for i in range(11)])
+    assert fake.until(lambda: fake.latest().mode == "orientation", 5.0), graph.log("teleop")  # type: ignore[union-attr]
+    assert fake.latest().owner == "teleop"  # type: ignore[union-attr]
