@@ -492,7 +492,9 @@ class Supervisor:
         self._health[source] = _Health(trouble, reason, clearance)
         self.tick(t)
 
-    def on_demand(self, source: str, t: float, wrench: Sequence[float]) -> FloatArray | None:
+    def on_demand(
+        self, source: str, t: float, wrench: Sequence[float] | FloatArray
+    ) -> FloatArray | None:
         """A source's demand arrived: the wrench to forward now, or None (not routed).
 
         The forwarded wrench takes each routed component from its source's newest demand
