@@ -20,7 +20,8 @@ Parameters:
     mode: the initial mode ("" = the scenario's ``control.mode``, or manual without one).
     owner: who chose it (default ``scenario``).
     link_timeout, sensor_timeout, source_timeout, teleop_timeout, clearance_margin,
-    status_period: see :class:`~uv_control_nodes.core.supervisor.SupervisorConfig`.
+    status_period: see :class:`~uv_control_nodes.core.supervisor.SupervisorConfig`
+        (``link_timeout`` defaults to 5 s instead of 1.5 s over an acoustic link).
 
 Topics:
     sub /clock, /surface/imu, /surface/interpreter/status, /surface/depth,
@@ -84,6 +85,8 @@ from uv_sim_node.nodes.common import (
     run_node,
 )
 
+ACOUSTIC_LINK_TIMEOUT = 5.0  # s of sim time, the default link_timeout over an acoustic link
+
 
 def stamp_s(stamp: Any) -> float:
     """A message stamp in seconds."""
@@ -102,17 +105,17 @@ class SupervisorNode(Node):
         super().__init__("supervisor")
         scenario = declare_scenario(self)
         d = SupervisorConfig()
+        defaults = {name: getattr(d, name) for name in (
+            "link_timeout", "sensor_timeout", "source_timeout", "teleop_timeout",
+            "clearance_margin", "status_period",
+        )}  # fmt: skip
+        if scenario.link.mode.value == "acoustic":
+            # Seconds of propagation and a slow channel's queue: a tether's 1.5 s is too tight.
+            defaults["link_timeout"] = ACOUSTIC_LINK_TIMEOUT
         config = SupervisorConfig(
             **{
-                name: declare_float(self, name, getattr(d, name), minimum=0.0, strict=True)
-                for name in (
-                    "link_timeout",
-                    "sensor_timeout",
-                    "source_timeout",
-                    "teleop_timeout",
-                    "clearance_margin",
-                    "status_period",
-                )
+                name: declare_float(self, name, value, minimum=0.0, strict=True)
+                for name, value in defaults.items()
             }
         )
         default_mode = str(scenario.control.get("mode", "orientation")) if scenario.control else ""
