@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import os
 from pathlib import Path
 
 import numpy as np
@@ -138,3 +139,27 @@ def test_refusals(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert "--fps: must be > 0" in capsys.readouterr().err
     assert two_view.main([bag, "--vehicle", "alvin", "--stride", "0"]) == 2
     assert "--stride: must be >= 1" in capsys.readouterr().err
+
+
+def test_mp4_through_ffmpeg_or_a_note(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """--mp4 pipes every frame's raw RGB into ffmpeg (a stand-in here that writes what it got to
+    its output path); without ffmpeg on PATH it says so and still writes the GIF."""
+    bag = str(graph_bag(tmp_path / "bag"))
+    fake = tmp_path / "bin" / "ffmpeg"
+    fake.parent.mkdir()
+    fake.write_text('#!/bin/sh\nfor last; do :; done\ncat > "$last"\n', encoding="utf-8")
+    fake.chmod(0o755)
+    monkeypatch.setenv("PATH", f"{fake.parent}:{os.environ['PATH']}")
+    out = tmp_path / "with"
+    argv = [bag, "--vehicle", "alvin", "--every", "0.5", "--no-png", "--quiet", "--mp4"]
+    assert two_view.main([*argv, "--out", str(out)]) == 0
+    assert (out / "two_view.mp4").stat().st_size == 4 * SIZE[0] * SIZE[1] * 3  # 4 RGB frames
+    capsys.readouterr()
+    monkeypatch.setenv("PATH", str(tmp_path / "nothing"))
+    out = tmp_path / "without"
+    assert two_view.main([*argv, "--out", str(out)]) == 0
+    captured = capsys.readouterr()
+    assert "no ffmpeg on PATH: MP4 skipped" in captured.err
+    assert [Path(p).name for p in captured.out.split()] == ["two_view.gif"]

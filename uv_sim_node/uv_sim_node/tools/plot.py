@@ -163,8 +163,11 @@ def track_figure(run: RunData, ctx: Context) -> Figure:
     profile.plot(x[-1:], z[-1:], "rs")
     sp = run.setpoints.get("position")
     if sp is not None:
-        plan.plot(sp.values[:, 1], sp.values[:, 0], "kx", ms=8, label="set point")
-        profile.plot(sp.values[:, 0], sp.values[:, 2], "kx", ms=8, label="set point")
+        # One marker per set point in force (a CSV repeats it on every row).
+        same = np.all(np.isclose(sp.values[1:], sp.values[:-1], equal_nan=True), axis=1)
+        held = sp.values[np.r_[True, ~same]]
+        plan.plot(held[:, 1], held[:, 0], "kx", ms=8, label="set point")
+        profile.plot(held[:, 0], held[:, 2], "kx", ms=8, label="set point")
     if ctx.terrain is not None:
         span = max(float(np.ptp(x)), 20.0)
         window = Window(float(np.min(x)) - span, float(np.max(x)) + span, -1e9, 1e9)
