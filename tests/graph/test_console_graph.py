@@ -184,8 +184,8 @@ def test_console_on_the_supervised_graph(graph: Graph, tmp_path: Path) -> None:
     )
     try:
         verbs = {
-            "nodes": console(graph, "nodes", "--wait", "3"),
-            "topics": console(graph, "topics", "--wait", "3", "--window", "2"),
+            "nodes": console(graph, "nodes", "--wait", "2"),
+            "topics": console(graph, "topics", "--wait", "2", "--window", "1.5"),
             "mode": console(graph, "mode", "orientation"),
             "refused_mode": console(graph, "mode", "bottom-follow"),
             "refused_set": console(graph, "set", "position", "1", "2", "3"),
@@ -254,6 +254,7 @@ def test_console_on_the_supervised_graph(graph: Graph, tmp_path: Path) -> None:
         assert graph.spin_until(fell_back, 10.0, allow_exit=("link",)), "\n".join(term.screen())
         mark("fallback on screen")
         fallen = term.screen()
+        print("\n".join(fallen))
         assert_whole_layout(fallen)
         # The reason: "link lost: ..." or "silent: orientation ..." (its IMU came by the link).
         assert re.search(r"fell   (link lost|silent)", "\n".join(fallen)), "\n".join(fallen)

@@ -101,7 +101,7 @@ def test_every_verb_says_the_graph_is_not_running() -> None:
         "set": console(env, "set", "orientation", "0", "0", "10", "--timeout", "1"),
         "nodes": console(env, "nodes", "--wait", "1"),
         "topics": console(env, "topics", "--wait", "1", "--window", "0.5"),
-        "status": console(env, "status", "--once", "1.5"),
+        "status": console(env, "status", "--once", "2.5"),
     }
     start = time.monotonic()
     results = {name: (p.wait(timeout=30.0), p.communicate()) for name, p in procs.items()}

@@ -152,6 +152,9 @@ def test_no_graph_says_so_plainly() -> None:
     text = " ".join(line.strip("┃ ") for line in lines)
     assert "The graph is not running: no /clock and no nodes on ROS_DOMAIN_ID=17" in text
     assert "thrusters" not in text, "the normal panels are drawn over no graph"
+    early = " ".join(_screen(render(Snapshot(domain="17", uptime=0.5))))
+    assert "Listening for the graph on ROS_DOMAIN_ID=17" in early, "no grace for discovery"
+    assert "not running" not in early, early
 
 
 def test_long_and_many_things_are_cut_not_wrapped() -> None:

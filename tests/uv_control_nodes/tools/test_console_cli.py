@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from uv_control_nodes.tools.console import main
+from uv_control_nodes.tools.console import main, parser
 
 
 @pytest.mark.parametrize(
@@ -37,3 +37,19 @@ def test_argparse_errors_exit_2(argv: list[str], capsys: pytest.CaptureFixture[s
         main(argv)
     assert exc.value.code == 2
     assert "usage: console" in capsys.readouterr().err
+
+
+def test_negative_values_are_values_not_options() -> None:
+    """``set position -5 0 10``: a negative number is a value (no option looks like one)."""
+    args = parser().parse_args(["set", "position", "-5", "0", "10", "--timeout", "2"])
+    assert args.values == ["-5", "0", "10"]
+    assert args.timeout == 2.0
+
+
+def test_unknown_vehicle_exits_2_before_joining(capsys: pytest.CaptureFixture[str]) -> None:
+    """``status --vehicle nope``: one line naming the value, exit 2, no node made."""
+    assert main(["status", "--vehicle", "nope", "--once", "1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1, err
+    assert "--vehicle" in err[0], err
+    assert "'nope'" in err[0], err

@@ -34,6 +34,8 @@ COMPASS_COLUMNS = 23
 BAR_WIDTH = 15
 # Wall seconds without a message after which a node has stopped talking.
 DEFAULT_STALE_AFTER = 3.0
+# Wall seconds of discovery before an empty domain is called "not running".
+LISTEN_GRACE = 2.0
 TERRAIN_TYPES = {0: "unknown", 1: "1 (rising 45..90 deg)", 2: "2 (-45..45 deg)", 3: "3 (-90..-45)"}
 VERTICAL = {-1: "up", 0: "off", 1: "down"}
 NONE = "--"
@@ -189,8 +191,13 @@ class Snapshot:
 
 
 def graph_not_running(snap: Snapshot) -> str | None:
-    """The plain sentence the console shows when there is no graph, or None when there is."""
+    """The plain sentence the console shows when there is no graph, or None when there is.
+
+    For the first LISTEN_GRACE s nothing heard is not yet news: discovery takes a moment.
+    """
     if snap.sim_time is None and not snap.graph_nodes:
+        if snap.uptime < LISTEN_GRACE:
+            return f"Listening for the graph on ROS_DOMAIN_ID={snap.domain} ..."
         return (
             f"The graph is not running: no /clock and no nodes on ROS_DOMAIN_ID={snap.domain} "
             f"(listening for {snap.uptime:.0f} s)."
@@ -521,6 +528,8 @@ def messages_panel(snap: Snapshot, rows: int) -> Panel:
 
 def not_running_panel(message: str, snap: Snapshot) -> Panel:
     """The whole body when there is no graph: the sentence and what the console listens for."""
+    if snap.uptime < LISTEN_GRACE:
+        return Panel(Text(message), title="listening", box=box.HEAVY, padding=(1, 2))
     text = Text(message, style="bold red")
     text.append(
         "\n\nStart one with scripts/run.sh (same ROS_DOMAIN_ID), or check ROS_DOMAIN_ID and "

@@ -95,7 +95,7 @@ def _seconds(stamp: Any) -> float:
 class ConsoleNode(Node):
     """Keeps the newest word of every surface topic and makes snapshots of them."""
 
-    def __init__(self, *, vehicle: str | None = None, stale_after: float = 3.0) -> None:
+    def __init__(self, *, vehicle: VehicleParams | None = None, stale_after: float = 3.0) -> None:
         super().__init__(f"{CONSOLE_PREFIX}{os.getpid()}")
         self.started = time.monotonic()
         self.stale_after = stale_after
@@ -103,10 +103,8 @@ class ConsoleNode(Node):
         self.latest: dict[str, Any] = {}
         self.sonar_msgs: dict[str, Any] = {}
         self.rtf = RateWindow(2.0)
-        self.vehicle: VehicleParams | None = None
+        self.vehicle = vehicle
         self.vehicle_fixed = vehicle is not None
-        if vehicle is not None:
-            self.vehicle = load_vehicle(vehicle)
         self._next_scan = 0.0
         topics: list[tuple[Any, str, QoSProfile]] = [
             (Clock, "/clock", FAST),
@@ -373,13 +371,23 @@ def run_status(
         once: listen this many wall seconds, print one frame to stdout and return (no
             alternate screen; for pipes and logs).
     """
+    console = Console()
+    if once is None and not console.is_terminal:
+        print(
+            "console status: stdout is not a terminal: use --once S for one frame", file=sys.stderr
+        )
+        return 2
+    try:
+        params = None if vehicle is None else load_vehicle(vehicle)
+    except ConfigError as exc:
+        print(f"console status: error: --vehicle: {exc}", file=sys.stderr)
+        return 2
     rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
     for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
         signal.signal(sig, _request_stop)
-    node = ConsoleNode(vehicle=vehicle, stale_after=stale_after)
+    node = ConsoleNode(vehicle=params, stale_after=stale_after)
     executor = SingleThreadedExecutor(context=node.context)
     executor.add_node(node)
-    console = Console()
     try:
         if once is not None:
             _spin_for(node, executor, once)
