@@ -1,0 +1,149 @@
+"""The ALVIN autopilot over the four ~1200 m terrains (report ch. 7), in batch, with criteria.
+
+Everything is measured from the true state against the terrain (``alvin_cases``), not from the
+autopilot's estimates. The criteria and their reasons (docs/alvin_autopilot.md):
+
+* **No contact**: the hull's box (7.01 x 2.59 m about the CB) stays > 0.5 m above the bottom.
+* **Band on straight segments** (vehicle and beams away from every corner of the profile): the
+  relay acts on every 2 Hz track ping and its rest rule stops the motion inside the dead zone
+  D, so ``|range - wanted| <= D_smooth + q + T_ping w_max / sin(grazing)``: D on a smooth
+  bottom (0.55 m), the 0.1 m quantum, and what the range moves between two pings at ALVIN's
+  top vertical speed (0.49 m/s up, 0.5 s, seen along a 45 deg beam): 1.0 m.
+* **Band over the whole run**: at a corner where the slope rises by d_alpha the beam keeps its
+  old aim until the next fit, and meets the new slope at grazing+d_alpha: at the wanted
+  clearance it reads ``L sin(g) / sin(g + d_alpha)``; with the widest dead zone (the cap,
+  1.5 m) ``range - wanted >= -(L (1 - sin(g) / sin(g + d_alpha_max)) + D_cap)``. Above, the
+  readings beyond 40 ft are untrusted by definition; they may be at most 5 % of the run.
+* **Slope** within 5 deg of the true slope for every fit whose echoes all lie on one straight
+  segment.
+* **Switchings**: 0 on the level bottom (started at the wanted clearance); elsewhere at most
+  8 per minute (one push-brake-off correction, 3 switchings, per 22 s); and the hysteresis
+  must lower them (against the same run with H = 0).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any
+
+import numpy as np
+import pytest
+from alvin_cases import AlvinMetrics, measure_run
+
+from uv_control_nodes.core.closed_loop import ClosedLoopResult, run_closed_loop
+from uv_sim_node.core.scenario import Scenario, load_scenario
+from uv_sim_node.core.terrain import load_terrain
+
+GRAZING = math.radians(45.0)
+WANTED = 10.5  # m, the scenarios' wanted track range
+STRAIGHT_BAND = 0.55 + 0.1 + 0.5 * 0.49 / math.sin(GRAZING)  # m, see the module docstring
+D_CAP = 1.5  # m, BandSettings.max_dead_zone
+MAX_SWITCHINGS_PER_MINUTE = 8.0
+
+# Shortened where the criterion allows: (initial x, depth of the body origin, duration s).
+CUTS: dict[str, tuple[float, float, float] | None] = {
+    "alvin_flat": (10.0, 51.8, 300.0),
+    "alvin_ramps": None,  # every ramp
+    "alvin_ridge": (330.0, 71.8, 750.0),  # flat, both flanks and the crest, flat
+    "alvin_rough": (10.0, 48.9, 1000.0),
+}
+
+
+def _scenario(name: str, **control: Any) -> Scenario:
+    scenario = load_scenario(name)
+    cut = CUTS[name]
+    if cut is not None:
+        x0, z0, duration = cut
+        initial = dataclasses.replace(
+            scenario.initial, position=np.array([x0, 0.0, z0], dtype=float)
+        )
+        scenario = dataclasses.replace(scenario, initial=initial, duration=duration)
+    if control:
+        scenario = dataclasses.replace(scenario, control={**scenario.control, **control})
+    return scenario
+
+
+_RUNS: dict[str, tuple[Scenario, ClosedLoopResult, AlvinMetrics]] = {}
+
+
+def _run(name: str) -> tuple[Scenario, ClosedLoopResult, AlvinMetrics]:
+    if name not in _RUNS:
+        scenario = _scenario(name)
+        result = run_closed_loop(scenario)
+        _RUNS[name] = (scenario, result, measure_run(scenario, result))
+    return _RUNS[name]
+
+
+def _max_concave_change(name: str) -> float:
+    """rad, the largest rise of the true slope within one beam reach (16 m) along the path."""
+    terrain = load_terrain(load_scenario(name).terrain)
+    x0, x1 = terrain.x_range
+    xs = np.arange(x0, x1 - 16.0, 0.5)
+    slopes = np.array([terrain.slope_at(float(x)) for x in xs])
+    ahead = np.array([terrain.slope_at(float(x) + 16.0) for x in xs])
+    return math.radians(max(0.0, float(np.max(ahead - slopes)), float(np.max(np.diff(slopes)))))
+
+
+def _report(name: str, m: AlvinMetrics) -> str:
+    se = m.slope_errors
+    worst = float(np.abs(se).max()) if se.size else math.nan
+    return (
+        f"{name}: hull clearance min {m.min_hull_clearance:.2f} m; range - wanted "
+        f"[{m.band_all[0]:.2f}, {m.band_all[1]:.2f}] m (straight [{m.band_straight[0]:.2f}, "
+        f"{m.band_straight[1]:.2f}]); slope error max {worst:.2f} deg over {se.size} fits; "
+        f"{m.switchings_per_minute:.2f} switchings/min; {m.realtime_factor:.0f}x real time"
+    )
+
+
+@pytest.mark.parametrize("name", list(CUTS))
+def test_no_contact_and_no_trouble(name: str) -> None:
+    """The hull never comes within 0.5 m of the bottom; the autopilot never gives up."""
+    _, _, m = _run(name)
+    print(_report(name, m))
+    assert m.min_hull_clearance > 0.5, _report(name, m)
+    assert not m.trouble, _report(name, m)
+
+
+@pytest.mark.parametrize("name", list(CUTS))
+def test_track_range_band(name: str) -> None:
+    """Range along the track sonar: within the straight and whole-run bands of the docstring."""
+    _, result, m = _run(name)
+    report = _report(name, m)
+    if not math.isnan(m.band_straight[0]):
+        assert -STRAIGHT_BAND <= m.band_straight[0] <= m.band_straight[1] <= STRAIGHT_BAND, report
+    d_alpha = _max_concave_change(name)
+    low = -(WANTED * (1.0 - math.sin(GRAZING) / math.sin(GRAZING + d_alpha)) + D_CAP)
+    assert m.band_all[0] >= low, (
+        f"{report}; bound {low:.2f} m (d_alpha {math.degrees(d_alpha):.1f} deg)"
+    )
+    untrusted = float(np.mean(result.log["track_trusted"] < 0.5))
+    assert untrusted <= 0.05, f"{report}; untrusted {untrusted:.1%}"
+
+
+@pytest.mark.parametrize("name", ["alvin_flat", "alvin_ramps", "alvin_ridge"])
+def test_slope_estimate_on_straight_segments(name: str) -> None:
+    """Every fit over one straight segment is within 5 deg of its true slope."""
+    _, _, m = _run(name)
+    assert m.slope_errors.size >= 40, _report(name, m)
+    assert np.all(np.abs(m.slope_errors) <= 5.0), _report(name, m)
+
+
+@pytest.mark.parametrize("name", list(CUTS))
+def test_switchings_per_minute(name: str) -> None:
+    """None on the level bottom, at most 8 a minute over ramps, ridge and rough bottom."""
+    _, _, m = _run(name)
+    if name == "alvin_flat":
+        assert m.switchings_per_minute == 0.0, _report(name, m)
+    else:
+        assert 0.0 < m.switchings_per_minute <= MAX_SWITCHINGS_PER_MINUTE, _report(name, m)
+
+
+def test_hysteresis_lowers_switchings_on_the_rough_bottom() -> None:
+    """The same rough run with H = 0 switches more often (TANG's hysteresis is doing work)."""
+    _, _, with_h = _run("alvin_rough")
+    scenario = _scenario("alvin_rough", band={"min_hysteresis": 0.0, "hysteresis_per_noise": 0.0})
+    without = measure_run(scenario, run_closed_loop(scenario))
+    w, wo = with_h.switchings_per_minute, without.switchings_per_minute
+    print(f"with H {w:.2f}/min, H = 0 {wo:.2f}/min")
+    assert wo > 1.1 * w
