@@ -16,15 +16,19 @@ from __future__ import annotations
 import math
 import signal
 import subprocess
+import time
 from pathlib import Path
 from typing import Any
 
 import pytest
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.highlevel import AnyReader
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Float64
 
-from tests.graph.harness import Graph, executable, graph_fixture
-from uv_msgs.msg import BodyCommand, VehicleState
-from uv_sim_node.core.bags import BagError, recover, summarize, typestore
+from tests.graph.harness import QOS, Graph, executable, graph_fixture
+from uv_msgs.msg import BodyCommand, Depth, VehicleState
+from uv_sim_node.core.bags import BagError, BagWriter, make_qos, recover, summarize, typestore
 from uv_sim_node.core.scenario import load_scenario
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
@@ -95,7 +99,8 @@ def test_record_stop_and_kill(graph: Graph, tmp_path: Path) -> None:
         sim_time=False,
     )  # fmt: skip
     now = lambda: _ns(states[-1].header.stamp) * 1e-9 if states else 0.0  # noqa: E731
-    assert graph.spin_until(lambda: now() >= STOP_AT, 40.0), "the run did not get going"
+    # (90 s: four processes start at once; at a load of 18 on this VM that took 30 s once.)
+    assert graph.spin_until(lambda: now() >= STOP_AT, 90.0), "the run did not get going"
     term.send_signal(signal.SIGTERM)
     kill.kill()
     at_stop = _ns(states[-1].header.stamp)
@@ -238,3 +243,83 @@ def test_replay_reproduces_the_controller(graph: Graph, tmp_path: Path) -> None:
             worst = max(worst, abs(va - vb) / max(1.0, abs(va)))
     print(f"replay: {len(common)} samples, worst relative difference {worst:.2e}")
     assert worst <= 1e-9
+
+
+def test_qos_latched_and_best_effort_topics_are_recorded(graph: Graph, tmp_path: Path) -> None:
+    """A latched message published before the recorder started, and a best-effort stream."""
+    node = graph.observer()
+    latched = QoSProfile(
+        history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    )  # fmt: skip
+    best_effort = QoSProfile(
+        history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.BEST_EFFORT
+    )
+    pub_latched = node.create_publisher(Float64, "/test/latched", latched)
+    pub_be = node.create_publisher(Float64, "/test/best_effort", best_effort)
+    pub_latched.publish(Float64(data=42.0))  # before the recorder exists
+    rec = _start_recorder(graph, "bag_record", tmp_path / "qos", "topics:=['/test/*']")
+    # Ready = it listens to both topics (the observer keeps publishing best effort meanwhile).
+    k = 0
+    while graph.observer().count_subscribers("/bag_recorder/ready") < 1:
+        pub_be.publish(Float64(data=float(k)))
+        k += 1
+        graph.spin_for(0.02)
+        assert k < 1500, graph.log("bag_record")
+    for i in range(50):
+        pub_be.publish(Float64(data=1000.0 + i))
+        graph.spin_for(0.01)
+    graph.spin_for(0.3)
+    rec.send_signal(signal.SIGINT)
+    assert rec.wait(timeout=10) == 0, graph.log("bag_record")
+    del graph.procs["bag_record"]
+    bag = _read(tmp_path / "qos")
+    assert [m.data for _, m in bag["/test/latched"]] == [42.0]
+    got = [m.data for _, m in bag["/test/best_effort"] if m.data >= 1000.0]
+    assert len(got) >= 45, f"best effort: {len(got)} of 50 on loopback"
+    info = {t.name: t.offered_qos[0] for t in summarize(tmp_path / "qos").topics}
+    assert info["/test/latched"].durability.name == "TRANSIENT_LOCAL"
+    assert info["/test/best_effort"].reliability.name == "BEST_EFFORT"
+
+
+def test_player_paces_on_the_wall_clock_with_rate_and_remap(graph: Graph, tmp_path: Path) -> None:
+    """2 s of bag at rate 2: every message, remapped, each at t_bag / 2 of wall time."""
+    store = typestore()
+    clock_t = store.types["rosgraph_msgs/msg/Clock"]
+    time_t = store.types["builtin_interfaces/msg/Time"]
+    depth_t = store.types["uv_msgs/msg/Depth"]
+    header_t = store.types["std_msgs/msg/Header"]
+    with BagWriter(tmp_path / "synthetic", store=store) as writer:
+        writer.add_topic("/clock", "rosgraph_msgs/msg/Clock", [make_qos()])
+        writer.add_topic("/x/depth", "uv_msgs/msg/Depth", [make_qos()])
+        for k in range(201):  # 0..2 s of /clock at 100 Hz, /x/depth at 10 Hz
+            t_ns = k * 10_000_000
+            stamp = time_t(*divmod(t_ns, 1_000_000_000))
+            writer.write(
+                "/clock", store.serialize_cdr(clock_t(stamp), "rosgraph_msgs/msg/Clock"), t_ns
+            )
+            if k % 10 == 0:
+                msg = depth_t(header_t(stamp, "map_ned"), 0.5 * k)
+                writer.write("/x/depth", store.serialize_cdr(msg, "uv_msgs/msg/Depth"), t_ns)
+    arrivals: list[tuple[float, Depth]] = []
+    clocks: list[Clock] = []
+    node = graph.observer()
+    node.create_subscription(
+        Depth, "/y/depth", lambda m: arrivals.append((time.monotonic(), m)), QOS
+    )
+    node.create_subscription(Clock, "/clock", clocks.append, QOS)
+    graph.start(
+        "uv_sim_node", "bag_play", f"bag:={tmp_path / 'synthetic'}", "rate:=2.0",
+        "remap:=['/x/depth:=/y/depth']", "wait_for_subscribers:=['/y/depth=1', '/clock=1']",
+        sim_time=False,
+    )  # fmt: skip
+    player = graph.procs["bag_play"]
+    assert graph.spin_until(lambda: player.poll() is not None, 30.0, ("bag_play",))
+    assert player.returncode == 0, graph.log("bag_play")
+    graph.spin_for(0.3, ("bag_play",))
+    assert [m.depth for _, m in arrivals] == [0.5 * k for k in range(0, 201, 10)]
+    assert [_ns(c.clock) for c in clocks] == [k * 10_000_000 for k in range(201)]
+    # Wall time of arrival against bag time / rate (loopback latency, scheduling on the VM).
+    t0 = arrivals[0][0]
+    late = [abs((t - t0) - _ns(m.header.stamp) * 1e-9 / 2.0) for t, m in arrivals]
+    assert max(late) <= 0.1, f"worst pacing error {max(late):.3f} s"

@@ -214,11 +214,15 @@ class BagRecorderNode(Node):
         end = time.monotonic() + MAX_DRAIN
         quiet_since = time.monotonic()
         last = self.received
-        while time.monotonic() < end and time.monotonic() - quiet_since < self.drain_time:
-            executor.spin_once(timeout_sec=0.02)
-            if self.received != last:
-                last = self.received
-                quiet_since = time.monotonic()
+        try:
+            while time.monotonic() < end and time.monotonic() - quiet_since < self.drain_time:
+                executor.spin_once(timeout_sec=0.02)
+                if self.received != last:
+                    last = self.received
+                    quiet_since = time.monotonic()
+        finally:
+            executor.remove_node(self)
+            executor.shutdown(timeout_sec=0.5)
 
     def close(self) -> None:
         self.writer.close()
