@@ -60,6 +60,7 @@ case "$control" in
   "") ;;
   orientation) surface="orientation_controller" ;;
   position) surface="position_controller" ;;
+  alvin_autopilot) surface="alvin_autopilot" ;;
   *)
     # No node for this mode in the graph yet: running this scenario here would silently run
     # it open loop.
