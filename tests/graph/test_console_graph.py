@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 import re
 import shutil
+import signal
 import subprocess
 import time
 from pathlib import Path
@@ -32,7 +33,7 @@ from uv_msgs.msg import VehicleState
 from uv_msgs.srv import SetSetpoint
 from uv_sim_node.core.kinematics import quaternion_to_euler
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
 SCENARIO = "yaw_step"  # RCV-150, orientation control, a 45 deg heading step from rest
 RTF = 1.0  # the stages are bound by wall time (discovery, process starts) anyway
 DURATION = 80.0  # s of sim time: more than the test needs; the test stops the graph
@@ -244,7 +245,7 @@ def test_console_on_the_supervised_graph(graph: Graph, tmp_path: Path) -> None:
         assert f"{NEW_YAW:+.1f}°" in turning, f"the set point is not shown:\n{turning}"
         assert f"set {NEW_YAW % 360.0:05.1f}°" in turning, turning
 
-        graph.procs["link"].send_signal(2)  # SIGINT: the link stops talking
+        graph.procs["link"].send_signal(signal.SIGINT)  # the link stops talking
 
         def fell_back() -> bool:
             text = "\n".join(term.screen())

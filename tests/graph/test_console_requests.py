@@ -17,7 +17,7 @@ from typing import Any
 import pytest
 from rclpy.task import Future
 
-from tests.graph.harness import Graph, executable, next_domain
+from tests.graph.harness import ROOT, Graph, executable, next_domain
 from uv_msgs.srv import SetMode, SetSetpoint
 
 pytestmark = pytest.mark.ros
@@ -93,7 +93,8 @@ def test_requests_accepted_and_refused(graph: Graph) -> None:
 
 
 def test_every_verb_says_the_graph_is_not_running() -> None:
-    """On an empty domain: requests, nodes and topics exit 3 naming the domain; status says so."""
+    """On an empty domain: requests (also by scripts/console.sh), nodes and topics exit 3 naming
+    the domain; status says so."""
     domain = next_domain()
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     procs = {
@@ -102,11 +103,18 @@ def test_every_verb_says_the_graph_is_not_running() -> None:
         "nodes": console(env, "nodes", "--wait", "1"),
         "topics": console(env, "topics", "--wait", "1", "--window", "0.5"),
         "status": console(env, "status", "--once", "2.5"),
+        "script": subprocess.Popen(
+            ["bash", str(ROOT / "scripts" / "console.sh"), "mode", "manual", "--timeout", "1"],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            env=env,
+        ),
     }
     start = time.monotonic()
     results = {name: (p.wait(timeout=30.0), p.communicate()) for name, p in procs.items()}
     elapsed = time.monotonic() - start
-    for name in ("mode", "set", "nodes", "topics"):
+    for name in ("mode", "set", "nodes", "topics", "script"):
         code, (out, err) = results[name]
         assert code == 3, f"{name}: exit {code}\n{out}{err}"
         assert "the graph is not running" in err, f"{name}: {err!r}"
