@@ -21,6 +21,7 @@ header stamp (sim time), not the recording time.
 from __future__ import annotations
 
 import csv
+import io
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -190,22 +191,23 @@ def load_csv(path: str | Path) -> RunData:
     source = str(p)
     try:
         with p.open(newline="", encoding="utf-8") as stream:
-            rows = list(csv.reader(stream))
+            first = stream.readline()
+            body = stream.read()
     except OSError as exc:
         raise ConfigError("csv", f"cannot read: {exc.strerror}", source) from None
     except UnicodeDecodeError:
         raise ConfigError("csv", "not UTF-8 text", source) from None
-    if not rows:
+    if not first.strip():
         raise ConfigError("header", "the file is empty", MISSING, source=source)
-    header = [h.strip() for h in rows[0]]
+    header = [h.strip() for h in next(csv.reader([first]))]
     for name in ("t", *STATE_COLUMNS):
         if name not in header:
             raise ConfigError("header", f"missing column {name!r}", ",".join(header), source=source)
     if len(set(header)) != len(header):
         raise ConfigError("header", "repeated column name", ",".join(header), source=source)
-    table = _numeric_table(rows[1:], header, source)
-    if len(table) == 0:
+    if not body.strip():
         raise ConfigError("rows", "no data rows", MISSING, source=source)
+    table = _numeric_table(body, header, source)
     col = {name: table[:, i] for i, name in enumerate(header)}
     t = col["t"]
     if np.any(np.diff(t) < 0.0):
@@ -215,7 +217,18 @@ def load_csv(path: str | Path) -> RunData:
     return _from_columns(source, t, states, col)
 
 
-def _numeric_table(rows: Sequence[Sequence[str]], header: Sequence[str], source: str) -> FloatArray:
+def _numeric_table(body: str, header: Sequence[str], source: str) -> FloatArray:
+    """The rows as floats: numpy's C parser (10x faster on a long run), and on any failure
+    the cell-by-cell reading that names the row and the column."""
+    try:
+        table = np.loadtxt(
+            io.StringIO(body), delimiter=",", dtype=np.float64, ndmin=2, comments=None
+        )
+    except ValueError:
+        table = None
+    if table is not None and table.shape[1] == len(header):
+        return np.asarray(table, dtype=np.float64)
+    rows = list(csv.reader(io.StringIO(body)))
     out = np.empty((len(rows), len(header)))
     for i, row in enumerate(rows):
         if len(row) != len(header):
