@@ -108,7 +108,7 @@ def test_every_value_appears_in_80x24() -> None:
         "hdg 045.0°", "r +3.0°/s", "set 060.0°",  # compass
         "+58%", "-30%", "+100%", "+0%",  # thrusters
         "acoustic 0.522 s 780 m", "↓0 ↑3", "↓1 ↑0 drop ↓0 ↑2", "ACTIVE",  # link
-        "A 12.30", "B --", "C 3.90", "D 3.91",  # sonars
+        "A 12.3", "B --", "C 3.90", "D 3.91",  # sonars
         "terrain type 2", "clearance 3.90/4.00 m",  # bottom follow
         "link stopped talking 4.2 s ago (/link/status; gone from the graph)",
     ):  # fmt: skip
@@ -266,3 +266,12 @@ def test_silent_nodes_share_a_line_when_rows_run_out() -> None:
     assert "more" not in text, text
     tall = "\n".join(_screen(render(snap, height=30), height=30))
     assert "link stopped talking 4.0 s ago (/link/status; gone from the graph)" in tall, tall
+
+
+def test_steerable_sonars_fit_with_their_angles() -> None:
+    """ALVIN's two steerable sonars: range and beam angle each, whole in the link panel."""
+    sonars = (SonarView("sweep", 14.3, True, math.radians(-45.0)),
+              SonarView("track", 14.3, True, math.radians(-45.0)))  # fmt: skip
+    snap = Snapshot(uptime=1.0, graph_nodes=("a",), sim_time=1.0, sonars=sonars)
+    text = "\n".join(_screen(render(snap)))
+    assert "sonar sweep 14.3@-45° track 14.3@-45°" in text, text

@@ -448,7 +448,8 @@ def sonar_text(sonars: Sequence[SonarView]) -> Text:
             text.append(" ")
         text.append(s.name + " ", style="cyan")
         if s.valid and math.isfinite(s.range):
-            text.append(f"{s.range:.2f}")
+            # cm below 10 m (a bottom follower's clearance), dm above (ALVIN's 0.1 m sonars)
+            text.append(f"{s.range:.2f}" if s.range < 10.0 else f"{s.range:.1f}")
         else:
             text.append(NONE, style="red")
         if s.angle is not None:
