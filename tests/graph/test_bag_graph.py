@@ -316,10 +316,12 @@ def test_player_paces_on_the_wall_clock_with_rate_and_remap(graph: Graph, tmp_pa
     player = graph.procs["bag_play"]
     assert graph.spin_until(lambda: player.poll() is not None, 30.0, ("bag_play",))
     assert player.returncode == 0, graph.log("bag_play")
-    graph.spin_for(0.3, ("bag_play",))
+    graph.spin_until(lambda: len(arrivals) >= 21 and len(clocks) >= 201, 5.0, ("bag_play",))
     assert [m.depth for _, m in arrivals] == [0.5 * k for k in range(0, 201, 10)]
     assert [_ns(c.clock) for c in clocks] == [k * 10_000_000 for k in range(201)]
-    # Wall time of arrival against bag time / rate (loopback latency, scheduling on the VM).
+    # Wall time of arrival (when this test's callback ran: DDS latency plus the test's own lag
+    # on the loaded VM) against bag time / rate. Unpaced, or paced at rate 1, the errors would
+    # be 0.5-1 s.
     t0 = arrivals[0][0]
     late = [abs((t - t0) - _ns(m.header.stamp) * 1e-9 / 2.0) for t, m in arrivals]
-    assert max(late) <= 0.1, f"worst pacing error {max(late):.3f} s"
+    assert max(late) <= 0.2, f"worst pacing error {max(late):.3f} s"

@@ -25,6 +25,7 @@ import time
 from collections.abc import Iterator
 from typing import Any
 
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
@@ -43,6 +44,7 @@ from uv_sim_node.nodes.common import declare_float, run_node, spin
 from uv_sim_node.nodes.link import message_class
 
 PUBLISH_DEPTH = 1000
+ACK_TIMEOUT = 2.0  # s (wall): how long the end of the bag waits for deliveries
 
 
 class BagPlayerNode(Node):
@@ -195,6 +197,15 @@ class BagPlayerNode(Node):
             return 0.02
         return min(0.05, max(0.0, self._due(self.pending[1]) - time.monotonic()))
 
+    def wait_for_delivery(self) -> None:
+        """At the end, wait (<= ACK_TIMEOUT s) until reliable subscribers have every message:
+        an exiting publisher drops what its readers have not acknowledged yet."""
+        end = time.monotonic() + ACK_TIMEOUT
+        for pub in [*self.pubs.values(), self.pub_clock]:
+            left = end - time.monotonic()
+            if pub is not None and left > 0 and not pub.wait_for_all_acked(Duration(seconds=left)):
+                self.get_logger().warning(f"{pub.topic_name}: not every message acknowledged")
+
     def close(self) -> None:
         self.reader.close()
 
@@ -207,6 +218,8 @@ def run(node: BagPlayerNode) -> None:
     """Play to the end of the bag (or until SIGINT/SIGTERM)."""
     try:
         spin(node, done=node.step, timeout=node.wait)
+        if node.finished:
+            node.wait_for_delivery()
     finally:
         node.close()
 
