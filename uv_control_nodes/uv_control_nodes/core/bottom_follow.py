@@ -127,6 +127,8 @@ _SMALL_LIMIT = 1e-9  # N: the feedback part's limit when the feedforward uses th
 _N_MIN = 0.5  # the smallest |normal component| a distance servo divides by
 _RISE = math.tan(math.radians(5.0))  # a down sonars' front rising more than this is extended
 _MAX_MOVE = 2.0
+_SLOW_GAIN = 1.6  # the along-path speed falls by this times the relative clearance deficit
+_SLOW_MIN = 0.2  # ... to at least this fraction of the set speed
 _EXTEND_BASE = 0.5  # m: a track's direction at its newest end is taken over this length
 # rad: in type 2 the speed splits by the slope clipped to +-60 deg, not +-45: rounding an edge
 # (a crest, the lip of a drop) the bottom as seen is steeper than the type says until A or B
@@ -1168,8 +1170,13 @@ class BottomFollower:
         """(set point, its rate) per axis, from the assignment (see the module docstring)."""
         cfg = self._config
         h = cfg.sample_time
-        v = self._speed
         d = self._distance
+        v = self._speed
+        if math.isfinite(c) and c < d:
+            # Too close: slow down along the path (to a fifth at half the distance), so that
+            # the distance servo gains on a bottom that turns faster than the slope filter
+            # follows (the crest of a step, the lip of a drop).
+            v *= max(_SLOW_MIN, 1.0 - _SLOW_GAIN * (d - c) / d)
         alpha = self._slope()
         role = {"x": "speed", "z": "hold"}
         u_ref = v
