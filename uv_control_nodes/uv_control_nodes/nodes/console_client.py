@@ -81,6 +81,15 @@ def call(request: Request, *, requester: str = "console", timeout: float = 5.0) 
         client = node.create_client(srv_type, request.service)
         start = time.monotonic()
         if not client.wait_for_service(timeout_sec=timeout):
+            others = sorted(n for _, n in _others(node) if not is_console(n))
+            if others:
+                return Outcome(
+                    NO_GRAPH,
+                    f"no supervisor offers {request.service} in the graph on "
+                    f"ROS_DOMAIN_ID={domain_id()} (nodes: {', '.join(others)}; waited "
+                    f"{timeout:g} s)",
+                    error=True,
+                )
             return Outcome(
                 NO_GRAPH,
                 f"the graph is not running: no supervisor offers {request.service} on "
