@@ -20,6 +20,7 @@ import shutil
 import signal
 import subprocess
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -68,6 +69,24 @@ class Terminal:
 
     def screen(self) -> list[str]:
         return self._tmux("capture-pane", "-p", "-t", "console").rstrip("\n").split("\n")
+
+    def wait_for(
+        self,
+        graph: Graph,
+        shows: Callable[[str], bool],
+        timeout: float,
+        what: str,
+        allow_exit: tuple[str, ...] = (),
+    ) -> str:
+        """The screen's text once ``shows(text)``, read every 0.1 s while the graph spins."""
+        end = time.monotonic() + timeout
+        while True:
+            text = "\n".join(self.screen())
+            if shows(text):
+                return text
+            if time.monotonic() > end:
+                raise AssertionError(f"{what} not on the screen in {timeout:g} s:\n{text}")
+            graph.spin_for(0.1, allow_exit)
 
     def keys(self, *keys: str) -> None:
         self._tmux("send-keys", "-t", "console", *keys)
@@ -196,12 +215,10 @@ def test_console_on_the_supervised_graph(graph: Graph, tmp_path: Path) -> None:
         _check_verbs(out)
         mark("verbs answered")
 
-        def screen_has(what: str) -> bool:
-            return what in "\n".join(term.screen())
-
-        assert graph.spin_until(lambda: screen_has("orientation") and screen_has("hdg 0"), 15.0), (
-            "\n".join(term.screen())
-        )
+        term.wait_for(
+            graph, lambda text: "mode   orientation" in text and "hdg 0" in text, 15.0,
+            "the orientation mode and a heading",
+        )  # fmt: skip
         mark("display up")
         first = term.screen()
         wall0 = time.monotonic()
@@ -235,35 +252,30 @@ def test_console_on_the_supervised_graph(graph: Graph, tmp_path: Path) -> None:
         assert answer.returncode == 0, said
         assert "accepted set orientation" in said[0], said
 
-        def turned() -> bool:
-            value = _number(r"yaw\s+([+-]\d+\.\d)°", "\n".join(term.screen()))
+        def turned(text: str) -> bool:
+            value = _number(r"yaw\s+([+-]\d+\.\d)°", text)
             return value is not None and value < 0.0
 
-        assert graph.spin_until(turned, 15.0), "\n".join(term.screen())
+        turning = term.wait_for(graph, turned, 15.0, "a yaw below 0 deg")
         mark("turned on screen")
-        turning = "\n".join(term.screen())
         assert f"{NEW_YAW:+.1f}°" in turning, f"the set point is not shown:\n{turning}"
         assert f"set {NEW_YAW % 360.0:05.1f}°" in turning, turning
 
         graph.procs["link"].send_signal(signal.SIGINT)  # the link stops talking
 
-        def fell_back() -> bool:
-            text = "\n".join(term.screen())
+        def fell_back(text: str) -> bool:
             silent = "link stopped talking" in text or "stopped talking: link" in text
             return silent and "mode   manual" in text
 
-        assert graph.spin_until(fell_back, 10.0, allow_exit=("link",)), "\n".join(term.screen())
+        fallen = term.wait_for(graph, fell_back, 10.0, "the silent link, manual", ("link",))
         mark("fallback on screen")
-        fallen = term.screen()
-        print("\n".join(fallen))
-        assert_whole_layout(fallen)
+        print(fallen)
+        assert_whole_layout(fallen.split("\n"))
         # The reason: "link lost: ..." or "silent: orientation ..." (its IMU came by the link).
-        assert re.search(r"fell   (link lost|silent)", "\n".join(fallen)), "\n".join(fallen)
+        assert re.search(r"fell   (link lost|silent)", fallen), fallen
 
         term.keys("C-c")
-        assert graph.spin_until(lambda: screen_has("console exit 0"), 5.0, ("link",)), "\n".join(
-            term.screen()
-        )
+        term.wait_for(graph, lambda text: "console exit 0" in text, 5.0, "exit 0", ("link",))
         mark("Ctrl-C")
     finally:
         term.close()
