@@ -6,14 +6,13 @@
    bag closes and holds every message up to the stop without a gap), one killed with SIGKILL
    at the same moment (no metadata.yaml; ``recover`` keeps the complete chunks, and what is
    lost is bounded by the flush period: measured and asserted).
-2. A closed-loop orientation_step run recorded, then /surface/imu and /surface/depth (and
-   /clock) replayed from the bag into a fresh orientation_controller: its /surface/body_command
-   equals the recorded one, sample by sample.
+2. QoS: a latched message published before the recorder started, and a best-effort stream.
+3. The player's pacing on the wall clock at a rate, with a remap and /clock from the bag.
+(The replay of a recorded controller run is in test_run_bag.py, on run.sh's own bag.)
 """
 
 from __future__ import annotations
 
-import math
 import signal
 import subprocess
 import time
@@ -26,8 +25,8 @@ from rosbags.highlevel import AnyReader
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
 
-from tests.graph.harness import QOS, Graph, executable, graph_fixture
-from uv_msgs.msg import BodyCommand, Depth, VehicleState
+from tests.graph.harness import QOS, Graph, executable
+from uv_msgs.msg import Depth, VehicleState
 from uv_sim_node.core.bags import BagError, BagWriter, make_qos, recover, summarize, typestore
 from uv_sim_node.core.scenario import load_scenario
 
@@ -173,76 +172,6 @@ def scenario_sonars(scenario: Any) -> list[Any]:
     from uv_sim_node.core.vehicle import load_vehicle  # noqa: PLC0415
 
     return list(load_vehicle(scenario.vehicle).sonars)
-
-
-REPLAY_DURATION = 3.0  # s of sim time: 60 samples of 50 ms, the step's fast part
-REPLAY_RTF = 3.0
-
-
-def test_replay_reproduces_the_controller(graph: Graph, tmp_path: Path) -> None:
-    """orientation_controller fed from the bag answers as it did in the recorded run."""
-    scenario = "scenario:=orientation_step"
-    rec = _start_recorder(
-        graph, "bag_record", tmp_path / "run",
-        "nodes:=['link', 'thruster_interpreter', 'orientation_controller', 'simulator']",
-    )  # fmt: skip
-    graph.start("uv_sim_node", "link", scenario)
-    graph.start("uv_control_nodes", "thruster_interpreter", scenario)
-    graph.start("uv_control_nodes", "orientation_controller", scenario)
-    graph.start(
-        "uv_sim_node", "simulator", scenario, f"realtime_factor:={REPLAY_RTF}",
-        f"duration:={REPLAY_DURATION}", "wait_for_command:=true",
-        "wait_for_subscribers:=['/clock=3', '/bag_recorder/ready=1']", sim_time=False,
-    )  # fmt: skip
-    sim = graph.procs["simulator"]
-    graph.observer()
-    assert graph.spin_until(lambda: sim.poll() is not None, 60.0, ("simulator",))
-    assert sim.returncode == 0, graph.log("simulator")
-    graph.spin_for(0.3, ("simulator",))
-    rec.send_signal(signal.SIGINT)
-    assert rec.wait(timeout=10) == 0, graph.log("bag_record")
-    recorded = {_ns(m.header.stamp): m for _, m in _read(tmp_path / "run")["/surface/body_command"]}
-    recorded = {t: m for t, m in recorded.items() if t > 0}
-    assert len(recorded) >= 0.95 * REPLAY_DURATION / 0.05, "too few recorded commands"
-
-    replay_dir = tmp_path / "replay"
-    replay_dir.mkdir()
-    gen = graph_fixture(replay_dir)
-    replay = next(gen)
-    try:
-        got: list[BodyCommand] = replay.collect(BodyCommand, "/surface/body_command")
-        replay.start("uv_control_nodes", "orientation_controller", scenario)
-        replay.start(
-            "uv_sim_node", "bag_play", f"bag:={tmp_path / 'run'}", f"rate:={REPLAY_RTF}",
-            "topics:=['/surface/imu', '/surface/depth']",
-            "wait_for_subscribers:=['/surface/imu=1', '/surface/depth=1', '/clock=1']",
-            "wait_for_answer:=/surface/body_command",
-            sim_time=False,
-        )  # fmt: skip
-        player = replay.procs["bag_play"]
-        wall = REPLAY_DURATION / REPLAY_RTF + 30.0
-        assert replay.spin_until(lambda: player.poll() is not None, wall, ("bag_play",))
-        assert player.returncode == 0, replay.log("bag_play")
-        replay.spin_for(0.5, ("bag_play",))
-    finally:
-        next(gen, None)  # stops the replay graph and checks its exit codes
-    replayed = {_ns(m.header.stamp): m for m in got if _ns(m.header.stamp) > 0}
-    common = sorted(set(recorded) & set(replayed))
-    assert len(common) >= len(recorded) - 1, (
-        f"replay answered {len(common)} of {len(recorded)} recorded samples"
-    )
-    worst = 0.0
-    for t in common:
-        a, b = recorded[t].wrench, replayed[t].wrench
-        for va, vb in zip(
-            (a.force.x, a.force.y, a.force.z, a.torque.x, a.torque.y, a.torque.z),
-            (b.force.x, b.force.y, b.force.z, b.torque.x, b.torque.y, b.torque.z),
-            strict=True,
-        ):
-            assert math.isfinite(vb)
-            worst = max(worst, abs(va - vb) / max(1.0, abs(va)))
-    print(f"replay: {len(common)} samples, worst relative difference {worst:.2e}")
-    assert worst <= 1e-9
 
 
 def test_qos_latched_and_best_effort_topics_are_recorded(graph: Graph, tmp_path: Path) -> None:

@@ -1,10 +1,15 @@
-"""``scripts/run.sh --record`` and ``scripts/bag.sh``: the bag of a real run, read back by rosbags.
+"""``scripts/run.sh --record``'s bag of a closed-loop run, read back by rosbags, and replayed.
 
-The bag is read with rosbags' rosbag2 ``Reader`` and deserialized with the typestore of the
-Jazzy types plus uv_msgs' .msg files (not the recorder's code path): every topic of the
-open-loop graph is there with its type, and the simulator's topics have, after t = 0, exactly
-the messages the duration, dt and rates give, also after the link (tether: no loss, no delay
-that would push a message past the end).
+One run (orientation_step, Fig. 4.6, 3 s of sim time at 3x) through the whole supervised graph
+of run.sh, recorded with ``--record``:
+
+1. The bag is read with rosbags' rosbag2 ``Reader`` and deserialized with the typestore of the
+   Jazzy types plus uv_msgs' .msg files (not the recorder's code path): every topic of the
+   graph is there with its type, and the simulator's topics have, after t = 0, exactly the
+   messages the duration, dt and rates give, also after the link (tether: no loss).
+2. ``/clock``, ``/surface/imu`` and ``/surface/depth`` are replayed from the bag
+   (``bag_play``, at 3x) into a fresh orientation_controller: its body command equals the one
+   the controller of the recorded run sent, at every sample.
 """
 
 from __future__ import annotations
@@ -17,15 +22,21 @@ from typing import Any
 import pytest
 from rosbags.rosbag2 import Reader
 
-from tests.graph.harness import ROOT, next_domain
+from tests.graph.harness import ROOT, Graph, next_domain
+from uv_msgs.msg import BodyCommand
 from uv_sim_node.core.bags import typestore
 from uv_sim_node.core.scenario import load_scenario
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 RUN = ROOT / "scripts" / "run.sh"
 BAG_SH = ROOT / "scripts" / "bag.sh"
-DURATION = 2.0  # s of sim time
-RTF = 4.0
+SCENARIO = "orientation_step"
+DURATION = 3.0  # s of sim time: 60 samples of 50 ms, the step's fast part
+RTF = 3.0
+SAMPLE = 0.05  # s, the scenario's controller sample time
+# The controller's own output: run.sh remaps it to its mode's topic, which the supervisor
+# forwards to /surface/body_command; a graph without the supervisor has it there directly.
+CONTROLLER_TOPICS = ("/surface/orientation/body_command", "/surface/body_command")
 
 
 def _env() -> dict[str, str]:
@@ -39,26 +50,40 @@ def _ns(stamp: Any) -> int:
     return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
-def test_run_records_every_topic_with_the_expected_counts(tmp_path: Path) -> None:
-    """run.sh --record: exit 0, the summary printed, all topics, counts from the rates."""
-    out = tmp_path / "run"
+@pytest.fixture(scope="module")
+def recorded(
+    tmp_path_factory: pytest.TempPathFactory,
+) -> tuple[subprocess.CompletedProcess[str], Path]:
+    """run.sh orientation_step --record, once for the module: (its result, the bag)."""
+    out = tmp_path_factory.mktemp("run") / "out"
     proc = subprocess.run(
-        ["bash", str(RUN), "default", "--record", "--duration", str(DURATION),
+        ["bash", str(RUN), SCENARIO, "--record", "--duration", str(DURATION),
          "--realtime-factor", str(RTF), "--out", str(out)],
-        capture_output=True, text=True, env=_env(), timeout=120, check=False,
+        capture_output=True, text=True, env=_env(), timeout=180, check=False,
     )  # fmt: skip
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    bag = out / "bag"
-    assert f"bag: {bag}" in proc.stderr
-    assert "Messages:" in proc.stderr
+    return proc, out / "bag"
+
+
+def _messages(bag: Path) -> tuple[dict[str, str], dict[str, list[Any]]]:
+    """Topic types and the deserialized messages per topic, by rosbags' own Reader."""
     store = typestore()
-    stamps: dict[str, list[int]] = {}
+    out: dict[str, list[Any]] = {}
     with Reader(bag) as reader:
         types = {c.topic: c.msgtype for c in reader.connections}
         for conn, _t, raw in reader.messages():
-            msg: Any = store.deserialize_cdr(raw, conn.msgtype)
-            if hasattr(msg, "header"):
-                stamps.setdefault(conn.topic, []).append(_ns(msg.header.stamp))
+            out.setdefault(conn.topic, []).append(store.deserialize_cdr(raw, conn.msgtype))
+    return types, out
+
+
+def test_run_records_every_topic_with_the_expected_counts(
+    recorded: tuple[subprocess.CompletedProcess[str], Path],
+) -> None:
+    """run.sh --record: exit 0, the summary printed, all topics, counts from the rates."""
+    proc, bag = recorded
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert f"bag: {bag}" in proc.stderr
+    assert "Messages:" in proc.stderr
+    types, messages = _messages(bag)
     expected_types = {
         "/clock": "rosgraph_msgs/msg/Clock",
         "/sim/state": "uv_msgs/msg/VehicleState",
@@ -67,17 +92,20 @@ def test_run_records_every_topic_with_the_expected_counts(tmp_path: Path) -> Non
         "/vehicle/depth": "uv_msgs/msg/Depth",
         "/surface/depth": "uv_msgs/msg/Depth",
         "/surface/position_fix": "geometry_msgs/msg/PointStamped",
+        "/surface/body_command": "uv_msgs/msg/BodyCommand",
         "/vehicle/body_command": "uv_msgs/msg/BodyCommand",
         "/vehicle/thruster_command": "uv_msgs/msg/ThrusterCommand",
         "/vehicle/interpreter/status": "uv_msgs/msg/InterpreterStatus",
+        "/surface/orientation/status": "uv_msgs/msg/ControllerStatus",
         "/link/status": "uv_msgs/msg/LinkStatus",
         "/rosout": "rcl_interfaces/msg/Log",
     }
     for topic, msgtype in expected_types.items():
         assert types.get(topic) == msgtype, topic
-    scenario = load_scenario("default")
+    scenario = load_scenario(SCENARIO)
     dt, rates = scenario.dt, scenario.graph
     steps = round(DURATION / dt)
+    step_ns = round(dt * 1e9)
     for topics, rate in (
         (("/sim/state",), rates.state_rate),
         (("/vehicle/imu", "/surface/imu"), rates.imu_rate),
@@ -85,11 +113,10 @@ def test_run_records_every_topic_with_the_expected_counts(tmp_path: Path) -> Non
     ):
         every = max(1, round(1.0 / (rate * dt)))  # the simulator's publishing period in steps
         for topic in topics:
-            after = sorted(s for s in stamps[topic] if s > 0)
-            assert len(after) == steps // every, topic
-            assert len(set(after)) == len(after), f"{topic}: duplicates"
-    # Commands went round the loop all the run long (open loop: 20 Hz from the player).
-    assert max(stamps["/vehicle/thruster_command"]) >= (DURATION - 0.2) * 1e9
+            after = [s for s in (_ns(m.header.stamp) for m in messages[topic]) if s > 0]
+            assert after == [k * every * step_ns for k in range(1, steps // every + 1)], topic
+    clocks = [_ns(m.clock) for m in messages["/clock"]]
+    assert max(clocks) == steps * step_ns
 
     info = subprocess.run(
         ["bash", str(BAG_SH), "info", str(bag), "--json"],
@@ -97,6 +124,49 @@ def test_run_records_every_topic_with_the_expected_counts(tmp_path: Path) -> Non
     )  # fmt: skip
     assert info.returncode == 0, info.stderr
     assert '"storage": "mcap"' in info.stdout
+
+
+def test_replay_reproduces_the_controller(
+    recorded: tuple[subprocess.CompletedProcess[str], Path], graph: Graph
+) -> None:
+    """A fresh orientation_controller fed from the bag answers as the recorded one did."""
+    proc, bag = recorded
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    types, messages = _messages(bag)
+    topic = next(t for t in CONTROLLER_TOPICS if t in types)
+    recorded_cmds = {_ns(m.header.stamp): m for m in messages[topic] if _ns(m.header.stamp) > 0}
+    assert len(recorded_cmds) >= 0.95 * DURATION / SAMPLE, "too few recorded commands"
+
+    got: list[BodyCommand] = graph.collect(BodyCommand, "/surface/body_command")
+    graph.start("uv_control_nodes", "orientation_controller", f"scenario:={SCENARIO}")
+    graph.start(
+        "uv_sim_node", "bag_play", f"bag:={bag}", f"rate:={RTF}",
+        "topics:=['/surface/imu', '/surface/depth']",
+        "wait_for_subscribers:=['/surface/imu=1', '/surface/depth=1', '/clock=1']",
+        "wait_for_answer:=/surface/body_command", sim_time=False,
+    )  # fmt: skip
+    player = graph.procs["bag_play"]
+    assert graph.spin_until(lambda: player.poll() is not None, 60.0, ("bag_play",))
+    assert player.returncode == 0, graph.log("bag_play")
+    last = max(recorded_cmds)
+    graph.spin_until(lambda: any(_ns(m.header.stamp) >= last for m in got), 5.0, ("bag_play",))
+    replayed = {_ns(m.header.stamp): m for m in got if _ns(m.header.stamp) > 0}
+    common = sorted(set(recorded_cmds) & set(replayed))
+    assert len(common) == len(recorded_cmds), (
+        f"replay answered {len(common)} of {len(recorded_cmds)} recorded samples"
+    )
+    worst = 0.0
+    for t in common:
+        a, b = recorded_cmds[t].wrench, replayed[t].wrench
+        for va, vb in zip(
+            (a.force.x, a.force.y, a.force.z, a.torque.x, a.torque.y, a.torque.z),
+            (b.force.x, b.force.y, b.force.z, b.torque.x, b.torque.y, b.torque.z),
+            strict=True,
+        ):
+            worst = max(worst, abs(va - vb) / max(1.0, abs(va)))
+    # The controller is a deterministic function of the IMU and depth messages it is given; the
+    # replay gives it the same ones in the same order, so the commands are equal (measured: 0).
+    assert worst <= 1e-9, f"worst relative difference {worst:.2e}"
 
 
 def test_run_refuses_an_existing_bag(tmp_path: Path) -> None:
