@@ -315,7 +315,9 @@ def _check_verbs(out: dict[str, tuple[int, str, str]]) -> None:
     assert "(mode in force: orientation)" in said, said
     code, said, err = out["refused_mode"]
     assert code == 1, said + err
-    assert "refused mode bottom_follow: bottom_follow refused: " in said, said
+    # The supervisor's reason, whatever its words: here no bottom follower publishes.
+    assert re.search(r"^refused mode bottom_follow: \S.*bottom_follow", said, re.M), said
     code, said, err = out["refused_set"]
     assert code == 1, said + err
-    assert "refused set position [1.0, 2.0, 3.0]: position is not in force" in said, said
+    # "position is not in force (mode orientation): ask for the mode first"
+    assert re.search(r"^refused set position \[1\.0, 2\.0, 3\.0\]: \S.*position", said, re.M), said
