@@ -79,9 +79,15 @@ def test_far_window_of_an_alvin_terrain_is_fixed_and_holds_the_ridge() -> None:
 def test_far_window_grows_for_a_long_track() -> None:
     """A track longer than 1219 m still fits, with a margin on both sides."""
     w = far_window(None, np.array([0.0, 2000.0]), np.array([10.0, 10.0]))
-    assert w.x0 < 0.0
-    assert w.x1 > 2000.0
+    assert w.x0 == pytest.approx(-100.0)  # 5 % of the track's length on each side
+    assert w.x1 == pytest.approx(2100.0)
     assert w.z0 < 10.0 < w.z1
+    # The shipped ALVIN run's whole track (x 10 -> 1189 m) fits the report's 4000 ft from the
+    # terrain's start: the far view stays 1219.2 m wide.
+    ridge = load_terrain("alvin_ridge")
+    w = far_window(ridge, np.array([10.0, 1189.0]), np.array([71.8, 40.0]))
+    assert w.x0 == 0.0
+    assert w.width == pytest.approx(FAR_WIDTH)
 
 
 def test_beam_ends_at_the_sonar_hit_point() -> None:

@@ -187,8 +187,9 @@ def far_window(
 ) -> Window:
     """The fixed far view: the same for every frame of a run.
 
-    Horizontally ``width`` m (more if the track is longer), starting at the terrain's start
-    when the whole track fits from there, else a margin before the track. Vertically from a
+    Horizontally ``width`` m, starting at the terrain's start when the whole track fits from
+    there, else a margin before the track; a track longer than ``width`` gets a window of its
+    length plus a margin on each side, centred on it. Vertically from a
     little above the shallowest of track and bottom to a little below the deepest, with
     ``margin`` of the span (at least 2 m) to spare.
 
@@ -199,8 +200,9 @@ def far_window(
         margin: fraction of the span left free at the edges.
     """
     tx0, tx1 = float(np.min(track_x)), float(np.max(track_x))
-    span = max(width, (tx1 - tx0) * (1.0 + 2.0 * margin))
-    x0 = tx0 - margin * span
+    length = tx1 - tx0
+    span = width if length <= width else length * (1.0 + 2.0 * margin)
+    x0 = tx0 - 0.5 * (span - length) if length > width else tx0 - margin * span
     if terrain is not None:
         t0 = terrain.x_range[0]
         if t0 <= tx0 and tx1 <= t0 + span:  # the track fits a window from the terrain's start

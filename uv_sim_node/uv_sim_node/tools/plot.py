@@ -228,7 +228,9 @@ def clearance_figure(run: RunData, ctx: Context) -> Figure | None:
     for name, sonar in run.sonars.items():
         valid = sonar.column("valid") > 0.5
         if np.any(valid):
-            ax.plot(sonar.t[valid], sonar.column("range")[valid], ".", ms=3, label=f"sonar {name}")
+            kk = _thin(int(np.count_nonzero(valid)))
+            ax.plot(sonar.t[valid][kk], sonar.column("range")[valid][kk], ".", ms=3,
+                    label=f"sonar {name}")  # fmt: skip
             drawn = True
     sp = run.setpoints.get("bottom_follow")
     if sp is not None:
