@@ -166,6 +166,15 @@ class BagRecorderNode(Node):
             self.skipped.add(name)
             self.get_logger().warning(f"not recording {name}: {exc}")
             return
+        ours = self.writer.store.hash_rihs01(msgtype)
+        theirs = {str(i.topic_type_hash) for i in infos} - {ours}
+        if any(h.startswith("RIHS01_") for h in theirs):
+            # A definition that differs from the graph's (an interface changed, not rebuilt):
+            # the bag would describe its bytes wrongly.
+            self.get_logger().warning(
+                f"{name}: the graph's type hash {sorted(theirs)} differs from the typestore's "
+                f"{ours} for {msgtype}; recording with the typestore's definition"
+            )
         match = recording_qos(qos_list)
         qos = QoSProfile(
             history=HistoryPolicy.KEEP_LAST,
