@@ -61,6 +61,7 @@ case "$control" in
   orientation) surface="orientation_controller" ;;
   position) surface="position_controller" ;;
   alvin_autopilot) surface="alvin_autopilot" ;;
+  bottom_follow) surface="bottom_follower" ;;
   *)
     # No node for this mode in the graph yet: running this scenario here would silently run
     # it open loop.
