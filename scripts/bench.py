@@ -113,6 +113,9 @@ def bench_closed_loop() -> None:
             f"  {name:24s} {scenario.vehicle:7s} {scenario.duration:5.0f} s: "
             f"{result.wall_time * 1e3:7.1f} ms = {result.realtime_factor:5.0f}x real time"
         )
+        if scenario.control.get("mode") == "bottom_follow":  # sonars A-D ping every sample
+            per = result.wall_time / len(result.sample_t)
+            print(f"  {'':24s} {per * 1e3:.2f} ms per sample (update + 4 pings + physics)")
     for vehicle in ("mdl6", "rcv150"):
         ctl = OrientationController(Allocator(load_vehicle(vehicle)))
         n = 2000
