@@ -468,7 +468,7 @@ def summarize(path: Path | str) -> BagSummary:
         path=path,
         storage=storage,
         files=tuple(f.name for f in files),
-        size_bytes=sum(f.stat().st_size for f in path.iterdir()) if path.is_dir() else 0,
+        size_bytes=sum(f.stat().st_size for f in (path.iterdir() if path.is_dir() else [path])),
         message_count=count,
         start=start * 1e-9,
         end=max(start, end - 1) * 1e-9,

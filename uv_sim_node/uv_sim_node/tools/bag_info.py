@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -63,7 +64,10 @@ def main(argv: list[str] | None = None) -> int:
     except BagError as exc:
         print(f"bag_info: error: {exc}", file=sys.stderr)
         return 1
-    print(json.dumps(summary_dict(summary), indent=2) if args.json else format_summary(summary))
+    try:
+        print(json.dumps(summary_dict(summary), indent=2) if args.json else format_summary(summary))
+    except BrokenPipeError:  # `bag_info BAG | head`: the reader has what it wanted
+        sys.stdout = open(os.devnull, "w")  # noqa: SIM115  (silences the flush at exit)
     return 0
 
 
