@@ -167,10 +167,12 @@ def test_outline_is_to_scale() -> None:
 
 def test_dimensions_of_a_vehicle_without_them() -> None:
     """Without a known size, the thrusters' and sonars' mounts give it: ALVIN's stern prop at
-    x = -3.5 m makes 7.0 m, the control props at y = +-1.6 m make 3.2 m; a file's extra wins."""
-    other = dataclasses.replace(ALVIN, name="unknown")
+    x = -3.5 m makes 7.0 m, the control props at y = +-1.6 m make 3.2 m; the file's
+    ``dimensions`` (length, width, height) win."""
+    assert vehicle_dimensions(ALVIN) == pytest.approx((7.0104, 2.5908))  # alvin.yaml
+    other = dataclasses.replace(ALVIN, name="unknown", dimensions=None)
     assert vehicle_dimensions(other) == pytest.approx((7.0, 3.2))
-    sized = dataclasses.replace(ALVIN, name="unknown", extra={"length": 5.0, "height": 2.0})
+    sized = dataclasses.replace(ALVIN, dimensions=(5.0, 1.0, 2.0))
     assert vehicle_dimensions(sized) == (5.0, 2.0)
 
 

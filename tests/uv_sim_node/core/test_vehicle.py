@@ -223,6 +223,8 @@ BAD_FIELDS = [
     ("sonar-steerable-text", _set("sonars.0.steerable", "yes"), "sonars[0].steerable", "'yes'"),
     ("sonar-unknown", _set("sonars.0.range", 3.0), "sonars[0].range", "unknown field"),
     ("sonar-position-short", _set("sonars.0.position", [1.0]), "sonars[0].position", "[1.0]"),
+    ("dimensions-zero", _set("dimensions", [1.0, 0.0, 1.0]), "dimensions[1]", "0.0"),
+    ("dimensions-short", _set("dimensions", [1.0, 1.0]), "dimensions", "[1.0, 1.0]"),
 ]
 
 
@@ -234,6 +236,16 @@ def test_minimal_vehicle_is_valid(tmp_path: Path) -> None:
     assert params.thrusters[1].max_reverse == 5.0  # defaults to max_forward
     assert_allclose(params.thrusters[0].unit_wrench, [1, 0, 0, 0, 0, 0], atol=0.0)
     assert_allclose(params.drag_linear, 0.0, atol=0.0)
+    assert params.dimensions is None  # optional
+
+
+def test_shipped_dimensions_are_the_reports() -> None:
+    """RCV-150 58.5 x 51.5 x 44.5 in; ALVIN 23 ft long, 8.5 ft beam (ch. 8)."""
+    assert load_vehicle("rcv150").dimensions == pytest.approx((1.486, 1.308, 1.130), abs=1e-3)
+    assert load_vehicle("alvin").dimensions == pytest.approx(
+        (23 * 0.3048, 8.5 * 0.3048, 8.5 * 0.3048)
+    )
+    assert load_vehicle("mdl6").dimensions is None
 
 
 @pytest.mark.parametrize(

@@ -36,13 +36,6 @@ FAR_WIDTH = 4000.0 * FOOT
 CLOSE_ASPECT = 0.45
 """Height / width of the close-up window (equal scales on both axes: the hull is to scale)."""
 
-SHIPPED_DIMENSIONS: dict[str, tuple[float, float]] = {
-    # ALVIN: length 7 m (23 ft), report ch. 8; height: the report gives none, the hull with its
-    # sail is drawn as high as the extreme beam, 2.6 m (8.5 ft).
-    "alvin": (23.0 * FOOT, 8.5 * FOOT),
-}
-"""(length, height) m of shipped vehicles whose files do not say (a file's ``extra`` wins)."""
-
 
 @dataclass(frozen=True)
 class Window:
@@ -92,18 +85,13 @@ class Beam:
 def vehicle_dimensions(vehicle: VehicleParams) -> tuple[float, float]:
     """(length, height) m of the hull to draw.
 
-    From the vehicle's ``extra`` (``length``, ``height``) when the file gives them, else
-    :data:`SHIPPED_DIMENSIONS`, else the span of its thruster and sonar mounting points (twice
+    From the vehicle file's ``dimensions`` (length, width, height) when it gives them, else
+    the span of its thruster and sonar mounting points (twice
     the farthest |x| for the length, twice the farthest |y| or |z| for the height), at least
     0.5 m.
     """
-    extra = vehicle.extra
-    length = extra.get("length")
-    height = extra.get("height")
-    if isinstance(length, (int, float)) and isinstance(height, (int, float)):
-        return float(length), float(height)
-    if vehicle.name in SHIPPED_DIMENSIONS:
-        return SHIPPED_DIMENSIONS[vehicle.name]
+    if vehicle.dimensions is not None:
+        return vehicle.dimensions[0], vehicle.dimensions[2]
     mounts = [t.position for t in vehicle.thrusters if not t.ideal]
     mounts += [s.position for s in vehicle.sonars]
     if not mounts:

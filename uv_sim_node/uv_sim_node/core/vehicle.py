@@ -147,6 +147,8 @@ class VehicleParams:
         source: the file the parameters were read from ("" when built in code).
         drag_speed_coupled: translational quadratic drag as C_i |V_r| u_r,i (|V_r| the
             water-relative speed, as the report's MDL6) instead of C_i |u_r,i| u_r,i.
+        dimensions: m, the hull's (length, width, height) for drawing and clearance, or None
+            when the file gives none (MDL6 is an idealised body).
     """
 
     name: str
@@ -166,6 +168,7 @@ class VehicleParams:
     drag_quadratic_reverse: FloatArray | None = None
     source: str = ""
     drag_speed_coupled: bool = False
+    dimensions: tuple[float, float, float] | None = None
 
     @property
     def weight(self) -> float:
@@ -191,6 +194,7 @@ class VehicleParams:
 _TOP_FIELDS = (
     "name",
     "description",
+    "dimensions",
     "mass",
     "buoyancy",
     "gravity",
@@ -316,6 +320,13 @@ def parse_vehicle(data: Mapping[str, Any], *, source: str = "") -> VehicleParams
     sonar_specs = tuple(_parse_sonar(s, f"sonars[{i}]", source) for i, s in enumerate(sonars))
     _check_unique([t.name for t in thruster_specs], "thrusters", source)
     _check_unique([s.name for s in sonar_specs], "sonars", source)
+    dimensions = None
+    if "dimensions" in data:
+        size = get_vector(data, "dimensions", "", source, 3)
+        for i, value in enumerate(size):
+            if value <= 0.0:
+                raise ConfigError(f"dimensions[{i}]", "must be > 0 m", float(value), source=source)
+        dimensions = (float(size[0]), float(size[1]), float(size[2]))
     return VehicleParams(
         name=name,
         mass=mass,
@@ -333,6 +344,7 @@ def parse_vehicle(data: Mapping[str, Any], *, source: str = "") -> VehicleParams
         drag_quadratic_reverse=None if drag_q_rev is None else _frozen(drag_q_rev),
         source=source,
         drag_speed_coupled=coupled,
+        dimensions=dimensions,
     )
 
 
@@ -349,6 +361,7 @@ def describe_vehicle(p: VehicleParams) -> dict[str, Any]:
     return {
         "name": p.name,
         "source": p.source,
+        "dimensions": None if p.dimensions is None else list(p.dimensions),
         "mass": p.mass,
         "weight": p.weight,
         "buoyancy": p.buoyancy,

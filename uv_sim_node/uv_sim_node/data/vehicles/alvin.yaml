@@ -39,6 +39,9 @@
 # rates; the report gives no training limit or motor lag for them: +-90 deg and 0.2 s (the stern
 # motor's) are assumptions.
 name: alvin
+# m, L x W x H: length 23 ft and beam 8.5 ft; the report gives no height, so the hull is drawn
+# as a body of revolution (height = beam), which is how its rotational drag is derived above.
+dimensions: [7.0104, 2.5908, 2.5908]
 description: >-
   WHOI DSV ALVIN (Kazerooni & Sheridan 1982, ch. 7-8). Steered stern propeller plus two
   vertical control propellers; CG 22 in below the CB; two steerable 100 kHz sonars.

@@ -42,6 +42,7 @@
 # Not modelled here: the 500 ft x 0.6 in tether (the report recommends tether drag at the
 # attach point on top of the vehicle; a disturbance model, DESIGN §3).
 name: rcv150
+dimensions: [1.486, 1.308, 1.130]   # m, L x W x H (58.5 x 51.5 x 44.5 in)
 description: >-
   Hydro Products RCV-150 (Kazerooni & Sheridan 1982, ch. 8). Four fixed 10 in thrusters in Kort
   nozzles: two aft longitudinal (sum = surge, difference = yaw), two vertrans at 45 deg on the
