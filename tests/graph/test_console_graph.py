@@ -30,7 +30,7 @@ from rich.cells import cell_len
 from sensor_msgs.msg import Imu
 
 from tests.graph.harness import LATEST, QOS, Graph, executable
-from uv_msgs.msg import VehicleState
+from uv_msgs.msg import BottomFollowStatus, VehicleState
 from uv_msgs.srv import SetSetpoint
 from uv_sim_node.core.kinematics import quaternion_to_euler
 
@@ -321,3 +321,63 @@ def _check_verbs(out: dict[str, tuple[int, str, str]]) -> None:
     assert code == 1, said + err
     # "position is not in force (mode orientation): ask for the mode first"
     assert re.search(r"^refused set position \[1\.0, 2\.0, 3\.0\]: \S.*position", said, re.M), said
+
+
+BF_SCENARIO = "bottom_follow_slope"  # RCV-150 3 m over a level bottom at 30 m for x 10..40 m
+BF_DISTANCE = 2.5  # m, the console's set distance (the scenario's is 3 m)
+BF_SPEED = 0.4  # m/s
+
+
+def test_console_shows_bottom_following(graph: Graph) -> None:
+    """Bottom following: a set point through the supervisor, the status line, the altitude.
+
+    The altitude on the screen comes from the downward sonars C and D (range + their 0.55 m
+    below the body origin, the vehicle file's numbers) and must match the true altitude of the
+    body origin on /sim/state over the level bottom; the terrain type and the clearance must be
+    the bottom follower's own (uv_msgs/BottomFollowStatus). ``status --once`` prints the frame.
+    """
+    states: list[VehicleState] = graph.collect(VehicleState, "/sim/state")
+    bf: list[BottomFollowStatus] = graph.collect(
+        BottomFollowStatus, "/surface/bottom_follow/status"
+    )
+    params = (f"scenario:={BF_SCENARIO}",)
+    graph.start("uv_sim_node", "link", *params)
+    graph.start("uv_control_nodes", "thruster_interpreter", *params)
+    _start_remapped(graph, "bottom_follower", "/surface/bottom_follow/body_command", *params)
+    graph.start("uv_control_nodes", "supervisor", *params, *SUPERVISOR_TIMEOUTS)
+    graph.start(
+        "uv_sim_node", "simulator", *params, f"realtime_factor:={2 * RTF}", "duration:=60.0",
+        "wait_for_subscribers:=['/clock=4', '/sim/state=1']", "wait_for_command:=true",
+        sim_time=False,
+    )  # fmt: skip
+    t_sim = lambda: states[-1].header.stamp.sec + states[-1].header.stamp.nanosec * 1e-9  # noqa: E731
+    assert graph.spin_until(lambda: bool(states) and t_sim() > 1.0 and bool(bf), 30.0), "no run"
+    try:
+        answer = console(graph, "set", "bottom-follow", f"{BF_DISTANCE}", f"{BF_SPEED}")
+        graph.spin_until(lambda: answer.poll() is not None, 20.0)
+        said = answer.communicate()
+        assert answer.returncode == 0, said
+        assert "accepted set bottom_follow [2.5, 0.4]" in said[0], said
+        taken = lambda: bf[-1].distance_setpoint == BF_DISTANCE  # noqa: E731
+        assert graph.spin_until(taken, 10.0), bf[-1]
+        frame = console(graph, "status", "--once", "2.5")
+        graph.spin_until(lambda: frame.poll() is not None, 20.0)
+        out, err = frame.communicate()
+    finally:
+        reap()
+    assert frame.returncode == 0, err
+    truth, status = states[-1], bf[-1]
+    print(out)
+    assert "mode   bottom_follow" in out, out
+    assert f"bottom-follow: type {status.terrain_type} (" in out, out
+    clearance = _number(r"clearance (\d+\.\d+)/2\.50 m", out)
+    assert clearance is not None, out
+    assert clearance == pytest.approx(status.clearance, abs=0.15), status
+    assert f"/{BF_SPEED:.2f} m/s" in out, out
+    altitude = _number(r"alt\s+(\d+\.\d+) m", out)
+    assert altitude is not None, out
+    # The frame is drawn as the process ends; the vehicle moves ~0.1 m/s vertically meanwhile.
+    print(f"altitude on the screen {altitude:.2f} m, true {truth.altitude:.3f} m")
+    assert altitude == pytest.approx(truth.altitude, abs=0.15), f"truth {truth.altitude:.2f} m"
+    for name in ("A", "B", "C", "D"):
+        assert f" {name} " in out, out

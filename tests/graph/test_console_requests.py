@@ -1,4 +1,5 @@
-"""console's request verbs against a stand-in supervisor, and every verb with no graph at all.
+"""console's request verbs against a stand-in supervisor, every verb with no graph at all, and
+the display of what a stand-in node publishes (ALVIN's autopilot, a steerable sonar).
 
 The stand-in is the test's own node offering /surface/supervisor/set_mode and set_setpoint: it
 records what arrives (so the test sees the console's degrees become radians) and accepts or
@@ -16,8 +17,10 @@ from typing import Any
 
 import pytest
 from rclpy.task import Future
+from rosgraph_msgs.msg import Clock
 
-from tests.graph.harness import ROOT, Graph, executable, next_domain
+from tests.graph.harness import LATEST, QOS, ROOT, Graph, executable, next_domain
+from uv_msgs.msg import AutopilotStatus, SonarPing
 from uv_msgs.srv import SetMode, SetSetpoint
 
 pytestmark = pytest.mark.ros
@@ -149,3 +152,32 @@ def test_a_graph_without_a_supervisor_is_named(graph: Graph) -> None:
     assert code == 3, text
     assert "no supervisor offers /surface/supervisor/set_mode in the graph" in text, text
     assert "test_observer" in text, text
+
+
+def test_status_shows_the_autopilot_and_a_steerable_sonar(graph: Graph) -> None:
+    """ALVIN's status and a sonar ping as the test node publishes them, in a ``--once`` frame."""
+    node = graph.observer()
+    pub_clock = node.create_publisher(Clock, "/clock", LATEST)
+    pub_status = node.create_publisher(AutopilotStatus, "/surface/alvin_autopilot/status", QOS)
+    pub_ping = node.create_publisher(SonarPing, "/surface/sonar_ping/track", QOS)
+    status = AutopilotStatus()
+    status.slope, status.track_range, status.wanted_range = math.radians(-12.5), 9.84, 10.0
+    status.track_valid, status.vertical_command = True, 1
+    ping = SonarPing()
+    ping.sonar, ping.angle, ping.range, ping.max_range = "track", math.radians(-30.0), 9.8, 60.0
+    ping.valid = ping.trusted = True
+    frame = console(graph.env(), "status", "--once", "3", "--vehicle", "alvin")
+    t = 0.0
+    while frame.poll() is None:
+        t += 0.1
+        clock = Clock()
+        clock.clock.sec, clock.clock.nanosec = int(t), int((t % 1.0) * 1e9)
+        pub_clock.publish(clock)
+        pub_status.publish(status)
+        pub_ping.publish(ping)
+        graph.spin_for(0.1)
+    out, err = frame.communicate()
+    assert frame.returncode == 0, err
+    for shown in ("ALVIN: slope estimate -12.5°", "track 9.8/10.0 m", "vertical down",
+                  "sonar track 9.80@-30°", "alvin_autopilot", "alvin"):  # fmt: skip
+        assert shown in out, f"{shown!r} not in the frame:\n{out}"

@@ -103,13 +103,13 @@ def test_every_value_appears_in_80x24() -> None:
         "domain 42", "sim 12.35 s", "RTF 0.98x", "rcv150",  # header
         "orientation", "console", "operator @5.2s",  # mode panel
         "last request: mode orientation by console: accepted",
-        "+1.5°", "-2.0°", "+45.0°", "+60.0°", "10.02 m", "10.00 m", "4.45 m", "4.00 m",
+        "+1.5°", "-2.0°", "+45.0°", "+60.0°", "10.02 m", "10.00 m", "4.45 m",
         "+1.2,-0.5", "+3.0,-1.0",  # attitude against set points
         "hdg 045.0°", "r +3.0°/s", "set 060.0°",  # compass
         "+58%", "-30%", "+100%", "+0%",  # thrusters
         "acoustic 0.522 s 780 m", "↓0 ↑3", "↓1 ↑0 drop ↓0 ↑2", "ACTIVE",  # link
         "A 12.3", "B --", "C 3.90", "D 3.91",  # sonars
-        "terrain type 2", "clearance 3.90/4.00 m",  # bottom follow
+        "bottom-follow: type 2 (-45..45°) clearance 3.90/4.00 m speed 0.48/0.50 m/s",
         "link stopped talking 4.2 s ago (/link/status; gone from the graph)",
     ):  # fmt: skip
         assert shown in text, f"{shown!r} not on the screen:\n{text}"

@@ -36,7 +36,8 @@ BAR_WIDTH = 15
 DEFAULT_STALE_AFTER = 3.0
 # Wall seconds of discovery before an empty domain is called "not running".
 LISTEN_GRACE = 2.0
-TERRAIN_TYPES = {0: "unknown", 1: "1 (rising 45..90 deg)", 2: "2 (-45..45 deg)", 3: "3 (-90..-45)"}
+# Report ch. 6: the slope classes of the terrain ahead (BottomFollowStatus.terrain_type).
+TERRAIN_TYPES = {0: "unknown", 1: "1 (45..90°)", 2: "2 (-45..45°)", 3: "3 (-90..-45°)"}
 VERTICAL = {-1: "up", 0: "off", 1: "down"}
 NONE = "--"
 
@@ -375,7 +376,7 @@ def _setpoint(ctl: ControllerView | None, axis: str) -> float | None:
 
 
 def attitude_panel(snap: Snapshot) -> Panel:
-    """Roll, pitch, yaw, depth, altitude and x/y against their set points."""
+    """Roll, pitch, yaw, depth and x/y against their set points; the altitude."""
     table = Table(box=None, padding=(0, 1), show_edge=False, pad_edge=False, expand=True)
     table.add_column("", style="cyan", no_wrap=True)
     table.add_column("now", justify="right", no_wrap=True)
@@ -386,8 +387,9 @@ def attitude_panel(snap: Snapshot) -> Panel:
         table.add_row(axis, _deg(att[i]), _deg(_setpoint(ori, axis)))
     depth_set = _setpoint(pos, "z")
     table.add_row("depth", _fmt(snap.depth, ".2f", " m"), _fmt(depth_set, ".2f", " m"))
-    alt_set = None if snap.bottom_follow is None else snap.bottom_follow.distance_setpoint
-    table.add_row("alt", _fmt(snap.altitude, ".2f", " m"), _fmt(alt_set, ".2f", " m"))
+    # The body origin's height; the bottom follower's set distance is hull to bottom, so it is
+    # shown against its own clearance on the status line, not here.
+    table.add_row("alt", _fmt(snap.altitude, ".2f", " m"), NONE)
     fix = snap.position_fix
     now_xy = NONE if fix is None else f"{fix[0]:+.1f},{fix[1]:+.1f}"
     x_set, y_set = _setpoint(pos, "x"), _setpoint(pos, "y")
@@ -489,8 +491,8 @@ def autopilot_line(snap: Snapshot) -> Text:
     if bf is not None:
         kind = TERRAIN_TYPES.get(bf.terrain_type, str(bf.terrain_type))
         return Text(
-            f"bottom-follow: terrain type {kind}  clearance {_fmt(bf.clearance, '.2f')}/"
-            f"{_fmt(bf.distance_setpoint, '.2f')} m  speed {_fmt(bf.speed, '.2f')}/"
+            f"bottom-follow: type {kind} clearance {_fmt(bf.clearance, '.2f')}/"
+            f"{_fmt(bf.distance_setpoint, '.2f')} m speed {_fmt(bf.speed, '.2f')}/"
             f"{_fmt(bf.speed_setpoint, '.2f')} m/s",
             no_wrap=True,
             overflow="ellipsis",

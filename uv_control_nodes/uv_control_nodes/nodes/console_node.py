@@ -106,6 +106,8 @@ class ConsoleNode(Node):
         self.vehicle = vehicle
         self.vehicle_fixed = vehicle is not None
         self._next_scan = 0.0
+        self.sonar_topics: set[str] = set()
+        self._identified_by: list[str] | None = None
         topics: list[tuple[Any, str, QoSProfile]] = [
             (Clock, "/clock", FAST),
             (SupervisorStatus, "/surface/supervisor/status", LATCHED),
@@ -122,6 +124,7 @@ class ConsoleNode(Node):
         ]
         for msg_type, topic, qos in topics:
             self.create_subscription(msg_type, topic, self._keeper(topic), qos)
+        self._listen_to_vehicle_sonars()
 
     def _keeper(self, topic: str) -> Callable[[Any], None]:
         def keep(msg: Any) -> None:
@@ -138,8 +141,9 @@ class ConsoleNode(Node):
         return keep
 
     def _identify(self, names: list[str]) -> None:
-        if self.vehicle is not None and [t.name for t in self.vehicle.thrusters] == names:
-            return
+        if names == self._identified_by:
+            return  # looked up once per set of names (a command comes at 20-100 Hz)
+        self._identified_by = names
         loaded: list[VehicleParams] = []
         for name in shipped_vehicles():
             try:
@@ -148,6 +152,7 @@ class ConsoleNode(Node):
                 continue
         found = identify_vehicle(names, [(v.name, v.thrusters) for v in loaded])
         self.vehicle = next((v for v in loaded if v.name == found), None)
+        self._listen_to_vehicle_sonars()
 
     def scan_topics(self) -> None:
         """Subscribe to sonar topics that have appeared since the last look."""
@@ -156,12 +161,23 @@ class ConsoleNode(Node):
             return
         self._next_scan = now + TOPIC_SCAN_PERIOD
         for name, types in self.get_topic_names_and_types():
-            if not name.startswith(SONAR_PREFIXES) or name in self.latest or name in self.heard:
-                continue
-            msg_type = SonarPing if name.startswith("/surface/sonar_ping/") else Range
-            if any(t.endswith(msg_type.__name__) for t in types):
-                self.heard.setdefault(name, -math.inf)
-                self.create_subscription(msg_type, name, self._keeper(name), FAST)
+            if name.startswith(SONAR_PREFIXES):
+                steerable = name.startswith("/surface/sonar_ping/")
+                if any(t.endswith(SonarPing.__name__ if steerable else "/Range") for t in types):
+                    self._listen_to_sonar(name, steerable=steerable)
+
+    def _listen_to_sonar(self, topic: str, *, steerable: bool) -> None:
+        if topic in self.sonar_topics:
+            return
+        self.sonar_topics.add(topic)
+        msg_type = SonarPing if steerable else Range
+        self.create_subscription(msg_type, topic, self._keeper(topic), FAST)
+
+    def _listen_to_vehicle_sonars(self) -> None:
+        """The vehicle file names its sonars: listen at once, before discovery shows them."""
+        for spec in () if self.vehicle is None else self.vehicle.sonars:
+            prefix = SONAR_PREFIXES[1] if spec.steerable else SONAR_PREFIXES[0]
+            self._listen_to_sonar(prefix + spec.name, steerable=spec.steerable)
 
     def snapshot(self) -> Snapshot:
         """What the graph last said, for the view."""
