@@ -585,7 +585,7 @@ class BottomMap:
     """
 
     def __init__(
-        self, memory: float, window: float, gap: float, extend: float, spacing: float = 0.05
+        self, memory: float, window: float, gap: float, extend: float, spacing: float = 0.1
     ) -> None:
         self.memory = memory
         self.window = window
