@@ -72,11 +72,11 @@ def _flat(s0: float, s1: float, z: float, m: BottomMap, name: str = "C") -> None
 
 def test_map_clearance_to_a_flat_bottom_and_a_wall() -> None:
     """Hand cases: 3 m above a flat (normal up); 2 m from a wall ahead (normal back)."""
-    m = BottomMap(memory=30.0, window=20.0, gap=1.5, extend=1.0)
+    m = BottomMap(memory=30.0, window=20.0, gap=1.5, extend=1.0, spacing=0.05)
     _flat(-5.0, 5.0, 10.0, m)
     c, ns, nz = m.clearance(0.0, 10.0 - 3.0 - 0.565, 0.743, 0.565)
     assert_allclose([c, ns, nz], [3.0, 0.0, -1.0], atol=1e-9)
-    w = BottomMap(memory=30.0, window=20.0, gap=1.5, extend=0.0)
+    w = BottomMap(memory=30.0, window=20.0, gap=1.5, extend=0.0, spacing=0.05)
     for z in np.arange(0.0, 10.0, 0.1):
         w.add("A", 2.743, float(z), 0.0, down=False)
     c, ns, nz = w.clearance(0.0, 5.0, 0.743, 0.565)
@@ -86,18 +86,18 @@ def test_map_clearance_to_a_flat_bottom_and_a_wall() -> None:
 def test_map_extends_only_where_the_bottom_goes_on() -> None:
     """A rising front of C is extended ahead; a level one (the lip of a drop) is not; a level
     sonar's track going down a wall is extended down, one going up (a crest) is not."""
-    rising = BottomMap(30.0, 20.0, 1.5, 1.0)
+    rising = BottomMap(30.0, 20.0, 1.5, 1.0, spacing=0.05)
     for s in np.arange(0.0, 2.0, 0.1):
         rising.add("C", float(s), 10.0 - math.tan(math.radians(30.0)) * s, 0.0, down=True)
     assert rising.polylines()[0][-1, 0] == pytest.approx(1.9 + math.cos(math.radians(30.0)))
-    level = BottomMap(30.0, 20.0, 1.5, 1.0)
+    level = BottomMap(30.0, 20.0, 1.5, 1.0, spacing=0.05)
     _flat(0.0, 2.0, 10.0, level)
     assert len(level.polylines()[0]) == 20
-    down = BottomMap(30.0, 20.0, 1.5, 1.0)
+    down = BottomMap(30.0, 20.0, 1.5, 1.0, spacing=0.05)
     for z in np.arange(0.0, 2.0, 0.1):
         down.add("B", 0.0, float(z), 0.0, down=False)
     assert down.polylines()[0][-1, 1] == pytest.approx(1.9 + 1.0)
-    up = BottomMap(30.0, 20.0, 1.5, 1.0)
+    up = BottomMap(30.0, 20.0, 1.5, 1.0, spacing=0.05)
     for z in np.arange(2.0, 0.0, -0.1):
         up.add("A", 0.0, float(z), 0.0, down=False)
     assert len(up.polylines()[0]) == 20
@@ -105,7 +105,7 @@ def test_map_extends_only_where_the_bottom_goes_on() -> None:
 
 def test_map_breaks_tracks_at_jumps_and_forgets() -> None:
     """A beam jumping 8 m (over an edge) starts a new piece; old and far points are dropped."""
-    m = BottomMap(memory=5.0, window=10.0, gap=1.5, extend=0.0)
+    m = BottomMap(memory=5.0, window=10.0, gap=1.5, extend=0.0, spacing=0.05)
     _flat(0.0, 1.0, 10.0, m)
     m.add("C", 1.1, 18.0, 1.0, down=True)
     assert [len(p) for p in m.polylines()] == [10, 1]
@@ -227,3 +227,13 @@ def test_parse_control_refusals_name_the_field(data: dict[str, object], field: s
         parse_control({"mode": "bottom_follow", **data}, "s.yaml")
     assert info.value.field == field, str(info.value)
     assert "\n" not in str(info.value)
+
+
+def test_map_thins_points_closer_than_the_spacing() -> None:
+    """Echoes of a hovering vehicle (the same spot) are stored once per spacing."""
+    m = BottomMap(memory=30.0, window=20.0, gap=1.5, extend=0.0, spacing=0.1)
+    for k in range(50):
+        m.add("C", 0.002 * k, 10.0, 0.1 * k, down=True)  # 2 mm a ping: 0.098 m in all
+    assert len(m) == 1
+    m.add("C", 0.15, 10.0, 5.0, down=True)
+    assert len(m) == 2
