@@ -387,6 +387,7 @@ class AlvinAutopilot:
         self._z_mount = float(self.sweep_spec.position[2])
         self._zdot = 0.0
         self._braking = False
+        self._last_sweep_t: float | None = None
         mass_z = float(vehicle.mass + vehicle.added_mass[2])
         self._decel_range = self._heave / mass_z / math.sin(config.grazing)
         self._heave_tau = max(
@@ -447,10 +448,15 @@ class AlvinAutopilot:
             raw = (depth - self._history[-1][1]) / dt
             self._zdot += (raw - self._zdot) * (1.0 - math.exp(-dt / 0.3))
         self._history.append((t, depth, self._x_hat))
+        # A ping stamped at or before the last one taken is a repeat (the graph's simulator
+        # repeats its sensors while it holds the world at t = 0): it is not a new sweep step.
         for echo in m.sonars.get(SWEEP_SONAR, ()):
-            self._on_sweep_ping(echo, pitch, t)
+            if self._last_sweep_t is None or echo.t > self._last_sweep_t:
+                self._last_sweep_t = echo.t
+                self._on_sweep_ping(echo, pitch, t)
         for echo in m.sonars.get(TRACK_SONAR, ()):
-            self._on_track_ping(echo)
+            if self._last_track is None or echo.t > self._last_track.t:
+                self._on_track_ping(echo)
         self._check_trouble(t)
         x_force = self._surge_thrust(self.speed)
         z_force = self.servo.state * self._heave
