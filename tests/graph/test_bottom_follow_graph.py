@@ -14,7 +14,8 @@ clearance never below 50 % of the 3 m set distance, RMS error within 15 % of it,
 no stall longer than 10 s, over the crest at the end; and the mode's own status
 (uv_msgs/BottomFollowStatus on /surface/bottom_follow/status) saw type 2 then type 1, named
 the sonars, and refused a NaN distance with the reason while the last good set point stayed.
-The batch run of the same file: min 2.25 m, RMS 10.8 % (it starts 2.79 m off the ramp).
+The batch run of the same file: min 2.36 m, RMS 9.3 %; the graph, measured: min 2.20 m, RMS
+9.0 %, ~27 s of wall time in all.
 """
 
 from __future__ import annotations

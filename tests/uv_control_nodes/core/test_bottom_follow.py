@@ -237,3 +237,14 @@ def test_map_thins_points_closer_than_the_spacing() -> None:
     assert len(m) == 1
     m.add("C", 0.15, 10.0, 5.0, down=True)
     assert len(m) == 2
+
+
+def test_without_a_distance_the_clearance_at_entry_is_held() -> None:
+    """A section without ``distance`` holds the clearance seen first (no jump on entry)."""
+    cfg = parse_control({"mode": "bottom_follow"}, "")
+    assert math.isnan(cfg.distance)
+    bf = BottomFollower(RCV, cfg)
+    assert math.isnan(bf.status().setpoint[0])
+    bf.update(_level_measurement(0.0, 20.0, 4.2))
+    assert bf.status().setpoint[0] == pytest.approx(4.2)
+    assert bf.report().distance_setpoint == pytest.approx(4.2)

@@ -6,8 +6,10 @@ own estimate. Criteria of issue 4: the clearance never below 50 % of the set dis
 error over the run within 15 % of it, no contact, progress along the path (no stall longer than
 10 s), and the terrain types the scenario is about actually visited.
 
-Measured (seed 1, see docs/bottom_follow.md): slope min 2.76 m / RMS 1.6 %; wall 2.25 / 5.1 %;
-step_up 2.31 / 4.9 %; drop 2.04 / 9.5 %; mixed (0.15 m/s head current) 2.19 / 6.2 %.
+Measured (seed 1, 2026-12-12, see docs/bottom_follow.md), clearance min / RMS error: slope
+2.22 m / 4.3 %; wall 2.23 / 6.0 %; step_up 2.27 / 5.0 %; drop 2.02 / 9.4 %; mixed (0.15 m/s
+head current) 2.31 / 6.0 %; the longest stall 3.4 s (the start from rest). About 20 s of CPU
+for the five runs (1650 s of sim time), hence ``slow``.
 """
 
 from __future__ import annotations

@@ -127,6 +127,7 @@ _SMALL_LIMIT = 1e-9  # N: the feedback part's limit when the feedforward uses th
 _N_MIN = 0.5  # the smallest |normal component| a distance servo divides by
 _RISE = math.tan(math.radians(5.0))  # a down sonars' front rising more than this is extended
 _MAX_MOVE = 2.0
+_MIN_HOLD = 0.5  # m: a clearance held at entry is at least this
 _SLOW_GAIN = 1.6  # the along-path speed falls by this times the relative clearance deficit
 _SLOW_MIN = 0.2  # ... to at least this fraction of the set speed
 _EXTEND_BASE = 0.5  # m: a track's direction at its newest end is taken over this length
@@ -149,7 +150,9 @@ class BottomFollowConfig:
 
     Args:
         sample_time: s, >= 0.030 (the report's rule); the sonars ping at 10 Hz, so 0.1.
-        distance: m, the clearance to keep (hull to bottom) until a set point says otherwise.
+        distance: m, the clearance to keep (hull to bottom) until a set point says otherwise;
+            NaN: the clearance seen at the first echo (a mode change never jumps,
+            docs/supervision.md), within (0, ``max_distance``].
         speed: m/s, >= 0, the speed along the path.
         depth: m, the depth held while no bottom is in sight (NaN: the depth at the start).
         yaw: rad, the heading held (NaN: the heading at the start).
@@ -217,9 +220,10 @@ class BottomFollowConfig:
             )
         check_real("max_distance", self.max_distance, minimum=0.0, strict=True)
         check_real("max_speed", self.max_speed, minimum=0.0, strict=True)
-        d = check_real("distance", self.distance, minimum=0.0, strict=True)
-        if d > self.max_distance:
-            raise DesignError(f"distance must be <= {self.max_distance:g} m (got {d!r})")
+        if not (isinstance(self.distance, float) and math.isnan(self.distance)):
+            d = check_real("distance", self.distance, minimum=0.0, strict=True)
+            if d > self.max_distance:
+                raise DesignError(f"distance must be <= {self.max_distance:g} m (got {d!r})")
         v = check_real("speed", self.speed, minimum=0.0)
         if v > self.max_speed:
             raise DesignError(f"speed must be <= {self.max_speed:g} m/s (got {v!r})")
@@ -252,7 +256,7 @@ def parse_control(data: Mapping[str, Any], source: str) -> BottomFollowConfig:
         control:
           mode: bottom_follow
           sample_time: 0.1        # s, >= 0.030, a multiple of dt
-          distance: 3.0           # m, hull to bottom
+          distance: 3.0           # m, hull to bottom (absent: the clearance at the start)
           speed: 0.3              # m/s along the path, >= 0
           depth: 26.0             # m, held while no bottom is in sight (default: the start's)
           yaw_deg: 0.0            # deg, the heading held (default: the start's)
@@ -294,8 +298,10 @@ def parse_control(data: Mapping[str, Any], source: str) -> BottomFollowConfig:
             sample_time,
             source=source,
         )
-    distance = get_float(data, "distance", f, source, default=d.distance, minimum=0.0,
-                         strict_minimum=True, maximum=d.max_distance)  # fmt: skip
+    distance = math.nan  # absent: hold the clearance seen at the first echo
+    if "distance" in data:
+        distance = get_float(data, "distance", f, source, minimum=0.0, strict_minimum=True,
+                             maximum=d.max_distance)  # fmt: skip
     speed = get_float(data, "speed", f, source, default=d.speed, minimum=0.0,
                       maximum=d.max_speed)  # fmt: skip
     depth = num("depth", math.nan, strict=False) if "depth" in data else math.nan
@@ -994,6 +1000,8 @@ class BottomFollower:
         self._map.prune(t, self._s)
         c, n_s, n_z = self._map.clearance(self._s, depth, *self._hull)
         self._clearance = c
+        if math.isnan(self._distance) and math.isfinite(c):
+            self._distance = min(max(c, _MIN_HOLD), cfg.max_distance)
         if math.isfinite(c) and (n_s != 0.0 or n_z != 0.0):
             k = -math.expm1(-h / cfg.slope_time)
             ns = self._normal[0] + k * (n_s - self._normal[0])

@@ -101,7 +101,8 @@ class BottomFollowerNode(ControllerShell):
     def describe_tail(self) -> str:
         core: BottomFollower = self.core
         cfg = core.config
-        return f", distance {cfg.distance:g} m, speed {cfg.speed:g} m/s, sonars A-D"
+        held = "the clearance at the start" if math.isnan(cfg.distance) else f"{cfg.distance:g} m"
+        return f", distance {held}, speed {cfg.speed:g} m/s, sonars A-D"
 
     def publish_extra_status(self, stamp: Any) -> None:
         r = self.core.report()
