@@ -148,7 +148,9 @@ def test_no_answer_in_time_is_not_a_refusal(graph: Graph) -> None:
 def test_a_graph_without_a_supervisor_is_named(graph: Graph) -> None:
     """Nodes but no supervisor: exit 3, and the line names the nodes that are there."""
     graph.observer()  # the in-test node is "the graph" here
-    code, text = finish(graph, console(graph.env(), "mode", "manual", "--timeout", "1.5"))
+    # 3 s: the console must have discovered the test node by the time it gives up (1.5 s was
+    # not always enough with other graph tests running).
+    code, text = finish(graph, console(graph.env(), "mode", "manual", "--timeout", "3"))
     assert code == 3, text
     assert "no supervisor offers /surface/supervisor/set_mode in the graph" in text, text
     assert "test_observer" in text, text
