@@ -140,7 +140,7 @@ def test_no_answer_in_time_is_not_a_refusal(graph: Graph) -> None:
         return response
 
     graph.observer().create_service(SetMode, "/surface/supervisor/set_mode", hang)
-    code, text = finish(graph, console(graph.env(), "mode", "manual", "--timeout", "1.5"))
+    code, text = finish(graph, console(graph.env(), "mode", "manual", "--timeout", "3"))
     assert code == 3, text
     assert "does not answer" in text, text
 
