@@ -15,6 +15,7 @@ of run.sh, recorded with ``--record``:
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 from pathlib import Path
 from typing import Any
@@ -23,7 +24,7 @@ import pytest
 from rosbags.rosbag2 import Reader
 
 from tests.graph.harness import ROOT, Graph, next_domain
-from uv_msgs.msg import BodyCommand
+from uv_msgs.msg import BodyCommand, VehicleState
 from uv_sim_node.core.bags import typestore
 from uv_sim_node.core.scenario import load_scenario
 
@@ -178,3 +179,31 @@ def test_run_refuses_an_existing_bag(tmp_path: Path) -> None:
     )  # fmt: skip
     assert proc.returncode == 2
     assert "exists already" in proc.stderr
+
+
+def test_interrupted_recording_loses_nothing(graph: Graph, tmp_path: Path) -> None:
+    """SIGINT to run.sh --record mid-run: exit 0, and the bag holds every /sim/state message
+    that a subscriber of the test received (the recorder stops after the simulator)."""
+    states: list[VehicleState] = graph.collect(VehicleState, "/sim/state")
+    out = tmp_path / "out"
+    env = dict(_env(), ROS_DOMAIN_ID=str(graph.domain))
+    proc = subprocess.Popen(
+        ["bash", str(RUN), "default", "--record", "--duration", "60", "--realtime-factor", "2",
+         "--out", str(out)],
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=env,
+    )  # fmt: skip
+    try:
+        running = lambda: bool(states) and _ns(states[-1].header.stamp) >= 2e9  # noqa: E731
+        assert graph.spin_until(running, 90.0), "the run did not get going"
+        proc.send_signal(signal.SIGINT)
+        graph.spin_until(lambda: proc.poll() is not None, 30.0)
+        _, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, err[-3000:]
+    assert "interrupted: stopping the graph" in err
+    _types, messages = _messages(out / "bag")
+    in_bag = sorted(s for s in (_ns(m.header.stamp) for m in messages["/sim/state"]) if s > 0)
+    seen = sorted({_ns(m.header.stamp) for m in states} - {0})
+    assert in_bag == seen, f"bag {len(in_bag)} vs subscriber {len(seen)} messages after t = 0"
