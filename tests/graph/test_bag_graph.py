@@ -13,6 +13,7 @@
 
 from __future__ import annotations
 
+import os
 import signal
 import subprocess
 import time
@@ -25,7 +26,7 @@ from rosbags.highlevel import AnyReader
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
 
-from tests.graph.harness import QOS, Graph, executable
+from tests.graph.harness import QOS, Graph, executable, next_domain
 from uv_msgs.msg import Depth, VehicleState
 from uv_sim_node.core.bags import BagError, BagWriter, make_qos, recover, summarize, typestore
 from uv_sim_node.core.scenario import load_scenario
@@ -254,3 +255,36 @@ def test_player_paces_on_the_wall_clock_with_rate_and_remap(graph: Graph, tmp_pa
     t0 = arrivals[0][0]
     late = [abs((t - t0) - _ns(m.header.stamp) * 1e-9 / 2.0) for t, m in arrivals]
     assert max(late) <= 0.2, f"worst pacing error {max(late):.3f} s"
+
+
+def test_bad_parameters_exit_2_with_one_line(tmp_path: Path) -> None:
+    """Player and recorder refuse bad parameters with exit 2 and a line naming field and value."""
+    store = typestore()
+    with BagWriter(tmp_path / "bag", store=store) as writer:
+        writer.add_topic("/clock", "rosgraph_msgs/msg/Clock", [make_qos()])
+    play = str(executable("uv_sim_node", "bag_play"))
+    record = str(executable("uv_sim_node", "bag_record"))
+    bag = f"bag:={tmp_path / 'bag'}"
+    cases = {
+        "rate: must be > 0 (got 0.0)": [play, "--ros-args", "-p", bag, "-p", "rate:=0.0"],
+        "topics: no topic of": [play, "--ros-args", "-p", bag, "-p", "topics:=['/nope']"],
+        "path: " + f"{tmp_path / 'bag'}: exists already": [
+            record, "--ros-args", "-p", f"path:={tmp_path / 'bag'}",
+        ],
+    }  # fmt: skip
+    # (The parsers behind remap, wait_for_subscribers and chunk_size are tested in-process.)
+    env = {
+        **os.environ,
+        "ROS_DOMAIN_ID": str(next_domain()),
+        "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+    }
+    procs = {
+        expected: subprocess.Popen(args, stderr=subprocess.PIPE, text=True, env=env)
+        for expected, args in cases.items()
+    }
+    for expected, proc in procs.items():
+        _, err = proc.communicate(timeout=60)
+        assert proc.returncode == 2, f"{expected}: {proc.returncode}\n{err}"
+        assert expected in err, err
+        assert "Traceback" not in err, err
+        assert len(err.strip().splitlines()) == 1, err
