@@ -21,6 +21,8 @@ The batch run of the same file: min 2.36 m, RMS 9.3 %; the graph, measured: min 
 from __future__ import annotations
 
 import math
+import os
+import subprocess
 from pathlib import Path
 from typing import Any
 
@@ -29,7 +31,7 @@ import pytest
 import yaml
 from geometry_msgs.msg import Vector3Stamped
 
-from tests.graph.harness import QOS, ROOT, Graph
+from tests.graph.harness import QOS, ROOT, Graph, executable, next_domain
 from tests.uv_control_nodes.core.hull_clearance import hull_clearance, longest_stall
 from uv_msgs.msg import BottomFollowStatus, VehicleState
 from uv_sim_node.core.terrain import load_terrain
@@ -110,3 +112,33 @@ def test_step_up_through_the_graph(graph: Graph, tmp_path: Path) -> None:
     assert stall <= 10.0, report
     assert pos[-1, 0] >= 87.0, report
     assert pos[-1, 2] + 0.565 < 10.441 - 1.5, report  # the hull well above the step's top
+
+
+@pytest.mark.parametrize(
+    ("param", "named"),
+    [
+        ("sample_time:=0.01", "sample"),
+        ("scenario:=position_step", "control.mode: must be bottom_follow"),
+        ("scenario:={alvin}", "lacks the bottom-following sonar"),
+    ],
+)
+def test_bad_parameter_exits_2_with_one_line(param: str, named: str, tmp_path: Path) -> None:
+    """A bad parameter, another mode's scenario, a vehicle without sonars A-D: exit 2, one line."""
+    alvin = tmp_path / "bf_alvin.yaml"
+    alvin.write_text(
+        "name: bf_alvin\nvehicle: alvin\nterrain: alvin_flat\nduration: 1.0\ndt: 0.01\n"
+        "initial: {position: [10, 0, 50]}\ncontrol: {mode: bottom_follow}\n"
+    )
+    env = dict(os.environ)
+    env["ROS_DOMAIN_ID"] = str(next_domain())
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    exe = executable("uv_control_nodes", "bottom_follower")
+    args = ["-p", "scenario:=bottom_follow_wall", "-p", param.format(alvin=alvin)]
+    proc = subprocess.run(
+        [str(exe), "--ros-args", *args],
+        capture_output=True, text=True, env=env, timeout=30.0, check=False,
+    )  # fmt: skip
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1, proc.stderr
+    assert named.lower() in lines[0].lower(), lines[0]
