@@ -116,6 +116,10 @@ def bench_closed_loop() -> None:
         if scenario.control.get("mode") == "bottom_follow":  # sonars A-D ping every sample
             per = result.wall_time / len(result.sample_t)
             print(f"  {'':24s} {per * 1e3:.2f} ms per sample (update + 4 pings + physics)")
+        if scenario.control.get("mode") == "alvin_autopilot":  # two steerable sonars at 2 Hz
+            per = result.wall_time / len(result.sample_t)
+            switchings = float(result.log["switchings"][-1]) / (scenario.duration / 60.0)
+            print(f"  {'':24s} {per * 1e3:.3f} ms per sample; {switchings:.2f} switchings/min")
     for vehicle in ("mdl6", "rcv150"):
         ctl = OrientationController(Allocator(load_vehicle(vehicle)))
         n = 2000
