@@ -228,6 +228,15 @@ def test_fallback_trouble_of_an_inactive_mode_is_ignored(rcv150: Capabilities) -
     assert sup.mode is Mode.ORIENTATION
 
 
+def test_a_lost_link_is_not_read_as_a_silent_controller(rcv150: Capabilities) -> None:
+    """The IMU stops, so the controller (paced by it) stops too: the reason is the link's."""
+    sup = _in(Mode.ORIENTATION, rcv150)
+    sup.on_demand("orientation", 0.0, W)
+    for k in range(1, 17):
+        sup.on_link("interpreter", 0.1 * k)
+    assert sup.state().last_fallback_reason.startswith("link lost: no /surface/imu")
+
+
 @pytest.mark.parametrize("quiet", ["imu", "interpreter"])
 def test_fallback_link_lost(rcv150: Capabilities, quiet: str) -> None:
     """No IMU (or no interpreter status) for more than link_timeout: manual, link lost."""

@@ -564,7 +564,10 @@ class Supervisor:
                         f"{self.config.clearance_margin:g} m ({r.source})"
                     )
                     break
-        if not reason:
+        # A controller is paced by the IMU: without it, its silence is the link's (the IMU
+        # has stopped for about as long; half the timeout tells the two apart).
+        imu_fresh = self._t - self._link["imu"] <= 0.5 * self.config.source_timeout
+        if not reason and imu_fresh:
             for r in self._routes:
                 if not r.required:
                     continue

@@ -31,6 +31,7 @@ rad) after every update, for its steerable sonars.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from typing import Any
 
@@ -40,8 +41,10 @@ from sensor_msgs.msg import Imu, Range
 from std_msgs.msg import Float64
 
 from uv_control_nodes.core.axis_model import DesignError, FloatArray
-from uv_control_nodes.core.closed_loop import ControlSpec, control_from_mapping, mode_of
+from uv_control_nodes.core.closed_loop import ControlSpec, control_from_mapping
 from uv_control_nodes.core.measurement import BodyController, Measurement, SonarEcho
+from uv_control_nodes.core.supervisor import control_section
+from uv_control_nodes.nodes.supervised import Supervision
 from uv_msgs.msg import BodyCommand, ControllerStatus, Depth, SonarPing
 from uv_sim_node.core.allocation import Allocator
 from uv_sim_node.core.errors import MISSING, ConfigError, ModelError
@@ -97,17 +100,13 @@ class ControllerShell(Node):
         self.node_name = name
         scenario = declare_scenario(self)
         source = scenario.source
-        if not scenario.control:
-            raise ConfigError(
-                "control", "is required (this node runs the scenario's control section)",
-                MISSING, source=source,
-            )  # fmt: skip
-        scenario_mode = mode_of(scenario.control, source)
-        if scenario_mode != mode:
-            raise ConfigError(
-                "control.mode", f"must be {mode} for this node", scenario_mode, source=source
-            )
-        spec = control_from_mapping(scenario.control, source)
+        # Supervised graphs (docs/supervision.md): default_control runs this mode's defaults
+        # on a scenario of another mode, so the supervisor may switch to it.
+        default_control = self.declare_parameter("default_control", False).value
+        if not isinstance(default_control, bool):
+            raise ConfigError("default_control", "must be true or false", default_control)
+        section, own = control_section(scenario.control, mode, source, default_control)
+        spec = control_from_mapping(section, source)
         sample_time = declare_float(self, "sample_time", spec.sample_time, minimum=0.0, strict=True)
         redesign = self.declare_parameter("redesign", spec.redesign).value
         if not isinstance(redesign, bool):
@@ -140,6 +139,10 @@ class ControllerShell(Node):
         self.pub_sonar_angle: dict[str, Any] = {}
         for sonar in self.vehicle.sonars:
             self._listen_to_sonar(sonar)
+        # Active while the supervisor forwards this mode (always, without a supervisor).
+        self.supervision = Supervision(
+            self, mode, topic, functools.partial(self.build, scenario, spec, allocator)
+        )
         imu_period = 1.0 / scenario.graph.imu_rate
         ratio = sample_time / imu_period
         jitter = "" if abs(ratio - round(ratio)) < 1e-6 else f", up to {imu_period:g} s late"
@@ -149,6 +152,7 @@ class ControllerShell(Node):
             f"sample {sample_time:g} s on the IMU's stamps{jitter}{self.describe()}, redesign "
             f"{'on' if redesign else 'off'}, {len(self.schedule)} scheduled set point(s)"
             f"{self.describe_tail()}"
+            + ("" if own else " (the mode's default control: not the scenario's mode)")
         )
 
     # -- what a subclass says -----------------------------------------------------------------
@@ -263,6 +267,8 @@ class ControllerShell(Node):
         q, w = msg.orientation, msg.angular_velocity
         sample = (now_ns, np.array([q.x, q.y, q.z, q.w]), np.array([w.x, w.y, w.z]))
         prev, self.prev_imu = self.prev_imu, sample
+        if not self.supervision.active:
+            return  # the supervisor forwards another mode: no command
         if now_ns < self.next_ns:
             # The world held at t = 0: answer every sensor message until the clock runs.
             if now_ns == 0 and self.last_demand is not None:
