@@ -16,9 +16,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cache
+from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 from hull_clearance import clearance_series, longest_stall
 
 from uv_control_nodes.core.closed_loop import ClosedLoopResult, run_closed_loop
@@ -100,3 +102,62 @@ def test_log_names_and_trouble() -> None:
     speed_true = np.hypot(result.states[::10, 6], result.states[::10, 8])[: len(log["speed"])]
     err = log["speed"][100:] - speed_true[100:]
     assert float(np.sqrt(np.mean(err**2))) < 0.1
+
+
+def _flat_scenario(
+    tmp_path: Path, control: dict[str, object], z0: float, duration: float, x0: float = 10.0
+) -> str:
+    data = {
+        "name": "bf_flat",
+        "vehicle": "rcv150",
+        "terrain": "flat",
+        "duration": duration,
+        "dt": 0.01,
+        "seed": 1,
+        "initial": {"position": [x0, 0.0, z0]},
+        "control": {"mode": "bottom_follow", **control},
+    }
+    path = tmp_path / "bf_flat.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return str(path)
+
+
+def test_distance_and_speed_changed_while_running(tmp_path: Path) -> None:
+    """The operator's new distance and speed (ch. 6.2: changeable while it runs) are taken:
+    3 m at 0.4 m/s, then 5 m at 0.2 m/s from t = 30 s; held within 0.1 m and 0.03 m/s over
+    the last 20 s (the fix-based speed estimate and a 0.3 m fix)."""
+    path = _flat_scenario(
+        tmp_path,
+        {"setpoints": [[0.0, 3.0, 0.4], [30.0, 5.0, 0.2]], "yaw_deg": 0.0},
+        z0=30.0 - 3.0 - 0.565,
+        duration=90.0,
+    )
+    scenario = load_scenario(path)
+    result = run_closed_loop(scenario)
+    clearance = clearance_series(load_terrain("flat"), result.states, every=10)
+    late = result.sample_t >= 70.0
+    n = min(len(clearance), len(late))
+    assert np.abs(clearance[:n][late[:n]] - 5.0).max() < 0.1 + 0.015  # hull: 0.565 vs 0.55
+    before = (result.sample_t >= 15.0) & (result.sample_t < 30.0)
+    assert np.abs(clearance[:n][before[:n]] - 3.0).max() < 0.1 + 0.015
+    u = result.states[::10, 6][:n]
+    assert abs(float(np.mean(u[late[:n]])) - 0.2) < 0.03
+    assert abs(float(np.mean(u[before[:n]])) - 0.4) < 0.03
+
+
+def test_no_bottom_in_sight_is_trouble(tmp_path: Path) -> None:
+    """Past the end of the terrain (flat: x 0..200 m) no beam finds a bottom: type 0, the
+    depth held, and trouble with "sonar invalid too long" once no echo came for
+    sonar_timeout (2 s here)."""
+    path = _flat_scenario(
+        tmp_path, {"distance": 3.0, "speed": 0.0, "trouble": {"sonar_timeout": 2.0}}, z0=20.0,
+        duration=5.0, x0=210.0,
+    )  # fmt: skip
+    result = run_closed_loop(load_scenario(path))
+    log = result.log
+    assert np.all(log["terrain_type"] == 0)
+    trouble = result.sample_t[log["trouble"] > 0.0]
+    assert trouble.size > 0
+    assert trouble[0] == pytest.approx(2.1, abs=0.05)
+    assert "sonar invalid too long" in result.status.reason
+    assert abs(result.states[-1, 2] - result.states[0, 2]) < 0.05  # the depth held
