@@ -131,8 +131,9 @@ def test_every_verb_says_the_graph_is_not_running() -> None:
     assert elapsed < 15.0, f"the verbs took {elapsed:.1f} s to give up"
 
 
-def test_no_answer_in_time_is_not_a_refusal(graph: Graph) -> None:
-    """A supervisor that is there but never answers: exit 3, not 1 (nothing was refused)."""
+def test_no_answer_and_no_supervisor_are_not_refusals(graph: Graph) -> None:
+    """Exit 3, not 1 (nothing was refused): a set_mode that never answers, and a graph (the
+    test node) without set_setpoint, whose line names the nodes that are there."""
     never: Future = Future()
 
     async def hang(request: Any, response: Any) -> Any:
@@ -140,19 +141,17 @@ def test_no_answer_in_time_is_not_a_refusal(graph: Graph) -> None:
         return response
 
     graph.observer().create_service(SetMode, "/surface/supervisor/set_mode", hang)
-    code, text = finish(graph, console(graph.env(), "mode", "manual", "--timeout", "3"))
-    assert code == 3, text
-    assert "does not answer" in text, text
-
-
-def test_a_graph_without_a_supervisor_is_named(graph: Graph) -> None:
-    """Nodes but no supervisor: exit 3, and the line names the nodes that are there."""
-    graph.observer()  # the in-test node is "the graph" here
     # 3 s: the console must have discovered the test node by the time it gives up (1.5 s was
     # not always enough with other graph tests running).
-    code, text = finish(graph, console(graph.env(), "mode", "manual", "--timeout", "3"))
+    env = graph.env()
+    hanging = console(env, "mode", "manual", "--timeout", "3")
+    absent = console(env, "set", "orientation", "0", "0", "10", "--timeout", "3")
+    code, text = finish(graph, hanging)
     assert code == 3, text
-    assert "no supervisor offers /surface/supervisor/set_mode in the graph" in text, text
+    assert "does not answer" in text, text
+    code, text = finish(graph, absent)
+    assert code == 3, text
+    assert "no supervisor offers /surface/supervisor/set_setpoint in the graph" in text, text
     assert "test_observer" in text, text
 
 
