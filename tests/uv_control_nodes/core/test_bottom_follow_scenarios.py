@@ -37,16 +37,16 @@ class Case:
     """A scenario and what it must show."""
 
     name: str
-    types: frozenset[int]  # terrain types the run must visit
+    types: tuple[int, ...]  # the terrain types in the order met, each once: no chattering
     x_end: float  # m: the run must get at least this far north (past its feature)
 
 
 CASES = (
-    Case("bottom_follow_slope", frozenset({2}), 180.0),
-    Case("bottom_follow_wall", frozenset({1, 2}), 90.0),
-    Case("bottom_follow_step_up", frozenset({1, 2}), 100.0),
-    Case("bottom_follow_drop", frozenset({2, 3}), 90.0),
-    Case("bottom_follow_mixed", frozenset({1, 2, 3}), 230.0),
+    Case("bottom_follow_slope", (0, 2), 180.0),
+    Case("bottom_follow_wall", (0, 2, 1, 2), 90.0),
+    Case("bottom_follow_step_up", (0, 2, 1, 2), 100.0),
+    Case("bottom_follow_drop", (0, 2, 3, 2), 90.0),
+    Case("bottom_follow_mixed", (0, 2, 1, 2, 3, 2), 230.0),
 )
 
 
@@ -72,17 +72,18 @@ def test_clearance_held(case: Case) -> None:
 @pytest.mark.slow
 @pytest.mark.parametrize("case", CASES, ids=[c.name for c in CASES])
 def test_progress_and_types(case: Case) -> None:
-    """No stall longer than 10 s, past the feature at the end, the types of the scenario."""
+    """No stall longer than 10 s, past the feature at the end, and the terrain types met in
+    order, each change once (0 is the first sample, before any echo): no chattering."""
     result, _ = _run(case.name)
     states = result.states[::10]
     t = result.t[::10]
     stall = longest_stall(t, states[:, [0, 2]], MIN_MOVE)
     assert stall <= STALL, f"stalled {stall:.1f} s"
     assert states[-1, 0] >= case.x_end, f"ended at x = {states[-1, 0]:.1f} m"
-    visited = set(np.unique(result.log["terrain_type"]).astype(int).tolist())
-    assert case.types <= visited, f"types visited {sorted(visited)}"
-    if case.types == {2}:
-        assert visited <= {0, 2}, f"type 2 only, visited {sorted(visited)}"
+    kinds = result.log["terrain_type"].astype(int)
+    changes = np.flatnonzero(np.diff(kinds)) + 1
+    sequence = (int(kinds[0]), *(int(kinds[i]) for i in changes))
+    assert sequence == case.types, f"types in order {sequence}"
 
 
 @pytest.mark.slow
