@@ -44,7 +44,7 @@ NONE = "--"
 
 @dataclass(frozen=True)
 class SupervisorView:
-    """What /surface/supervisor/status said (angles none; times s of sim time)."""
+    """What /surface/supervisor/status said (``last_fallback_time``: s of sim time, NaN never)."""
 
     mode: str
     owner: str = ""
