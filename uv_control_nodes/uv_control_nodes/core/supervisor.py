@@ -40,7 +40,6 @@ from typing import Any
 import numpy as np
 
 from uv_control_nodes.core.axis_model import FloatArray
-from uv_control_nodes.core.closed_loop import mode_of
 from uv_control_nodes.core.position import exclusive_with_orientation
 from uv_sim_node.core.allocation import Allocator
 from uv_sim_node.core.errors import MISSING, ConfigError
@@ -661,7 +660,8 @@ def control_section(
         ConfigError: no section, or one of another mode, unless ``default_control``.
     """
     if control:
-        scenario_mode = mode_of(control, source)
+        # control_from_mapping checks the section's mode itself; it defaults to orientation.
+        scenario_mode = str(control.get("mode", "orientation"))
         if scenario_mode == mode:
             return control, True
         if not default_control:
