@@ -22,16 +22,13 @@ import subprocess
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
 
 import pytest
-from geometry_msgs.msg import Vector3Stamped
 from rich.cells import cell_len
 from sensor_msgs.msg import Imu
 
-from tests.graph.harness import LATEST, QOS, Graph, executable
+from tests.graph.harness import LATEST, Graph, executable
 from uv_msgs.msg import BottomFollowStatus, VehicleState
-from uv_msgs.srv import SetSetpoint
 from uv_sim_node.core.kinematics import quaternion_to_euler
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
@@ -144,24 +141,6 @@ def start_supervised(graph: Graph) -> None:
     )  # fmt: skip
 
 
-def relay_setpoints_if_needed(graph: Graph) -> None:
-    """Offer /surface/orientation/set_setpoint, relayed to the controller's set-point topic,
-    unless the controller offers it itself (the service the supervisor calls)."""
-    node = graph.observer()
-    if node.count_services("/surface/orientation/set_setpoint") > 0:
-        return
-    pub = node.create_publisher(Vector3Stamped, "/surface/orientation/setpoint", QOS)
-
-    def relay(request: Any, response: Any) -> Any:
-        msg = Vector3Stamped()
-        msg.vector.x, msg.vector.y, msg.vector.z = (float(v) for v in request.values)
-        pub.publish(msg)
-        response.accepted, response.reason = True, ""
-        return response
-
-    node.create_service(SetSetpoint, "/surface/orientation/set_setpoint", relay)
-
-
 _spawned: list[subprocess.Popen[str]] = []
 
 
@@ -195,7 +174,6 @@ def test_console_on_the_supervised_graph(graph: Graph, tmp_path: Path) -> None:
     start_supervised(graph)
     t_sim = lambda: states[-1].header.stamp.sec + states[-1].header.stamp.nanosec * 1e-9  # noqa: E731
     assert graph.spin_until(lambda: bool(states) and t_sim() > 0.5, 30.0), "the graph did not run"
-    relay_setpoints_if_needed(graph)
     mark("graph running")
 
     exe = executable("uv_control_nodes", "console")
