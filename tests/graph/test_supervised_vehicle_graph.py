@@ -133,3 +133,47 @@ def test_manual_hold_mode_change_set_point_and_link_lost(graph: Graph) -> None:
 
 def _yaw(state: VehicleState) -> float:
     return float(state.euler[2])
+
+
+def test_rcv150_position_keeps_the_yaw_hold_only(graph: Graph) -> None:
+    """position_step with an orientation controller on its defaults next to it: the supervisor
+    forwards position's forces and orientation's yaw; a roll set point is refused (ch. 5.1),
+    a heading is accepted and reached while the position controller holds."""
+    node = graph.observer()
+    states: list[VehicleState] = graph.collect(VehicleState, "/sim/state")
+    status: list[SupervisorStatus] = []
+    node.create_subscription(SupervisorStatus, "/surface/supervisor/status", status.append, LATCHED)
+    set_setpoint = node.create_client(SetSetpoint, "/surface/supervisor/set_setpoint")
+    p = "scenario:=position_step"
+    graph.start("uv_sim_node", "link", p)
+    graph.start("uv_control_nodes", "thruster_interpreter", p)
+    graph.start("uv_control_nodes", "supervisor", p)  # initial mode: the scenario's position
+    _start_remapped(
+        graph, "position_controller", "/surface/body_command:=/surface/position/body_command", p
+    )
+    _start_remapped(
+        graph, "orientation_controller",
+        "/surface/body_command:=/surface/orientation/body_command", p, "default_control:=true",
+    )  # fmt: skip
+    graph.start(
+        "uv_sim_node", "simulator", p, "realtime_factor:=2.0", "duration:=60.0",
+        "wait_for_subscribers:=['/clock=5', '/sim/state=1']", "wait_for_command:=true",
+        sim_time=False,
+    )  # fmt: skip
+    now = lambda: _t(states[-1].header.stamp) if states else 0.0  # noqa: E731
+    yaw_hold = lambda: bool(status) and list(status[-1].sources) == ["position", "orientation:yaw"]  # noqa: E731
+    assert graph.spin_until(lambda: now() >= 1.0 and yaw_hold(), 40.0), (
+        status[-1] if status else graph.log("supervisor")
+    )
+    assert status[-1].mode == "position"
+    assert "default control" in graph.log("orientation_controller")
+    sp = SetSetpoint.Request()
+    sp.mode, sp.values, sp.requester = "orientation", [0.1, 0.0, 0.3], "test"
+    answer = _call(graph, set_setpoint, sp)
+    assert not answer.accepted
+    assert "ch. 5.1" in answer.reason
+    sp.values = [0.0, 0.0, 0.3]
+    answer = _call(graph, set_setpoint, sp)
+    assert answer.accepted, answer.reason
+    assert graph.spin_until(lambda: _yaw(states[-1]) > 0.2, 30.0), f"yaw {_yaw(states[-1])}"
+    assert status[-1].mode == "position", status[-1].last_fallback_reason
