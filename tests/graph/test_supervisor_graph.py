@@ -15,6 +15,7 @@ from collections.abc import Callable
 from typing import Any
 
 import pytest
+from geometry_msgs.msg import Vector3Stamped
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, Joy
@@ -146,6 +147,10 @@ class FakeSurface:
         return [f.x, f.y, f.z, m.x, m.y, m.z]
 
 
+def _t(stamp: Any) -> float:
+    return float(stamp.sec) + float(stamp.nanosec) * 1e-9
+
+
 def _start_supervisor(graph: Graph, *extra: str) -> FakeSurface:
     fake = FakeSurface(graph)
     graph.start("uv_control_nodes", "supervisor", "scenario:=yaw_step", "mode:=manual", *extra)
@@ -272,3 +277,32 @@ def test_sticks_in_an_automatic_mode_are_an_intervention(graph: Graph) -> None:
     fake.joy = ([0.0] * 8, [1 if i in (lb, x_button) else 0 for i in range(11)])
     assert fake.until(lambda: fake.latest().mode == "orientation", 5.0), graph.log("teleop")  # type: ignore[union-attr]
     assert fake.latest().owner == "teleop"  # type: ignore[union-attr]
+
+
+def test_set_point_mode_moves_the_controllers_set_point(graph: Graph) -> None:
+    """teleop with the set-point mode on, in orientation: the yaw stick moves the heading set
+    point from the controller's own (its status) at 10 deg/s, on the set-point topic, and is
+    no intervention."""
+    fake = _start_supervisor(graph)
+    setpoints: list[Vector3Stamped] = graph.collect(Vector3Stamped, "/surface/orientation/setpoint")
+    graph.start("uv_control_nodes", "teleop", "scenario:=yaw_step", "setpoint_mode:=true")
+    fake.orientation_cmd = [0.0] * 6
+    assert fake.until(
+        lambda: graph.observer().count_publishers("/surface/teleop/body_command") > 0, 15.0
+    ), graph.log("teleop")
+    fake.until(lambda: False, 0.8)  # the supervisor discovers the new publisher
+    assert fake.mode("orientation").accepted
+    own = ControllerStatus()
+    own.name, own.active_axes, own.setpoint = "orientation", ["yaw"], [0.5]
+    fake._stamp(own)
+    fake.pub_status.publish(own)
+    fake.until(lambda: False, 0.3)
+    lb = 4
+    fake.joy = ([0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0], [1 if i == lb else 0 for i in range(11)])
+    assert fake.until(lambda: len(setpoints) > 20, 10.0), graph.log("teleop")
+    first, last = setpoints[0], setpoints[-1]
+    span = _t(last.header.stamp) - _t(first.header.stamp)
+    assert first.vector.z == pytest.approx(0.5, abs=0.02)  # started from the controller's
+    rate = (last.vector.z - first.vector.z) / span
+    assert rate == pytest.approx(math.radians(10.0), rel=0.15), rate
+    assert fake.latest().mode == "orientation"  # type: ignore[union-attr]
