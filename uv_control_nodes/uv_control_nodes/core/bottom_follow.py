@@ -263,7 +263,7 @@ def parse_control(data: Mapping[str, Any], source: str) -> BottomFollowConfig:
           mode: bottom_follow
           sample_time: 0.1        # s, >= 0.030, a multiple of dt
           distance: 3.0           # m, hull to bottom (absent: the clearance at the start)
-          speed: 0.3              # m/s along the path, >= 0
+          speed: 0.3              # m/s along the path, >= 0 (absent: 0, hover)
           depth: 26.0             # m, held while no bottom is in sight (default: the start's)
           yaw_deg: 0.0            # deg, the heading held (default: the start's)
           poles:                  # rad/s, -, 1/s, - per servo axis
@@ -308,7 +308,8 @@ def parse_control(data: Mapping[str, Any], source: str) -> BottomFollowConfig:
     if "distance" in data:
         distance = get_float(data, "distance", f, source, minimum=0.0, strict_minimum=True,
                              maximum=d.max_distance)  # fmt: skip
-    speed = get_float(data, "speed", f, source, default=d.speed, minimum=0.0,
+    # Absent: 0, hover at the distance until a set point (a mode change never jumps).
+    speed = get_float(data, "speed", f, source, default=0.0, minimum=0.0,
                       maximum=d.max_speed)  # fmt: skip
     depth = num("depth", math.nan, strict=False) if "depth" in data else math.nan
     yaw = math.radians(get_float(data, "yaw_deg", f, source)) if "yaw_deg" in data else math.nan

@@ -18,6 +18,11 @@ m/s, z ignored) and the ``/surface/bottom_follow/set_setpoint`` service (uv_msgs
 mode ``bottom_follow`` or "") apply at once. A refused one leaves the last good one in force;
 its reason is answered and published.
 
+**Under the supervisor** (docs/supervision.md, the shell's ``Supervision``): no command while
+the supervisor forwards another mode; on activation a fresh core, which holds the clearance it
+first sees when the section has no ``distance`` (and hovers when it has no ``speed``); a set
+point accepted while inactive is taken on activation.
+
 Parameters:
     scenario: a shipped scenario name or file with a ``control`` section of mode
         ``bottom_follow``.
@@ -72,7 +77,10 @@ class BottomFollowerNode(ControllerShell):
         self.published_trouble: bool | None = None
         super().__init__("bottom_follower", MODE, f"{TOPIC}/controller", Vector3Stamped)
         self.pub_bottom = self.create_publisher(BottomFollowStatus, f"{TOPIC}/status", RELIABLE)
-        self.create_service(SetSetpoint, f"{TOPIC}/set_setpoint", self._on_set_setpoint)
+        # The documented service name (the shell's is under .../controller), answered by the
+        # shell's supervision handler: while the mode is inactive an accepted set point waits
+        # and is taken on activation.
+        self.create_service(SetSetpoint, f"{TOPIC}/set_setpoint", self.supervision._on_set_setpoint)
         # The shell's setpoint topic is .../controller/setpoint: add the documented one.
         self.create_subscription(Vector3Stamped, f"{TOPIC}/setpoint", self._on_setpoint, RELIABLE)
         self.create_subscription(PointStamped, "/surface/position_fix", self._on_fix, SENSOR)
@@ -133,17 +141,6 @@ class BottomFollowerNode(ControllerShell):
     def _on_fix(self, msg: PointStamped) -> None:
         p = msg.point
         self.fixes.append((stamp_ns(msg.header.stamp), np.array([p.x, p.y, p.z], dtype=float)))
-
-    def _on_set_setpoint(self, request: Any, response: Any) -> Any:
-        if request.mode not in ("", MODE):
-            response.accepted = False
-            response.reason = f"mode {request.mode!r} is not {MODE}"
-            return response
-        reason = self.core.set_setpoint([float(v) for v in request.values])
-        response.accepted = not reason
-        response.reason = reason
-        self._publish_status_if_changed(self.get_clock().now().to_msg())
-        return response
 
 
 def main(args: list[str] | None = None) -> int:
