@@ -140,6 +140,10 @@ def test_replay_reproduces_the_controller(
 
     got: list[BodyCommand] = graph.collect(BodyCommand, "/surface/body_command")
     graph.start("uv_control_nodes", "orientation_controller", f"scenario:={SCENARIO}")
+    # This test's subscriber must know the controller before the replay starts.
+    listens = lambda: graph.observer().count_publishers("/surface/body_command") >= 1  # noqa: E731
+    assert graph.spin_until(listens, 60.0), graph.log("orientation_controller")
+    graph.spin_for(0.3)
     graph.start(
         "uv_sim_node", "bag_play", f"bag:={bag}", f"rate:={RTF}",
         "topics:=['/surface/imu', '/surface/depth']",
