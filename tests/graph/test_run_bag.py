@@ -187,7 +187,7 @@ def test_run_refuses_an_existing_bag(tmp_path: Path) -> None:
 
 def test_interrupted_recording_loses_nothing(graph: Graph, tmp_path: Path) -> None:
     """SIGINT to run.sh --record mid-run: exit 0, and the bag holds every /sim/state message
-    that a subscriber of the test received (the recorder stops after the simulator)."""
+    from the first to the last the test's subscriber received (the recorder stops last)."""
     states: list[VehicleState] = graph.collect(VehicleState, "/sim/state")
     out = tmp_path / "out"
     env = dict(_env(), ROS_DOMAIN_ID=str(graph.domain))
@@ -210,4 +210,10 @@ def test_interrupted_recording_loses_nothing(graph: Graph, tmp_path: Path) -> No
     _types, messages = _messages(out / "bag")
     in_bag = sorted(s for s in (_ns(m.header.stamp) for m in messages["/sim/state"]) if s > 0)
     seen = sorted({_ns(m.header.stamp) for m in states} - {0})
-    assert in_bag == seen, f"bag {len(in_bag)} vs subscriber {len(seen)} messages after t = 0"
+    # The simulator waits for the recorder, not for this test's subscriber, which may hear
+    # the first messages late: what it heard is all in the bag, and the bag has no gap.
+    assert not set(seen) - set(in_bag), "messages the subscriber received are not in the bag"
+    period = in_bag[1] - in_bag[0]
+    assert in_bag == list(range(in_bag[0], in_bag[-1] + 1, period)), "a gap in the bag"
+    assert in_bag[0] == period, "the bag misses the run's first messages"
+    assert in_bag[-1] >= seen[-1], "the bag misses the last messages before the stop"
