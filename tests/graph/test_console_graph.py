@@ -345,7 +345,8 @@ def test_console_shows_bottom_following(graph: Graph) -> None:
         assert "accepted set bottom_follow [2.5, 0.4]" in said[0], said
         taken = lambda: bf[-1].distance_setpoint == BF_DISTANCE  # noqa: E731
         assert graph.spin_until(taken, 10.0), bf[-1]
-        frame = console(graph, "status", "--once", "2.5")
+        # 4 s: at a load of 10 the link's topics were not all matched after 2.5 s.
+        frame = console(graph, "status", "--once", "4")
         graph.spin_until(lambda: frame.poll() is not None, 20.0)
         out, err = frame.communicate()
     finally:

@@ -251,13 +251,12 @@ class ConsoleNode(Node):
         return tuple(out)
 
     def _altitude(self) -> float | None:
-        if self.vehicle is not None:
-            ranges = {s.name: (s.range, s.valid) for s in self._sonars() if s.angle is None}
-            found = altitude(ranges, self.vehicle.sonars)
-            if found is not None:
-                return found
-        bf = self.latest.get("/surface/bottom_follow/status")
-        return None if bf is None or not math.isfinite(bf.clearance) else float(bf.clearance)
+        # Only from the downward sonars and where the vehicle file mounts them: the bottom
+        # follower's clearance is hull to bottom, another quantity (it is on the status line).
+        if self.vehicle is None:
+            return None
+        ranges = {s.name: (s.range, s.valid) for s in self._sonars() if s.angle is None}
+        return altitude(ranges, self.vehicle.sonars)
 
 
 def _supervisor(msg: Any) -> SupervisorView | None:
