@@ -141,9 +141,12 @@ def test_record_stop_and_kill(graph: Graph, tmp_path: Path) -> None:
     # The test's own subscriber saw the same /sim/state messages after t = 0.
     seen = [_ns(s.header.stamp) for s in states if _ns(s.header.stamp) > 0]
     assert [s for s in _stamps(bag["/sim/state"]) if s > 0] == seen
-    # Bag time = the newest /clock at reception: within a few steps of the header stamp.
-    for t_ns, msg in bag["/sim/state"]:
-        assert abs(_ns(msg.header.stamp) - t_ns) <= 0.1e9
+    # Bag time = the newest /clock taken before the message: typically within a step or two of
+    # its header stamp; when the loaded VM makes the recorder queue up, its /clock queue can
+    # lag its /sim/state queue (seen: 0.11 s). Wall-clock or missing stamps would be far off.
+    lag = sorted(abs(_ns(msg.header.stamp) - t_ns) for t_ns, msg in bag["/sim/state"])
+    assert lag[len(lag) // 2] <= 2 * step, f"median |header - bag time| {lag[len(lag) // 2]} ns"
+    assert lag[-1] <= 0.5e9, f"worst |header - bag time| {lag[-1]} ns"
     info = summarize(tmp_path / "end")
     assert info.end == pytest.approx(DURATION, abs=dt)
 
