@@ -162,7 +162,10 @@ def reap() -> None:
         proc.communicate()
 
 
-@pytest.mark.skipif(shutil.which("tmux") is None, reason="tmux missing (scripts/setup.sh)")
+NO_TMUX = "tmux missing: a fresh scripts/setup.sh installs it, or apt-get install tmux"
+
+
+@pytest.mark.skipif(shutil.which("tmux") is None, reason=NO_TMUX)
 def test_console_on_the_supervised_graph(graph: Graph, tmp_path: Path) -> None:
     """Every verb against the real graph; the live display in tmux follows what it publishes."""
     states: list[VehicleState] = graph.collect(VehicleState, "/sim/state")
