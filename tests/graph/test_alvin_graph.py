@@ -24,6 +24,8 @@ from __future__ import annotations
 
 import itertools
 import math
+import os
+import subprocess
 from pathlib import Path
 from typing import Any
 
@@ -32,7 +34,7 @@ import pytest
 import yaml
 from std_msgs.msg import Float64MultiArray
 
-from tests.graph.harness import QOS, ROOT, Graph
+from tests.graph.harness import QOS, ROOT, Graph, executable, next_domain
 from tests.uv_control_nodes.core.alvin_cases import hull_clearance
 from uv_control_nodes.core.closed_loop import run_closed_loop
 from uv_msgs.msg import AutopilotStatus, SonarPing, VehicleState
@@ -136,3 +138,27 @@ def test_alvin_climbs_the_first_ramp_through_the_graph(graph: Graph, tmp_path: P
     assert min(trusted) >= low, report
     assert climb > 3.0, report  # the ramp rises 0.536 * 60 s * tan 10 = 5.7 m under the run
     assert abs(climb - batch_climb) <= 1.5, report
+
+
+@pytest.mark.parametrize(
+    ("param", "named"),
+    [
+        ("sample_time:=0.01", "sample time"),
+        ("scenario:=orientation_step", "control.mode: must be alvin_autopilot"),
+        ("scenario:=default", "control: is required"),
+    ],
+)
+def test_bad_parameter_exits_2_with_one_line(param: str, named: str) -> None:
+    """A bad parameter (or a scenario without the autopilot): exit 2, one error line."""
+    env = dict(os.environ)
+    env["ROS_DOMAIN_ID"] = str(next_domain())
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    exe = executable("uv_control_nodes", "alvin_autopilot")
+    proc = subprocess.run(
+        [str(exe), "--ros-args", "-p", "scenario:=alvin_flat", "-p", param],
+        capture_output=True, text=True, env=env, timeout=30.0, check=False,
+    )  # fmt: skip
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1, proc.stderr
+    assert named.lower() in lines[0].lower(), lines[0]

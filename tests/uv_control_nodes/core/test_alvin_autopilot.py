@@ -67,6 +67,7 @@ def test_section_defaults_and_refusals() -> None:
         ({"band": {"max_dead_zone": 0.1}}, "control.band.max_dead_zone"),
         ({"vertical_thrust": 1.5}, "control.vertical_thrust"),
         ({"predict_stop": "yes"}, "control.predict_stop: must be true or false"),
+        ({"aim_offset": "report"}, "control.aim_offset"),
         (
             {"setpoints": [[0.0, 10.0]]},
             r"control.setpoints\[0\]: must be \[t, range_m, speed_m_s\]",
@@ -189,3 +190,10 @@ def test_log_names_are_stable() -> None:
     ap.update(_m(0.1))
     assert set(ap.log()) == first
     assert {"slope", "track_angle", "track_range", "vertical_command", "switchings"} <= first
+
+
+def test_sample_time_below_the_reports_minimum_refused_by_the_core() -> None:
+    """The node may override the sample time: the core itself refuses < 30 ms."""
+    config = AlvinConfig(sample_time=0.01)
+    with pytest.raises(ConfigError, match=r"sample_time: must be >= 0\.03"):
+        AlvinAutopilot(VEHICLE, config, ALLOCATOR)

@@ -147,3 +147,16 @@ def test_hysteresis_lowers_switchings_on_the_rough_bottom() -> None:
     w, wo = with_h.switchings_per_minute, without.switchings_per_minute
     print(f"with H {w:.2f}/min, H = 0 {wo:.2f}/min")
     assert wo > 1.1 * w
+
+
+def test_aiming_with_the_fitted_offset_drifts_into_the_bottom() -> None:
+    """MATH with the fitted C (the literal reading) over the ridge: the clearance is held by
+    nothing and the hull reaches the bottom (or the autopilot gives up); the shipped aim, with
+    the wanted clearance's offset, keeps it (measured: -2.5 m against +3.8 m)."""
+    _, _, shipped = _run("alvin_ridge")
+    scenario = _scenario("alvin_ridge", aim_offset="fitted")
+    literal = measure_run(scenario, run_closed_loop(scenario))
+    worst, ours = literal.min_hull_clearance, shipped.min_hull_clearance
+    print(f"hull clearance: fitted C {worst:.2f} m, shipped {ours:.2f} m")
+    assert worst < 0.5 or literal.trouble
+    assert ours > 0.5

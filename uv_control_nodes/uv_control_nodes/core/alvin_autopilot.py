@@ -56,6 +56,7 @@ The ``control`` section (defaults shown)::
       sonar_timeout: 10.0         # s
       yaw: {kp: 2000.0, kd: 20000.0}   # N m/rad, N m s/rad
       predict_stop: true          # the relay on the range where full thrust stops the motion
+      aim_offset: wanted          # or fitted: the literal reading (drifts into the bottom)
       noise: {euler_deg: 0.0, rates_deg_s: 0.0}
       setpoints: [[t, range_m, speed_m_s], ...]
 
@@ -87,7 +88,7 @@ from uv_control_nodes.core.tang import (
     track_angle,
 )
 from uv_sim_node.core.allocation import Allocator
-from uv_sim_node.core.config import get_float, get_mapping, reject_unknown, to_float
+from uv_sim_node.core.config import get_float, get_mapping, get_str, reject_unknown, to_float
 from uv_sim_node.core.errors import ConfigError
 from uv_sim_node.core.scenario import Scenario
 from uv_sim_node.core.sonar import sweep_angle, sweep_samples_per_period
@@ -109,6 +110,7 @@ _KEYS = (
     "sonar_timeout",
     "yaw",
     "predict_stop",
+    "aim_offset",
     "noise",
     "setpoints",
 )
@@ -146,6 +148,10 @@ class AlvinConfig:
         yaw_kd: N m s/rad.
         predict_stop: the relay acts on the range at which full thrust would stop the
             relative heave motion (``AlvinAutopilot._stopping_error``), not the range now.
+        aim_offset: ``wanted``: MATH aims with the offset the fitted line has at the wanted
+            clearance (the default); ``fitted``: with the fitted offset C itself (a literal
+            reading of the report, kept to show why it is not the default: the clearance is
+            then held by nothing and drifts into the bottom, see the module docstring).
         euler_noise: rad.
         rates_noise: rad/s.
         setpoint_times: s, (k,).
@@ -164,6 +170,7 @@ class AlvinConfig:
     yaw_kp: float = 2000.0
     yaw_kd: float = 20000.0
     predict_stop: bool = True
+    aim_offset: str = "wanted"
     euler_noise: float = 0.0
     rates_noise: float = 0.0
     setpoint_times: FloatArray = field(default_factory=lambda: np.zeros(0))
@@ -228,6 +235,8 @@ def parse_control(data: Mapping[str, Any], source: str) -> AlvinConfig:
     predict = data.get("predict_stop", d.predict_stop)
     if not isinstance(predict, bool):
         raise ConfigError("control.predict_stop", "must be true or false", predict, source=source)
+    aim = get_str(data, "aim_offset", f, source, default=d.aim_offset,
+                  choices=("wanted", "fitted"))  # fmt: skip
     noise = get_mapping(data, "noise", f, source, default={})
     reject_unknown(noise, ("euler_deg", "rates_deg_s"), "control.noise", source)
     euler_noise = get_float(noise, "euler_deg", "control.noise", source, default=0.0, minimum=0.0)
@@ -245,6 +254,7 @@ def parse_control(data: Mapping[str, Any], source: str) -> AlvinConfig:
         yaw_kp=kp,
         yaw_kd=kd,
         predict_stop=predict,
+        aim_offset=aim,
         euler_noise=math.radians(euler_noise),
         rates_noise=math.radians(rates_noise),
         setpoint_times=times,
@@ -344,6 +354,12 @@ class AlvinAutopilot:
     """
 
     def __init__(self, vehicle: VehicleParams, config: AlvinConfig, allocator: Allocator) -> None:
+        if not (math.isfinite(config.sample_time) and config.sample_time >= MIN_SAMPLE_TIME):
+            raise ConfigError(
+                "sample_time",
+                f"must be >= {MIN_SAMPLE_TIME} s (SMALL SAMPLE TIME, the report's rule)",
+                config.sample_time,
+            )
         self.config = config
         self.vehicle = vehicle
         self.sweep_spec = _sonar(vehicle, SWEEP_SONAR)
@@ -612,8 +628,10 @@ class AlvinAutopilot:
             held = fit.clearance / math.sin(self.config.grazing)
             self.wanted_range = min(max(held, self.track_spec.min_range * 2.0), self._trusted)
         wanted = self.wanted_range
-        clearance = wanted * math.sin(self.config.grazing)
-        aim = track_angle(fit.slope, clearance_normal_offset(clearance), wanted)
+        offset = clearance_normal_offset(wanted * math.sin(self.config.grazing))
+        if self.config.aim_offset == "fitted":
+            offset = fit.normal_offset
+        aim = track_angle(fit.slope, offset, wanted)
         self.aim = min(max(aim.angle, -math.pi), math.pi / 2.0)
         grazing = max(self.config.grazing, 1e-3)
         self.servo.set_band(*choose_band(fit, grazing, self.track_spec.resolution,
