@@ -6,7 +6,7 @@ import math
 import signal
 import sys
 from collections.abc import Callable
-from typing import TypeVar
+from typing import TYPE_CHECKING, TypeVar
 
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
@@ -18,7 +18,9 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 
 from uv_sim_node.core.errors import ConfigError, ModelError
-from uv_sim_node.core.scenario import Scenario, load_scenario
+
+if TYPE_CHECKING:
+    from uv_sim_node.core.scenario import Scenario
 
 # Deep queues: this shared VM freezes for up to ~110 ms; a depth of 10 lost bursts of messages
 # at 200 msg/s and up, a depth of 1000 did not (notes/ros2-from-wheels.md).
@@ -47,6 +49,10 @@ def declare_scenario(node: Node) -> Scenario:
     Raises:
         ConfigError: a bad scenario file (the caller logs it and exits with code 2).
     """
+    # Imported here: the scenario module pulls in numba (~0.4 s warm, seconds under load), which
+    # nodes without a scenario (bag_record, bag_play, console) should not pay for at start-up.
+    from uv_sim_node.core.scenario import load_scenario  # noqa: PLC0415
+
     name = node.declare_parameter("scenario", "default").value
     return load_scenario(str(name))
 
