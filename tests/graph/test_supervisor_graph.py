@@ -21,7 +21,14 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, Joy
 
 from tests.graph.harness import LATEST, QOS, Graph
-from uv_msgs.msg import BodyCommand, ControllerStatus, Depth, InterpreterStatus, SupervisorStatus
+from uv_msgs.msg import (
+    BodyCommand,
+    BottomFollowStatus,
+    ControllerStatus,
+    Depth,
+    InterpreterStatus,
+    SupervisorStatus,
+)
 from uv_msgs.srv import SetMode, SetSetpoint
 
 pytestmark = [pytest.mark.ros]
@@ -306,3 +313,35 @@ def test_set_point_mode_moves_the_controllers_set_point(graph: Graph) -> None:
     rate = (last.vector.z - first.vector.z) / span
     assert rate == pytest.approx(math.radians(10.0), rel=0.15), rate
     assert fake.latest().mode == "orientation"  # type: ignore[union-attr]
+
+
+def test_clearance_below_the_margin_falls_back(graph: Graph) -> None:
+    """bottom_follow on the RCV-150; its status says 0.6 m of clearance (margin 1 m): manual."""
+    fake = _start_supervisor(graph)
+    node = graph.observer()
+    pub_cmd = node.create_publisher(BodyCommand, "/surface/bottom_follow/body_command", QOS)
+    pub_status = node.create_publisher(BottomFollowStatus, "/surface/bottom_follow/status", QOS)
+
+    def follower(clearance: float) -> Callable[[], bool]:
+        def step() -> bool:
+            cmd, status = BodyCommand(), BottomFollowStatus()
+            fake._stamp(cmd)
+            fake._stamp(status)
+            status.clearance = clearance
+            pub_cmd.publish(cmd)
+            pub_status.publish(status)
+            return False
+
+        return step
+
+    fake.until(follower(3.0), 0.8)  # the supervisor discovers the follower
+    answer = fake.mode("bottom_follow")
+    assert answer.accepted, answer.reason
+    fake.until(follower(3.0), 0.5)
+    assert fake.latest().mode == "bottom_follow"  # type: ignore[union-attr]
+    low = follower(0.6)
+    fake.until(lambda: low() or fake.latest().mode == "manual", 5.0)  # type: ignore[union-attr]
+    s = fake.latest()
+    assert s is not None
+    assert s.mode == "manual"
+    assert s.last_fallback_reason.startswith("clearance: 0.60 m below the margin 1 m"), s
