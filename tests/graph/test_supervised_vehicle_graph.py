@@ -115,7 +115,11 @@ def test_manual_hold_mode_change_set_point_and_link_lost(graph: Graph) -> None:
     sp.values = [0.0, 0.0, math.nan]
     answer = _call(graph, set_setpoint, sp)
     assert not answer.accepted
-    assert "finite" in answer.reason
+    assert "finite" in answer.reason  # the supervisor's own check
+    sp.values = [0.0, 0.0, 7.0]
+    answer = _call(graph, set_setpoint, sp)
+    assert not answer.accepted
+    assert "beyond" in answer.reason  # the controller's answer, relayed
     t_sp = now()
     assert graph.spin_until(lambda: _yaw(states[-1]) > 0.2, 30.0), f"yaw {_yaw(states[-1])}"
     assert now() - t_sp < 15.0
