@@ -115,17 +115,20 @@ def test_a_nan_demand_is_dropped(rcv150: Capabilities) -> None:
     assert_array_equal(sup.on_demand("orientation", 0.2, W), [0, 0, 0, 0, 0, 60])
 
 
-def test_every_transition_is_accepted(mdl6: Capabilities) -> None:
-    """From every mode to every other the vehicle allows (mdl6: not the sonar modes)."""
-    allowed = [Mode.MANUAL, Mode.ORIENTATION, Mode.POSITION]
-    for a in allowed:
-        for b in allowed:
-            sup = _in(a, mdl6)
+def test_every_transition_is_accepted(alvin: Capabilities) -> None:
+    """From every mode to every mode (ALVIN allows all five): accepted, owner the requester,
+    the forwarding table of the new mode in force."""
+    for a in Mode:
+        for b in Mode:
+            sup = _in(a, alvin)
             answer = sup.request_mode(b.value, "console", ALL)
             assert answer.accepted, (a, b, answer)
             assert answer.mode is b
-            assert sup.state().owner == "console"
-            assert sup.state().mode is b
+            state = sup.state()
+            assert state.owner == "console"
+            assert state.mode is b
+            assert state.sources == tuple(r.label for r in routes(b, alvin))
+            assert state.last_fallback_reason == ""
 
 
 def test_refusals_name_the_reason(rcv150: Capabilities, mdl6: Capabilities) -> None:
