@@ -130,7 +130,7 @@ start_node uv_sim_node link "${ros_args[@]}" -p use_sim_time:=true
 start_node uv_control_nodes thruster_interpreter "${ros_args[@]}" -p use_sim_time:=true
 clock_nodes=2  # the sim-time nodes the simulator waits for: link, interpreter, and these
 start_node uv_control_nodes supervisor "${ros_args[@]}" -p use_sim_time:=true \
-  -p "mode:=${control:-manual}" -p owner:=scenario
+  -p "mode:=${control:-manual}" -p owner:=scenario -p wait_for_source:=teleop
 if [ -n "$surface" ]; then
   start_node uv_control_nodes teleop "${ros_args[@]}" -p use_sim_time:=true
   # The controller's output on its own topic, which the supervisor forwards.

@@ -17,7 +17,7 @@ ramp. What only the graph can get wrong, and is checked here:
   climb within 1.5 m of the batch run's at the end (the relay's switchings may fall a ping
   apart: 0.5 s at up to ~0.3 m/s of heave);
 * a NaN set point on /surface/alvin_autopilot/setpoint is refused with its reason, the last
-  good one kept.
+  good one kept; the set-point service refuses a range beyond the trusted 40 ft.
 """
 
 from __future__ import annotations
@@ -38,6 +38,7 @@ from tests.graph.harness import QOS, ROOT, Graph, executable, next_domain
 from tests.uv_control_nodes.core.alvin_cases import hull_clearance
 from uv_control_nodes.core.closed_loop import run_closed_loop
 from uv_msgs.msg import AutopilotStatus, SonarPing, VehicleState
+from uv_msgs.srv import SetSetpoint
 from uv_sim_node.core.scenario import load_scenario
 from uv_sim_node.core.sonar import sweep_angle
 from uv_sim_node.core.terrain import load_terrain
@@ -84,12 +85,22 @@ def test_alvin_climbs_the_first_ramp_through_the_graph(graph: Graph, tmp_path: P
     setpoint.publish(Float64MultiArray(data=[math.nan, 0.536]))
     refused = lambda: any(s.reason for s in status[before:])  # noqa: E731
     assert graph.spin_until(refused, 5.0), "no status with a reason after the NaN set point"
+    client = graph.observer().create_client(SetSetpoint, "/surface/alvin_autopilot/set_setpoint")
+    assert client.wait_for_service(timeout_sec=5.0), "no set-point service"
+    future = client.call_async(
+        SetSetpoint.Request(mode="alvin_autopilot", values=[13.0, 0.536], requester="test")
+    )
+    assert graph.spin_until(future.done, 5.0), "no answer from the set-point service"
+    answer = future.result()
     graph.spin_until(
         lambda: sim.poll() is not None, (DURATION - NAN_AT) / RTF + 20.0, ("simulator",)
     )
     graph.spin_for(0.5, ("simulator",))
     assert sim.returncode == 0, graph.log("simulator")
 
+    assert answer is not None
+    assert not answer.accepted
+    assert "12.192" in answer.reason, answer.reason  # beyond the trusted 40 ft
     reason = next(s for s in status[before:] if s.reason)
     assert "finite" in reason.reason, reason.reason
     assert reason.wanted_range == WANTED

@@ -92,7 +92,12 @@ def test_bad_body_commands_are_rejected_and_never_reach_the_thrusters(graph: Gra
         assert np.isfinite(c.thrust).all(), c
         assert np.isfinite(c.angle).all(), c
     np.testing.assert_array_equal(commands[-1].thrust, good.thrust)
-    assert states[-1].applied_body_seq == good_seq
+    # The simulator applied the good command and nothing after it (the test's /sim/state
+    # stream may trail the commands it heard by a few hundred ms on a loaded machine).
+    applied = lambda: any(s.applied_body_seq == good_seq for s in states)  # noqa: E731
+    assert graph.spin_until(applied, 5.0), f"never applied: {states[-1].applied_body_seq}"
+    first = next(i for i, s in enumerate(states) if s.applied_body_seq == good_seq)
+    assert all(s.applied_body_seq == good_seq for s in states[first:])
     assert all(_state_is_finite(s) for s in states)
 
 
@@ -157,6 +162,9 @@ BAD_PARAMETERS: list[tuple[str, str, str, tuple[str, ...]]] = [
     ("uv_control_nodes", "thruster_interpreter", "watchdog_timeout:=0", ("watchdog", "0")),
     ("uv_control_nodes", "thruster_interpreter", "vehicle:=nautilus", ("vehicle", "nautilus")),
     ("uv_control_nodes", "command_player", "command_rate:=-2.0", ("command_rate", "-2.0")),
+    ("uv_control_nodes", "supervisor", "wait_for_source:=joystick", ("wait_for_source", "joy")),
+    ("uv_control_nodes", "supervisor", "mode:=autopilot", ("mode", "autopilot")),
+    ("uv_control_nodes", "supervisor", "source_timeout:=.nan", ("source_timeout", "nan")),
 ]
 
 

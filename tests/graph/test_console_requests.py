@@ -141,11 +141,11 @@ def test_no_answer_and_no_supervisor_are_not_refusals(graph: Graph) -> None:
         return response
 
     graph.observer().create_service(SetMode, "/surface/supervisor/set_mode", hang)
-    # 3 s: the console must have discovered the test node by the time it gives up (1.5 s was
-    # not always enough with other graph tests running).
+    # 6 s: the console must have discovered the test node by the time it gives up (1.5 s was
+    # not always enough with other graph tests running, 3 s once in a whole-suite run).
     env = graph.env()
-    hanging = console(env, "mode", "manual", "--timeout", "3")
-    absent = console(env, "set", "orientation", "0", "0", "10", "--timeout", "3")
+    hanging = console(env, "mode", "manual", "--timeout", "6")
+    absent = console(env, "set", "orientation", "0", "0", "10", "--timeout", "6")
     code, text = finish(graph, hanging)
     assert code == 3, text
     assert "does not answer" in text, text

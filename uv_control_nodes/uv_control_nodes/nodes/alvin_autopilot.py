@@ -14,7 +14,10 @@ pings as ``/surface/sonar_ping/sweep`` and ``/surface/sonar_ping/track``; the bo
 the sim time reaches them; ``/surface/alvin_autopilot/setpoint`` (std_msgs/Float64MultiArray,
 data = [range, speed]) and the ``/surface/alvin_autopilot/set_setpoint`` service
 (uv_msgs/SetSetpoint, mode ``alvin_autopilot`` or "") apply at once. A refused one leaves the
-last good one in force; its reason is answered and published.
+last good one in force; its reason is answered and published. Under the supervisor
+(:mod:`uv_control_nodes.nodes.supervised`) a fresh core starts on activation; without a set
+point it holds the clearance of its first fit and a zero speed (there is no velocity sensor to
+hold the speed it finds: it hovers over the bottom until given one).
 
 Parameters:
     scenario: a shipped scenario name or file with a ``control`` section of mode
@@ -60,11 +63,13 @@ class AlvinAutopilotNode(ControllerShell):
     """Thin shell around :class:`~uv_control_nodes.core.alvin_autopilot.AlvinAutopilot`."""
 
     def __init__(self) -> None:
-        # The shell's generic ControllerStatus goes to .../controller_status; the mode's own
+        # The shell's generic ControllerStatus goes to .../controller/status; the mode's own
         # AutopilotStatus takes .../status (docs/supervision.md's status topic).
         super().__init__("alvin_autopilot", MODE, f"{TOPIC}/controller", Float64MultiArray)
         self.pub_autopilot = self.create_publisher(AutopilotStatus, f"{TOPIC}/status", RELIABLE)
-        self.create_service(SetSetpoint, f"{TOPIC}/set_setpoint", self._on_set_setpoint)
+        # The documented service, answered as the shell's own (.../controller/set_setpoint):
+        # the core checks the values, a set point taken while inactive waits for activation.
+        self.create_service(SetSetpoint, f"{TOPIC}/set_setpoint", self.supervision._on_set_setpoint)
         # The setpoint topic the shell made is .../controller/setpoint: add the documented one.
         self.create_subscription(
             Float64MultiArray, f"{TOPIC}/setpoint", self._on_setpoint, RELIABLE
@@ -107,17 +112,6 @@ class AlvinAutopilotNode(ControllerShell):
         msg.trouble = bool(s.trouble)
         msg.reason = s.reason
         self.pub_autopilot.publish(msg)
-
-    def _on_set_setpoint(self, request: Any, response: Any) -> Any:
-        if request.mode not in ("", MODE):
-            response.accepted = False
-            response.reason = f"mode {request.mode!r} is not {MODE}"
-            return response
-        reason = self.core.set_setpoint([float(v) for v in request.values])
-        response.accepted = not reason
-        response.reason = reason
-        self._publish_status_if_changed(self.get_clock().now().to_msg())
-        return response
 
 
 def main(args: list[str] | None = None) -> int:

@@ -17,8 +17,9 @@ discovery, and its arrival at the simulator starts the clock.
 **Set points** come from the scenario's schedule (by sim time) and from the node's set-point
 topic, which applies at once, until the next row. A refused set point leaves the last good one
 in force and its reason goes out on the status topic (uv_msgs/ControllerStatus, ~5 Hz of sim
-time and on every change of reason). The scenario's open-loop ``inputs.body_wrench`` is added to
-the demand, as in the batch run.
+time and on every change of reason). A sample whose update fails (a design or model error: no
+command) is published at once with ``trouble`` set and the error as the reason. The scenario's
+open-loop ``inputs.body_wrench`` is added to the demand, as in the batch run.
 
 **Sonars.** Every sonar of the vehicle is heard through the link: fixed beams on
 ``/surface/sonar/<name>`` (sensor_msgs/Range, +Inf: no echo), steerable ones on
@@ -343,6 +344,9 @@ class ControllerShell(Node):
         msg.overruns = int(s.overruns)
         msg.saturated = bool(s.saturated)
         msg.reason = s.reason if reason is None else reason
+        # Trouble (the supervisor hands over to manual with the reason): no command could be
+        # computed, or the core says so itself (bottom following, the autopilot).
+        msg.trouble = reason is not None or bool(getattr(s, "trouble", False))
         self.published_reason = s.reason if reason is None else None
         self.pub_status.publish(msg)
         self.publish_extra_status(stamp)

@@ -19,6 +19,10 @@ Parameters:
         the default initial mode).
     mode: the initial mode ("" = the scenario's ``control.mode``, or manual without one).
     owner: who chose it (default ``scenario``).
+    wait_for_source: a source (e.g. ``teleop``) whose first command must be the first to reach
+        the simulator: while the world is held at t = 0 the supervisor sends no zero of its
+        own until that source's command has come (run.sh: ``teleop``, which the command
+        player or the teleop node answers). "" = send zeros from the first IMU message.
     link_timeout, sensor_timeout, source_timeout, teleop_timeout, clearance_margin,
     status_period: see :class:`~uv_control_nodes.core.supervisor.SupervisorConfig`
         (``link_timeout`` defaults to 5 s instead of 1.5 s over an acoustic link).
@@ -124,6 +128,13 @@ class SupervisorNode(Node):
         if mode is None:
             raise ConfigError("mode", f"must be one of {', '.join(m.value for m in Mode)}", name)
         owner = str(self.declare_parameter("owner", "scenario").value)
+        self.wait_for_source = str(self.declare_parameter("wait_for_source", "").value)
+        if self.wait_for_source not in ("", *SOURCES):
+            raise ConfigError(
+                "wait_for_source", f"must be one of {', '.join(SOURCES)} or empty",
+                self.wait_for_source,
+            )  # fmt: skip
+        self.heard_from: set[str] = set()
         caps = Capabilities.from_vehicle(load_vehicle(scenario.vehicle))
         self.core = Supervisor(caps, config, mode=mode, owner=owner)
         self.seq = 0
@@ -200,8 +211,10 @@ class SupervisorNode(Node):
         self.core.on_sensor("imu", t, all(map(math.isfinite, (q.x, q.y, q.z, q.w))))
         out = self.core.keepalive(t)
         # While the world is held at t = 0 the teleop (or the command player) answers the
-        # sensors itself; its first command must be the first to reach the simulator.
-        if out is not None and (t > 0.0 or self.count_publishers(self._topic(TELEOP)) == 0):
+        # sensors itself; its first command must be the first to reach the simulator (a zero
+        # of ours would start the clock before discovery has matched it: its first commands
+        # were lost). Without wait_for_source, the publisher count is the best guess.
+        if out is not None and (t > 0.0 or self._may_start_the_world()):
             self._forward(out, msg.header.stamp)
         self._publish_status_if_due()
 
@@ -224,7 +237,13 @@ class SupervisorNode(Node):
         self.core.on_status(source, t, bool(msg.trouble), str(msg.reason), clearance)
         self._publish_status_if_due()
 
+    def _may_start_the_world(self) -> bool:
+        if self.wait_for_source:
+            return self.wait_for_source in self.heard_from
+        return self.count_publishers(self._topic(TELEOP)) == 0
+
     def _on_demand(self, source: str, msg: BodyCommand) -> None:
+        self.heard_from.add(source)
         out = self.core.on_demand(source, stamp_s(msg.header.stamp), _wrench(msg))
         if out is not None:
             self._forward(out, msg.header.stamp)

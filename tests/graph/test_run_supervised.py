@@ -1,0 +1,102 @@
+"""scripts/run.sh with the supervisor in the graph: the open-loop schedule goes through it
+unchanged, and a closed-loop run starts teleop and the mode's controller on its own topic."""
+
+from __future__ import annotations
+
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from tests.graph.harness import ROOT, Graph
+from uv_msgs.msg import BodyCommand, SupervisorStatus
+
+pytestmark = [pytest.mark.ros]
+RUN = ROOT / "scripts" / "run.sh"
+
+
+def _key(msg: BodyCommand) -> tuple[int, int]:
+    return (int(msg.header.stamp.sec), int(msg.header.stamp.nanosec))
+
+
+def _wrench(msg: BodyCommand) -> list[float]:
+    f, m = msg.wrench.force, msg.wrench.torque
+    return [f.x, f.y, f.z, m.x, m.y, m.z]
+
+
+def _run(graph: Graph, tmp_path: Path, *args: str) -> tuple[subprocess.Popen[str], Path]:
+    out = tmp_path / "out"
+    env = graph.env()
+    proc = subprocess.Popen(
+        ["bash", str(RUN), *args, "--out", str(out)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+    )  # fmt: skip
+    return proc, out
+
+
+def _wait(graph: Graph, proc: subprocess.Popen[str], timeout: float) -> str:
+    end = time.monotonic() + timeout
+    while proc.poll() is None and time.monotonic() < end:
+        graph.spin_for(0.1)
+    if proc.poll() is None:
+        proc.kill()
+    _, err = proc.communicate()
+    assert proc.returncode == 0, err
+    return err
+
+
+def test_open_loop_schedule_goes_through_the_supervisor_unchanged(
+    graph: Graph, tmp_path: Path
+) -> None:
+    """default, 3 s: every command_player command is forwarded once, same stamp and wrench,
+    in manual (no teleop in an open-loop run), and nothing else is sent after t = 0."""
+    played: list[BodyCommand] = graph.collect(BodyCommand, "/surface/teleop/body_command")
+    sent: list[BodyCommand] = graph.collect(BodyCommand, "/surface/body_command")
+    proc, out = _run(graph, tmp_path, "default", "--duration", "3")
+    _wait(graph, proc, 60.0)
+    graph.spin_for(0.5)
+    logs = out / "logs"
+    assert (logs / "supervisor.log").is_file()
+    assert not (logs / "teleop.log").exists()
+    assert "initial manual" in (logs / "supervisor.log").read_text()
+    running = [m for m in played if _key(m) > (0, 0)]
+    assert len(running) >= 50, len(running)  # 20 Hz for ~3 s
+    forwarded = {_key(m): m for m in sent}
+    for m in running:
+        assert _key(m) in forwarded, f"command at {_key(m)} not forwarded"
+        assert _wrench(forwarded[_key(m)]) == _wrench(m)
+        assert forwarded[_key(m)].source == "manual"
+    extra = [m for m in sent if _key(m) > (0, 0) and _key(m) not in {_key(p) for p in played}]
+    assert not extra, f"{len(extra)} commands the player did not send (keep-alive zeros?)"
+
+
+def test_closed_loop_run_has_teleop_and_the_controller_on_its_topic(
+    graph: Graph, tmp_path: Path
+) -> None:
+    """yaw_step, 2 s: the supervisor starts in orientation (owner scenario) and forwards the
+    controller's demands from /surface/orientation/body_command; teleop runs."""
+    status: list[SupervisorStatus] = []
+    latched = QoSProfile(
+        history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    )  # fmt: skip
+    graph.observer().create_subscription(
+        SupervisorStatus, "/surface/supervisor/status", status.append, latched
+    )
+    own: list[BodyCommand] = graph.collect(BodyCommand, "/surface/orientation/body_command")
+    proc, out = _run(graph, tmp_path, "yaw_step", "--duration", "2")
+    _wait(graph, proc, 60.0)
+    logs = out / "logs"
+    assert "orientation control of rcv150" in (logs / "orientation_controller.log").read_text()
+    assert "teleop with mapping xbox" in (logs / "teleop.log").read_text()
+    assert not (logs / "command_player.log").exists()
+    assert status, "no supervisor status"
+    assert status[-1].mode == "orientation"
+    assert status[-1].owner == "scenario"
+    assert list(status[-1].sources) == ["orientation"]
+    assert own, "the controller's output is not on its own topic"
+    assert any(m.wrench.torque.z != 0.0 for m in own)  # the 45 deg step is being made
+    sim_log = (logs / "simulator.log").read_text()
+    assert "scenario finished at t=2.000 s" in sim_log, sim_log
