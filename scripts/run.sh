@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Run a scenario through the whole node graph, one process per node, as `ros2 run` would.
 #
-#   scripts/run.sh [SCENARIO] [--bag DIR | --record] [--realtime-factor X] [--duration S] [--out DIR]
+#   scripts/run.sh [SCENARIO] [--bag DIR | --record] [--pictures] [--realtime-factor X]
+#                  [--duration S] [--out DIR]
 #
 # SCENARIO is a shipped name (uv_sim_node/uv_sim_node/data/scenarios/NAME.yaml) or a file; the
 # default is "default". The simulator stops at the scenario's duration; every node is then

@@ -108,6 +108,26 @@ def test_forwarding_per_mode(rcv150: Capabilities, alvin: Capabilities) -> None:
     assert_array_equal(sup.on_demand("alvin_autopilot", 0.1, W), W)
 
 
+def test_a_demand_is_forwarded_even_when_the_clock_runs_ahead(rcv150: Capabilities) -> None:
+    """Above real time the link and the controller may trail /clock: a demand stamped 1.5 s
+    before the newest clock is still the newest there is, forwarded as it is; a routed source
+    older than source_timeout *relative to it* contributes nothing."""
+    sup = Supervisor(rcv150, SupervisorConfig(stall_tolerance=0.0))
+    _alive(sup, 0.0, fix=True)
+    assert sup.request_mode("position", "console", ALL).accepted
+    for t in (0.5, 1.0, 1.5, 2.0):
+        _alive(sup, t)
+        sup.on_demand("position", t - 0.5, W)
+    sup.tick(3.5)  # the clock, 1.5 s ahead of the sensors that reached the controllers
+    sup.on_demand("orientation", 0.5, W)  # the yaw hold's last word, 1.5 s before
+    out = sup.on_demand("position", 2.0, W)
+    assert out is not None
+    assert_array_equal(out, [W[0], W[1], W[2], 0.0, 0.0, 0.0])  # yaw: too old for 2.0 s
+    out = sup.on_demand("orientation", 2.1, W)
+    assert out is not None
+    assert_array_equal(out, [W[0], W[1], W[2], 0.0, 0.0, W[5]])
+
+
 def test_a_nan_demand_is_dropped(rcv150: Capabilities) -> None:
     """Never NaN to a thruster: a non-finite demand is not forwarded (and not kept)."""
     sup = _in(Mode.POSITION, rcv150)
@@ -257,6 +277,44 @@ def test_fallback_link_lost(rcv150: Capabilities, quiet: str) -> None:
         sup.state().last_fallback_reason
     )
     assert not sup.state().link_ok
+
+
+def _imu_stalls(sup: Supervisor, wall_per_sim: float) -> None:
+    """5x real time: IMU and controller at 0.1 s until 1 s, then only the clock (the link's
+    relay starved) to 3 s of sim time, the wall clock moving ``wall_per_sim`` s per sim s."""
+    for k in range(0, 31):
+        t = 0.1 * k
+        sup.set_wall(100.0 + wall_per_sim * t)
+        if t <= 1.0:
+            sup.on_link("imu", t)
+            sup.on_link("interpreter", t)
+            sup.on_demand("orientation", t, W)
+        else:
+            sup.tick(t)
+
+
+def test_a_stall_shorter_than_the_tolerance_is_not_a_lost_link(rcv150: Capabilities) -> None:
+    """2 s of sim time without the IMU in 0.4 s of wall time (5x, starved relay): the link is
+    not lost while the wall clock has moved less than stall_tolerance (1 s)."""
+    sup = _in(Mode.ORIENTATION, rcv150)
+    _imu_stalls(sup, 0.2)
+    assert sup.mode is Mode.ORIENTATION, sup.state().last_fallback_reason
+    assert sup.link_ok()
+    sup.set_wall(100.0 + 0.2 * 1.0 + 1.01)  # the wall clock has now moved past the tolerance
+    sup.tick(3.1)
+    assert _fallen(sup).startswith("link lost: no /surface/imu for 2.10 s")
+
+
+def test_without_the_tolerance_the_same_stall_is_a_lost_link(rcv150: Capabilities) -> None:
+    """The same 2 s gap with stall_tolerance 0 (or at real time: 2 s of wall time) falls
+    back at 1.5 s of sim time: the tolerance only hides a gap the wall clock did not see."""
+    for config, wall_per_sim in ((SupervisorConfig(stall_tolerance=0.0), 0.2), (None, 1.0)):
+        sup = Supervisor(rcv150, config or SupervisorConfig())
+        _alive(sup, 0.0)
+        assert sup.request_mode("orientation", "console", ALL).accepted
+        _imu_stalls(sup, wall_per_sim)
+        assert _fallen(sup).startswith("link lost: no /surface/imu for 1.60 s")
+        assert sup.state().last_fallback_time == pytest.approx(2.6)
 
 
 def test_fallback_sensor_invalid_too_long(rcv150: Capabilities) -> None:

@@ -110,6 +110,11 @@ class SupervisorConfig:
         teleop_timeout: s after which the teleop demand is stale: manual then sends zero.
         clearance_margin: m, the smallest clearance an automatic mode over the bottom may keep.
         status_period: s, the status is republished at least this often.
+        stall_tolerance: s of wall time. A stream (the link's messages, a sensor, the active
+            controller) counts as quiet only once the wall clock too has moved this long since
+            it was last heard: above real time a process starved for a moment on a loaded
+            machine (0.3 s of wall time is 1.5 s of sim time at 5x) is not a lost link. It
+            applies only when the shell reports wall time (``tick(t, wall)``); 0 disables it.
     """
 
     link_timeout: float = 1.5
@@ -118,6 +123,7 @@ class SupervisorConfig:
     teleop_timeout: float = 0.5
     clearance_margin: float = 1.0
     status_period: float = 0.5
+    stall_tolerance: float = 1.0
 
     def __post_init__(self) -> None:
         for name in (
@@ -127,6 +133,9 @@ class SupervisorConfig:
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
                 raise ConfigError(name, "must be a number > 0 (s or m)", value)
+        value = self.stall_tolerance
+        if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0.0):
+            raise ConfigError("stall_tolerance", "must be a number >= 0 (s)", value)
 
 
 @dataclass(frozen=True)
@@ -296,6 +305,9 @@ class Supervisor:
             raise ConfigError("mode", f"not available: {why}", self.mode.value)
         self._t = self.t0
         self._mode_since = self.t0
+        # Wall time (s, any epoch) now and when each stream was last heard: see stall_tolerance.
+        self._wall = math.nan
+        self._walls: dict[str, float] = {}
         self._present: frozenset[str] | None = None
         self._routes = self._in_force(self.mode)
         self._link: dict[str, float] = {"imu": self.t0, "interpreter": self.t0}
@@ -462,6 +474,16 @@ class Supervisor:
 
     # -- inputs -----------------------------------------------------------------------------
 
+    def set_wall(self, wall: float) -> None:
+        """The wall clock now (s of a monotonic clock, any epoch), for ``stall_tolerance``.
+
+        A shell calls it before handing over each message; without it the time-outs are in sim
+        time alone.
+        """
+        if math.isfinite(wall):
+            self._wall = max(wall, self._wall) if math.isfinite(self._wall) else wall
+            self._walls.setdefault("mode", self._wall)  # the initial mode starts now
+
     def tick(self, t: float) -> None:
         """Advance to sim time ``t`` (s) and apply the time-outs."""
         self._t = max(self._t, t)
@@ -472,12 +494,14 @@ class Supervisor:
     def on_link(self, kind: str, t: float) -> None:
         """A message came up the link: ``imu`` or ``interpreter`` (status)."""
         self._link[kind] = max(self._link.get(kind, t), t)
+        self._heard(f"link:{kind}")
         self.tick(t)
 
     def on_sensor(self, name: str, t: float, valid: bool) -> None:
         """A sensor sample (``imu``, ``depth``, ``position_fix``): valid = finite values."""
         s = self._sensors.setdefault(name, _Sensor())
         s.last_heard = t
+        self._heard(f"sensor:{name}")
         if valid:
             s.invalid_since = None
         elif s.invalid_since is None:
@@ -503,6 +527,7 @@ class Supervisor:
         if not np.all(np.isfinite(w)):
             return None  # never NaN to a thruster: a bad demand is dropped
         self._demands[source] = _Demand(t, w)
+        self._heard(f"demand:{source}")
         self.tick(t)
         if source == TELEOP and self.mode is Mode.MANUAL and self._holding_zero:
             # After a fallback: zero until the sticks have been neutral once, then moved.
@@ -513,7 +538,7 @@ class Supervisor:
                 self._touch()
         if not any(r.source == source for r in self._routes):
             return None
-        return self._combine()
+        return self._combine(t)
 
     def keepalive(self, t: float) -> FloatArray | None:
         """In manual with no fresh teleop demand: the zero wrench that keeps the watchdog fed.
@@ -524,20 +549,27 @@ class Supervisor:
         if self.mode is not Mode.MANUAL:
             return None
         d = self._demands.get(TELEOP)
-        if d is not None and self._t - d.t <= self.config.teleop_timeout:
+        if d is not None and t - d.t <= self.config.teleop_timeout:  # see _combine: not _t
             return None
         return np.zeros(6)
 
     # -- internals --------------------------------------------------------------------------
 
-    def _combine(self) -> FloatArray:
+    def _combine(self, now: float) -> FloatArray:
+        """The forwarded wrench for a demand stamped ``now``.
+
+        A source's age is counted from ``now``, not from the newest ``/clock``: above real
+        time the sensor pipeline (link, controller) may trail the clock by more than the
+        timeout on a loaded machine, and a demand that has just come must not be zeroed as
+        stale (measured: a 300 s position_step at 5x forwarded zeros most of the run).
+        """
         out = np.zeros(6)
         if self.mode is Mode.MANUAL and self._holding_zero:
             return out
         for r in self._routes:
             d = self._demands.get(r.source)
             limit = self.config.teleop_timeout if r.source == TELEOP else self.config.source_timeout
-            if d is None or self._t - d.t > limit:
+            if d is None or now - d.t > limit:
                 continue
             for a in r.axes:
                 out[a] = d.wrench[a]
@@ -565,14 +597,14 @@ class Supervisor:
                     break
         # A controller is paced by the IMU: without it, its silence is the link's (the IMU
         # has stopped for about as long; half the timeout tells the two apart).
-        imu_fresh = self._t - self._link["imu"] <= 0.5 * self.config.source_timeout
+        imu_fresh = self._quiet(self._link["imu"], "link:imu") <= 0.5 * self.config.source_timeout
         if not reason and imu_fresh:
             for r in self._routes:
                 if not r.required:
                     continue
                 d = self._demands.get(r.source)
                 since = self._mode_since if d is None else max(d.t, self._mode_since)
-                if self._t - since > self.config.source_timeout:
+                if self._quiet(since, f"demand:{r.source}", "mode") > self.config.source_timeout:
                     reason = (
                         f"silent: {r.source} sent no command for {self._t - since:.2f} s "
                         f"(source_timeout {self.config.source_timeout:g} s)"
@@ -581,8 +613,23 @@ class Supervisor:
         if reason:
             self._fall_back(reason, hold=True)
 
+    def _heard(self, key: str) -> None:
+        if math.isfinite(self._wall):
+            self._walls[key] = self._wall
+
+    def _quiet(self, since: float, *keys: str) -> float:
+        """s of sim time since ``since``; 0 while the wall clock has moved less than
+        ``stall_tolerance`` since the newest of ``keys`` was heard (a stall, not silence)."""
+        age = self._t - since
+        walls = [self._walls[k] for k in keys if k in self._walls]
+        stalled = bool(walls) and self._wall - max(walls) < self.config.stall_tolerance
+        return 0.0 if stalled else age
+
     def _link_quiet(self) -> bool:
-        return any(self._t - t > self.config.link_timeout for t in self._link.values())
+        return any(
+            self._quiet(t, f"link:{kind}") > self.config.link_timeout
+            for kind, t in self._link.items()
+        )
 
     def _link_reason(self) -> str:
         quiet = {
@@ -591,7 +638,7 @@ class Supervisor:
         }
         for kind, t in self._link.items():
             age = self._t - t
-            if age > self.config.link_timeout:
+            if self._quiet(t, f"link:{kind}") > self.config.link_timeout:
                 return (
                     f"link lost: no {quiet.get(kind, kind)} for {age:.2f} s "
                     f"(link_timeout {self.config.link_timeout:g} s)"
@@ -608,7 +655,8 @@ class Supervisor:
             s = self._sensors.get(name)
             if s is None:
                 # Never heard: silent since the mode started (the IMU is the link's).
-                if not now_only and name != "imu" and self._t - self._mode_since > limit:
+                quiet = self._quiet(self._mode_since, "mode")
+                if not now_only and name != "imu" and quiet > limit:
                     return f"sensor invalid: no {name} for {self._t - self._mode_since:.2f} s"
                 continue
             if s.invalid_since is not None:
@@ -620,7 +668,7 @@ class Supervisor:
                     )
             elif not now_only and name != "imu" and s.last_heard is not None:
                 since = max(s.last_heard, self._mode_since)
-                if self._t - since > limit:
+                if self._quiet(since, f"sensor:{name}", "mode") > limit:
                     return f"sensor invalid: no {name} for {self._t - since:.2f} s"
         return ""
 
@@ -635,6 +683,7 @@ class Supervisor:
         self.mode = mode
         self.owner = owner
         self._mode_since = self._t
+        self._heard("mode")
         self._routes = self._in_force(mode)
         self._health = {}
         # A demand from before the change is not the new mode's: each source starts afresh.

@@ -12,7 +12,10 @@ margin or a silent controller.
 **Timing.** Sim time comes from the messages: ``/clock`` and the stamps of the IMU, the
 interpreter's status and the demands. No sim-time timer (they fall behind above real time): the
 time-outs are checked on every ``/clock`` message, the status is republished on every change
-and every ``status_period`` of sim time on the same messages.
+and every ``status_period`` of sim time on the same messages. A stream is quiet only once the
+wall clock has moved ``stall_tolerance`` (1 s) too: above real time, a relay starved for 0.3 s
+by a loaded machine is 1.5 s of sim time at 5x, which is not a lost link (measured: a 300 s
+``position_step`` at 5x with the bag recorder fell back at 7.8 s before this rule).
 
 Parameters:
     scenario: the scenario (its vehicle says which modes are allowed; its ``control.mode`` is
@@ -24,7 +27,7 @@ Parameters:
         own until that source's command has come (run.sh: ``teleop``, which the command
         player or the teleop node answers). "" = send zeros from the first IMU message.
     link_timeout, sensor_timeout, source_timeout, teleop_timeout, clearance_margin,
-    status_period: see :class:`~uv_control_nodes.core.supervisor.SupervisorConfig`
+    status_period, stall_tolerance: see :class:`~uv_control_nodes.core.supervisor.SupervisorConfig`
         (``link_timeout`` defaults to 5 s instead of 1.5 s over an acoustic link).
 
 Topics:
@@ -47,6 +50,7 @@ from __future__ import annotations
 
 import math
 import sys
+import time
 from collections.abc import Sequence
 from typing import Any
 
@@ -111,14 +115,16 @@ class SupervisorNode(Node):
         d = SupervisorConfig()
         defaults = {name: getattr(d, name) for name in (
             "link_timeout", "sensor_timeout", "source_timeout", "teleop_timeout",
-            "clearance_margin", "status_period",
+            "clearance_margin", "status_period", "stall_tolerance",
         )}  # fmt: skip
         if scenario.link.mode.value == "acoustic":
             # Seconds of propagation and a slow channel's queue: a tether's 1.5 s is too tight.
             defaults["link_timeout"] = ACOUSTIC_LINK_TIMEOUT
         config = SupervisorConfig(
             **{
-                name: declare_float(self, name, value, minimum=0.0, strict=True)
+                name: declare_float(
+                    self, name, value, minimum=0.0, strict=name != "stall_tolerance"
+                )
                 for name, value in defaults.items()
             }
         )
@@ -201,12 +207,14 @@ class SupervisorNode(Node):
     # -- inputs ------------------------------------------------------------------------------
 
     def _on_clock(self, msg: Clock) -> None:
+        self.core.set_wall(time.monotonic())
         self.core.tick(stamp_s(msg.clock))
         self._publish_status_if_due()
 
     def _on_imu(self, msg: Imu) -> None:
         t = stamp_s(msg.header.stamp)
         q = msg.orientation
+        self.core.set_wall(time.monotonic())
         self.core.on_link("imu", t)
         self.core.on_sensor("imu", t, all(map(math.isfinite, (q.x, q.y, q.z, q.w))))
         out = self.core.keepalive(t)
@@ -219,21 +227,25 @@ class SupervisorNode(Node):
         self._publish_status_if_due()
 
     def _on_interpreter(self, msg: InterpreterStatus) -> None:
+        self.core.set_wall(time.monotonic())
         self.core.on_link("interpreter", stamp_s(msg.header.stamp))
         self._publish_status_if_due()
 
     def _on_depth(self, msg: Depth) -> None:
+        self.core.set_wall(time.monotonic())
         self.core.on_sensor("depth", stamp_s(msg.header.stamp), math.isfinite(msg.depth))
         self._publish_status_if_due()
 
     def _on_fix(self, msg: PointStamped) -> None:
         p = msg.point
         valid = all(map(math.isfinite, (p.x, p.y, p.z)))
+        self.core.set_wall(time.monotonic())
         self.core.on_sensor("position_fix", stamp_s(msg.header.stamp), valid)
         self._publish_status_if_due()
 
     def _on_status(self, source: str, msg: Any, clearance: float) -> None:
         t = stamp_s(msg.header.stamp)
+        self.core.set_wall(time.monotonic())
         self.core.on_status(source, t, bool(msg.trouble), str(msg.reason), clearance)
         self._publish_status_if_due()
 
@@ -244,6 +256,7 @@ class SupervisorNode(Node):
 
     def _on_demand(self, source: str, msg: BodyCommand) -> None:
         self.heard_from.add(source)
+        self.core.set_wall(time.monotonic())
         out = self.core.on_demand(source, stamp_s(msg.header.stamp), _wrench(msg))
         if out is not None:
             self._forward(out, msg.header.stamp)
@@ -252,6 +265,7 @@ class SupervisorNode(Node):
     # -- services ----------------------------------------------------------------------------
 
     def _on_set_mode(self, request: Any, response: Any) -> Any:
+        self.core.set_wall(time.monotonic())
         answer = self.core.request_mode(request.mode, request.requester, self._present())
         response.accepted = answer.accepted
         response.reason = answer.reason
