@@ -64,6 +64,14 @@ def check_real(
     Raises:
         DesignError: not a real number, not finite, or below the bound; names field and value.
     """
+    # Fast path for the common case, a plain float in range (the controllers call this every
+    # sample); anything else, and every failure, goes through the full checks below.
+    if (
+        type(value) is float
+        and math.isfinite(value)
+        and (minimum is None or (value > minimum if strict else value >= minimum))
+    ):
+        return value
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise DesignError(f"{name} must be a real number (got {value!r})")
     number = float(value)

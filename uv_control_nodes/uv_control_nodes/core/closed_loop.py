@@ -566,7 +566,8 @@ def run_closed_loop(
             last_fix_step = newest
             fix = states[newest, :3] + fix_rng.normal(0.0, fix_noise, 3)
         taken = sonars.take()  # the pings strictly before this sample
-        sonars.ping(step, states)  # this step's, at the last update's angles: the next sample's
+        if sonars.is_due(step):  # this step's, at the last update's angles: the next sample's
+            sonars.ping(step, states)
         measurement = Measurement(t, euler, rates, float(x[2]), fix, taken)
         demand = controller.update(measurement)
         demands[k] = demand
@@ -581,7 +582,7 @@ def run_closed_loop(
         s, th = sim.advance(thrust_block[:count], angle_block[:count])
         states[step + 1 : step + count + 1] = s[1:]
         thrust[step + 1 : step + count + 1] = th[1:]
-        for j in range(step + 1, step + count):  # the block's pings, taken before the next sample
+        for j in sonars.due_steps(step + 1, step + count):  # the block's, before the next sample
             sonars.ping(j, states)
     wall = time.perf_counter() - start
     log = (
@@ -612,6 +613,21 @@ class _SonarBank:
         self.every = [max(1, round(1.0 / (spec.rate * dt))) for spec in self.specs]
         self.angle = {spec.name: spec.pitch for spec in self.specs}
         self.pending: dict[str, list[SonarEcho]] = {}
+        # Every due step is a multiple of some sonar's period, hence of their gcd: the runner
+        # visits only those steps (most vehicles have no sonar, then it visits none) instead of
+        # calling ping on each of the run's physics steps.
+        self.stride = math.gcd(*self.every) if self.every else 0
+
+    def is_due(self, step: int) -> bool:
+        """True if some sonar may ping at ``step`` (``ping`` then decides which)."""
+        return self.stride > 0 and step % self.stride == 0
+
+    def due_steps(self, start: int, stop: int) -> range:
+        """The steps in ``[start, stop)`` at which some sonar may ping, in increasing order."""
+        if self.stride == 0:
+            return range(0)
+        first = -(-start // self.stride) * self.stride  # the first multiple >= start
+        return range(first, stop, self.stride)
 
     def ping(self, step: int, states: FloatArray) -> None:
         """The pings due at ``step`` (``states[step]`` is the state then), kept for the next

@@ -92,10 +92,12 @@ class Observer:
 
     @property
     def x_hat(self) -> FloatArray:
-        """The current estimate (a read-only copy)."""
-        x = self._x.copy()
-        x.flags.writeable = False
-        return x
+        """The current estimate (read-only).
+
+        The estimate is never changed in place (every change stores a new read-only array), so
+        it is handed out without a copy: an array once returned keeps its values.
+        """
+        return self._x
 
     def set_design(self, design: AxisDesign) -> None:
         """Swap in a redesigned controller's gains; the estimate is kept (no state jump)."""
@@ -109,7 +111,9 @@ class Observer:
 
     def reset(self, x0: Any = None) -> None:
         """Restart from the estimate ``x0`` (zeros if None)."""
-        self._x = np.zeros(3) if x0 is None else _state(x0)
+        x = np.zeros(3) if x0 is None else _state(x0)
+        x.flags.writeable = False
+        self._x = x
 
     def shift_angle(self, offset: float) -> None:
         """Add ``offset`` (rad) to the estimated angle: a change of the angle's origin.
@@ -119,6 +123,7 @@ class Observer:
         """
         x = self._x.copy()
         x[0] += offset
+        x.flags.writeable = False
         self._x = x
 
     def update(self, y: float, u: float) -> FloatArray:
@@ -134,9 +139,13 @@ class Observer:
         Raises:
             DesignError: ``y`` or ``u`` not a finite number.
         """
-        yy = _finite("y", y)
-        uu = _finite("u", u)
-        x = self._f @ self._x + (self._bd * uu + self._l * yy)
+        return self._advance(_finite("y", y), _finite("u", u))
+
+    def _advance(self, y: float, u: float) -> FloatArray:
+        """:meth:`update` for a ``y`` and ``u`` already known to be finite floats."""
+        # ndarray.dot is the same BLAS product as ``@`` (to the bit), without the matmul
+        # ufunc's dispatch, which costs more than the 3 x 3 product itself.
+        x: FloatArray = self._f.dot(self._x) + (self._bd * u + self._l * y)
         x.flags.writeable = False
         self._x = x
         return x
@@ -185,7 +194,7 @@ class AxisController:
 
     @property
     def x_hat(self) -> FloatArray:
-        """The observer's estimate for the next step (read-only copy)."""
+        """The observer's estimate for the next step (read-only, see :attr:`Observer.x_hat`)."""
         return self._observer.x_hat
 
     @property
@@ -237,14 +246,16 @@ class AxisController:
         if period is not None:
             y += period * round((x[0] - y) / period)
             r += period * round((y - r) / period)
-        u = self._n * r - float(self._k @ x)
+        u = self._n * r - float(self._k.dot(x))  # .dot: see Observer._advance
         if u > limit:
             u, saturated = limit, True
         elif u < -limit:
             u, saturated = -limit, True
         else:
             saturated = False
-        self._observer.update(y, u)
+        if not math.isfinite(u):  # y and r were checked above; a NaN never leaves this axis
+            _finite("u", u)
+        self._observer._advance(y, u)
         if period is not None:
             wraps = round(self._observer._x[0] / period)
             if wraps:

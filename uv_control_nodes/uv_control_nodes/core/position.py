@@ -325,6 +325,7 @@ class PositionController:
         self._alloc = allocator if allocator is not None else Allocator(vehicle)
         self._axes = tuple(i for i in range(3) if i in self._alloc.actuated_axes)
         self._max_wrench = force_limits(vehicle, self._alloc, cfg.max_tilt)
+        self._limit_list: list[float] = self._max_wrench.tolist()  # per-sample use: floats
         self._plants = axis_plants(vehicle)
         self._buoyancy_ff = np.array([0.0, 0.0, vehicle.buoyancy - vehicle.weight])
         h = cfg.sample_time
@@ -469,10 +470,10 @@ class PositionController:
                 u, sat = self._axis_step(i, meas[i], float(self._setpoint[i]), limits[i], h)
                 force[i] = u
                 saturated |= sat
-        body = rot.T @ force
+        body = rot.T.dot(force)  # the product of ``@``, without the matmul ufunc's overhead
         wrench = np.zeros(6)
         for j in self._axes:
-            limit = float(self._max_wrench[j])  # force_limits(): max_wrench, tilt-limited
+            limit = self._limit_list[j]  # force_limits(): max_wrench, tilt-limited
             if abs(body[j]) > limit:
                 body[j] = math.copysign(limit, body[j])
                 saturated = True
@@ -512,14 +513,16 @@ class PositionController:
     # ---------------------------------------------------------------------------------------
     # Internals
 
-    def _ned_limits(self, rot: FloatArray) -> FloatArray:
+    def _ned_limits(self, rot: FloatArray) -> list[float]:
         """N per NED axis: the largest force that alone keeps every body axis within limits."""
-        out = np.full(3, math.inf)
+        out = [math.inf, math.inf, math.inf]
+        rows = rot.tolist()  # nine scalar reads: Python floats are cheaper than numpy indexing
+        wrench = self._limit_list
         for i in self._axes:
             for j in range(3):
-                g = abs(float(rot[i, j]))  # body j component of a unit NED i force: R^T[j, i]
+                g = abs(rows[i][j])  # body j component of a unit NED i force: R^T[j, i]
                 if g > 1e-6:
-                    lim = self._max_wrench[j] / g if j in self._axes else 0.0
+                    lim = wrench[j] / g if j in self._axes else 0.0
                     out[i] = min(out[i], lim)
         return out
 
@@ -549,7 +552,7 @@ class PositionController:
         integrate = cfg.integral_rate > 0.0 and abs(error) <= cfg.integral_band
         if integrate and not (saturated and error * total > 0.0):
             ki = cfg.integral_rate * float(ctrl.design.K[0])
-            self._integral[i] = float(np.clip(self._integral[i] + ki * h * error, -limit, limit))
+            self._integral[i] = _clip(float(self._integral[i]) + ki * h * error, limit)
         return total, saturated
 
     def _maybe_redesign(self, i: int) -> None:
@@ -567,6 +570,16 @@ class PositionController:
         if i != 2:
             self._lc[i] = fix_correction_gain(new, self._fix_samples, cfg.fix_rate)
         self._redesigns += 1
+
+
+def _clip(value: float, bound: float) -> float:
+    """``float(np.clip(value, -bound, bound))`` on floats, without numpy's per-call overhead.
+
+    The same comparisons in the same order as numpy's clip (max with the lower bound, then min
+    with the upper), so the result is the same to the bit, signed zeros and NaN included.
+    """
+    low = -bound if value <= -bound else value
+    return bound if low >= bound else low
 
 
 def _replace_config(config: PositionConfig, **changes: Any) -> PositionConfig:

@@ -403,7 +403,9 @@ class Allocator:
 
     def _solve(self, d: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, bool]:
         """Unsaturated virtual thrusts, physical thrusts and angles for demand ``d``."""
-        v = self._P @ d
+        # ndarray.dot on the hot path: the same BLAS product as ``@`` (to the bit) without the
+        # matmul ufunc's dispatch, which costs more than these 6-wide products.
+        v = self._P.dot(d)
         if not self._steered:
             return v, v, self._zero_angle, False
         thrust = v[self._physical_cols]
@@ -449,7 +451,7 @@ class Allocator:
         if factor != 1.0:
             v = v * factor
             thrust = v if thrust is v else thrust * factor
-        achieved = self._B_ext @ v
+        achieved = self._B_ext.dot(v)  # see _solve
         # v is private to this call, so a fixed-thruster vehicle hands it out as the thrust.
         thrust.flags.writeable = False
         angle.flags.writeable = False

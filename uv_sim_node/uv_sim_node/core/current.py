@@ -75,6 +75,11 @@ class CurrentModel:
         # Stationary start: b[0] ~ N(0, sigma^2 I3). No draw at all without turbulence.
         self._b = self._rng.standard_normal(3) * self._sigma if self._sigma > 0.0 else np.zeros(3)
 
+    @property
+    def is_steady(self) -> bool:
+        """True without turbulence: the current is the mean for ever (no draws are made)."""
+        return self._sigma == 0.0
+
     def velocity(self) -> FloatArray:
         """m/s, NED: the current now (mean + turbulence), without advancing."""
         return self._mean + self._b

@@ -61,6 +61,8 @@ class WrenchSchedule:
     frame: WrenchFrame = WrenchFrame.BODY
     _t: list[float] = dataclasses.field(init=False, repr=False, compare=False)
     _w: FloatArray = dataclasses.field(init=False, repr=False, compare=False)
+    _t_array: FloatArray = dataclasses.field(init=False, repr=False, compare=False)
+    _zero: bool = dataclasses.field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if len(self.times) != len(self.wrenches):
@@ -78,6 +80,10 @@ class WrenchSchedule:
         w.setflags(write=False)
         object.__setattr__(self, "_t", t)  # frozen: derived lookup tables, set once
         object.__setattr__(self, "_w", w)
+        t_array = np.array(t, dtype=np.float64)  # per_step's search table
+        t_array.setflags(write=False)
+        object.__setattr__(self, "_t_array", t_array)
+        object.__setattr__(self, "_zero", not bool(np.any(w)))
 
     @classmethod
     def from_rows(
@@ -91,7 +97,7 @@ class WrenchSchedule:
     @property
     def is_zero(self) -> bool:
         """True when the wrench is zero at all times."""
-        return not bool(np.any(self._w))
+        return self._zero
 
     def at(self, t: float) -> FloatArray:
         """The wrench at time t.
@@ -121,7 +127,7 @@ class WrenchSchedule:
                 f"need n >= 0, start >= 0 and dt > 0, got n={n!r}, start={start!r}, dt={dt!r}"
             )
         t_k = np.arange(start, start + n, dtype=np.float64) * dt
-        index = np.searchsorted(np.asarray(self._t, dtype=np.float64), t_k, side="right")
+        index = np.searchsorted(self._t_array, t_k, side="right")
         return self._w[index]
 
     def at_body(self, t: float, euler: FloatArray) -> FloatArray:

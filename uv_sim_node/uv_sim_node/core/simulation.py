@@ -148,6 +148,13 @@ class Simulation:
         self._dist1 = np.empty((1, 6))
         self._cur1 = np.empty((1, 3))
         self._tau = np.empty(6)
+        # Inputs of advance() that are the same for every block, made once and sliced to the
+        # block's length: a schedule that is zero at all times, a current without turbulence
+        # (the model built here: its current stays self._current for ever). Private and never
+        # written (the compiled loop only reads them).
+        self._steady_model = current if current.is_steady else None
+        self._zeros6 = np.zeros((0, 6))
+        self._steady_rows = np.zeros((0, 3))
 
     @property
     def t(self) -> float:
@@ -235,19 +242,32 @@ class Simulation:
         thrust[0] = self.thrusters.thrust
         if n == 0:
             return states, thrust
-        if self.disturbance.frame is WrenchFrame.NED and not self.disturbance.is_zero:
+        zero_disturbance = self.disturbance.is_zero
+        if self.disturbance.frame is WrenchFrame.NED and not zero_disturbance:
             for k in range(n):
                 self.command_thrusters(thrust_a[k], angle_a[k])
                 self.step()
                 states[k + 1] = self.state
                 thrust[k + 1] = self.thrusters.thrust
             return states, thrust
-        start = self.step_count
-        disturbance = self.disturbance.per_step(n, self.dt, start)
-        later = self.current_model.series(n, self.dt)  # row k: the current after k + 1 steps
-        currents = np.empty((n, 3))
-        currents[0] = self._current
-        currents[1:] = later[:-1]
+        if zero_disturbance:
+            if len(self._zeros6) < n:
+                self._zeros6 = np.zeros((n, 6))
+            disturbance = self._zeros6[:n]
+        else:
+            disturbance = self.disturbance.per_step(n, self.dt, self.step_count)
+        if self.current_model is self._steady_model:
+            # No turbulence: series() would be n copies of the current now, which stays.
+            if len(self._steady_rows) < n:
+                self._steady_rows = np.tile(self._current, (n, 1))
+            currents = self._steady_rows[:n]
+            after = self._current
+        else:
+            later = self.current_model.series(n, self.dt)  # row k: the current after k + 1 steps
+            currents = np.empty((n, 3))
+            currents[0] = self._current
+            currents[1:] = later[:-1]
+            after = np.array(later[-1], dtype=np.float64)
         try:
             self._run(states, thrust, thrust_a, angle_a, disturbance, currents)
         finally:
@@ -255,7 +275,7 @@ class Simulation:
             self._angle_cmd[0] = angle_a[-1]
         self.state = states[-1].copy()
         self.step_count += n
-        self._current = np.array(later[-1], dtype=np.float64)
+        self._current = after
         return states, thrust
 
     def _run(
