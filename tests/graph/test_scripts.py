@@ -170,3 +170,22 @@ def test_interrupt_stops_every_node_cleanly(tmp_path: Path, sig: signal.Signals)
         log = (out / "logs" / f"{node}.log").read_text()
         assert "Traceback" not in log, f"{node}:\n{log}"
     assert "scenario finished" not in (out / "logs" / "simulator.log").read_text()
+
+
+def test_a_vehicle_above_the_surface_is_said_once(tmp_path: Path) -> None:
+    """The model has no free surface: the positively buoyant RCV-150, left at 0.3 m without
+    thrust, rises through z = 0 at ~2.7 s (batch); the simulator says so once, with the time."""
+    scenario = tmp_path / "surfacing.yaml"
+    scenario.write_text(
+        "name: surfacing\nvehicle: rcv150\nduration: 4.0\ndt: 0.01\n"
+        "initial: {position: [0.0, 0.0, 0.3], euler_deg: [0, 0, 0], velocity: [0, 0, 0, 0, 0, 0]}\n"
+    )
+    out = tmp_path / "out"
+    code, err = _finish(_start(str(scenario), "--realtime-factor", "4", "--out", str(out)), 60.0)
+    assert code == 0, err
+    log = (out / "logs" / "simulator.log").read_text()
+    lines = [line for line in log.splitlines() if "above the sea surface" in line]
+    assert len(lines) == 1, log
+    t = float(lines[0].split("at t=")[1].split(" s")[0])
+    assert 2.4 < t < 3.0, lines[0]
+    assert "no free surface" in lines[0]

@@ -89,7 +89,11 @@ def test_surface_command_reaches_the_thrusters(graph: Graph) -> None:
     cmd = Commander(graph)
     cmd.wait_ready()
     cmd.stream((500.0, 0.0, 0.0, 0.0, 0.0, 0.0), sim_seconds=3.0)
-    last = states[-1]
+    # The state at the end of the stream (the test's /sim/state stream may trail its /clock
+    # by a second or two on a loaded machine: states[-1] then is from mid-ramp).
+    end = cmd.now() - 0.05
+    assert graph.spin_until(lambda: bool(states) and _t(states[-1].header.stamp) >= end, 10.0)
+    last = next(m for m in states if _t(m.header.stamp) >= end)
     # Thruster lag 0.3 s: after >= 2.5 s of demand the thrust is within exp(-8) of it.
     np.testing.assert_allclose(last.thrust_wrench[0], 500.0, rtol=0.01)
     np.testing.assert_allclose(last.thrust_wrench[1:], 0.0, atol=1.0)

@@ -139,6 +139,7 @@ class SimulatorNode(Node):
         self.startup_timeout = declare_float(self, "startup_timeout", 20.0, minimum=0.0)
         self.got_command = False
         self.slips = 0
+        self.warned_surface = False
         self.slipped = 0.0
         self.wall_start = 0.0
         self.started = False
@@ -235,11 +236,24 @@ class SimulatorNode(Node):
                 self.finished = True
                 return 0.0
             self.sim.step()
+            if self.sim.state[2] < 0.0 and not self.warned_surface:
+                self._warn_surface()
             if self.sim.step_count % self.every_clock == 0:
                 self._publish_clock()
             self._publish_sensors()
         due = self.wall_start + (self.sim.step_count + 1) * self.sim.dt / self.rtf
         return max(0.0, due - time.monotonic())
+
+    def _warn_surface(self) -> None:
+        # The model has no free surface (DESIGN §3: buoyancy acts at any depth): a vehicle
+        # left without thrust and positively buoyant (manual after a fallback) rises through
+        # z = 0 and on. Say so once, plainly, rather than publish a depth < 0 in silence.
+        self.warned_surface = True
+        self.get_logger().warning(
+            f"the vehicle is above the sea surface at t={self.sim.t:.3f} s (z = "
+            f"{self.sim.state[2]:.3f} m): the model has no free surface, the run goes on as if "
+            "the water went on above it"
+        )
 
     # -- publishing --------------------------------------------------------------------------
 
