@@ -47,7 +47,10 @@ def parser() -> argparse.ArgumentParser:
     top = argparse.ArgumentParser(
         prog="console",
         description="Operator's console of the uv-sim graph on $ROS_DOMAIN_ID.",
-        epilog="exit codes: 0 accepted, 1 refused, 2 bad arguments, 3 graph not running, 130 interrupted (Ctrl-C)",
+        epilog=(
+            "exit codes: 0 accepted, 1 refused, 2 bad arguments, 3 graph not running, "
+            "130 interrupted (Ctrl-C)"
+        ),
     )
     verbs = top.add_subparsers(dest="verb", required=True, metavar="VERB")
 
