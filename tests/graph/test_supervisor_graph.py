@@ -14,6 +14,7 @@ import time
 from collections.abc import Callable
 from typing import Any
 
+import numpy as np
 import pytest
 from geometry_msgs.msg import Vector3Stamped
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -214,7 +215,8 @@ def test_manual_holds_zero_and_modes_are_accepted_or_refused(graph: Graph) -> No
     answer = fake.call(fake.set_setpoint, req)
     assert not answer.accepted
     assert "not in force" in answer.reason
-    # The controller reports trouble: manual, the reason quoted, zeros again.
+    # The controller reports trouble: manual, the reason quoted, then the hold: level (the
+    # stand-in IMU's identity attitude), the RCV-150's net buoyancy B - W = 66.72 N down.
     trouble = ControllerStatus()
     trouble.name, trouble.trouble, trouble.reason = "orientation", True, "saturated too long"
     fake._stamp(trouble)
@@ -226,7 +228,9 @@ def test_manual_holds_zero_and_modes_are_accepted_or_refused(graph: Graph) -> No
     assert s.owner == "fallback"
     n = len(fake.out)
     fake.until(lambda: len(fake.out) > n + 10, 5.0)
-    assert all(fake.wrench(m) == [0.0] * 6 for m in fake.out[n:])
+    b_minus_w = 4781.838 - 480.808 * 9.80665
+    for m in fake.out[n:]:
+        np.testing.assert_allclose(fake.wrench(m), [0, 0, b_minus_w, 0, 0, 0], atol=1e-6)
 
 
 def test_sensor_invalid_and_silent_controller_fall_back(graph: Graph) -> None:

@@ -372,12 +372,14 @@ def test_fallback_silent_controller(rcv150: Capabilities) -> None:
 def test_after_a_fallback_manual_holds_zero_until_the_operator_acts(
     rcv150: Capabilities,
 ) -> None:
-    """Deflected sticks at the fallback do not go through; neutral then moved does."""
+    """Deflected sticks at the fallback do not go through (the hold does); neutral then moved
+    does."""
     sup = _in(Mode.ORIENTATION, rcv150)
     sup.on_status("orientation", 0.1, True, "saturated too long")
-    assert_array_equal(sup.on_demand("teleop", 0.2, W), np.zeros(6))
-    assert_array_equal(sup.keepalive(1.0), np.zeros(6))  # stale teleop: zero
-    assert_array_equal(sup.on_demand("teleop", 1.1, np.zeros(6)), np.zeros(6))  # neutral
+    hold = sup.hold_wrench()
+    assert_array_equal(sup.on_demand("teleop", 0.2, W), hold)
+    assert_array_equal(sup.keepalive(1.0), hold)  # stale teleop: the hold
+    assert_array_equal(sup.on_demand("teleop", 1.1, np.zeros(6)), hold)  # neutral
     assert sup.state().holding_zero
     assert_array_equal(sup.on_demand("teleop", 1.2, W), W)
     assert not sup.state().holding_zero
@@ -386,6 +388,25 @@ def test_after_a_fallback_manual_holds_zero_until_the_operator_acts(
     sup.on_status("orientation", 0.1, True, "x")
     assert sup.request_mode("manual", "console", ALL).accepted
     assert_array_equal(sup.on_demand("teleop", 0.2, W), W)
+
+
+def test_the_hold_cancels_the_net_buoyancy(rcv150: Capabilities, alvin: Capabilities) -> None:
+    """The hold is the NED force [0, 0, B - W] in body axes: level, the RCV-150's 66.72 N
+    (1060 + 15 lbf of buoyancy against 1060 lb) straight down; pitched 30 deg nose up, the same
+    force has body components (-sin 30, 0, cos 30) x 66.72 N, of which the RCV-150 makes X and Z.
+    No torque. Before a fallback, manual's keep-alive is zero."""
+    b_minus_w = 4781.838 - 480.808 * 9.80665
+    assert rcv150.net_buoyancy == pytest.approx(b_minus_w, abs=0.01)
+    assert rcv150.net_buoyancy == pytest.approx(15 * 4.4482216, abs=0.05)  # 15 lbf
+    sup = _in(Mode.MANUAL, rcv150)
+    assert_array_equal(sup.keepalive(0.02), np.zeros(6))
+    np.testing.assert_allclose(sup.hold_wrench(), [0, 0, b_minus_w, 0, 0, 0], atol=1e-9)
+    sup.on_attitude([0.0, math.radians(30.0), 0.4])
+    expected = [-0.5 * b_minus_w, 0.0, math.cos(math.radians(30.0)) * b_minus_w, 0, 0, 0]
+    np.testing.assert_allclose(sup.hold_wrench(), expected, atol=1e-9)
+    sup.on_attitude([math.nan, 0.0, 0.0])  # ignored: the last good attitude stays
+    np.testing.assert_allclose(sup.hold_wrench(), expected, atol=1e-9)
+    assert Supervisor(alvin).hold_wrench()[3:].tolist() == [0.0, 0.0, 0.0]
 
 
 def test_keepalive_only_when_teleop_is_stale(rcv150: Capabilities) -> None:

@@ -21,8 +21,9 @@ whose first word is its kind: ``operator`` (sticks moved in an automatic mode), 
 ``link_timeout``), ``sensor invalid`` (a sensor the mode needs non-finite or missing for
 ``sensor_timeout``), ``clearance`` (below ``clearance_margin``), ``silent`` (the active
 controller sent nothing for ``source_timeout``). After any fallback but ``operator``, manual
-forwards a zero wrench until the operator acts: a neutral teleop demand followed by a new one,
-or a mode request. (With ``operator`` the operator is already acting: the sticks go through.)
+holds the vehicle (:meth:`Supervisor.hold_wrench`: thrust that cancels the net buoyancy, no
+more) until the operator acts: a neutral teleop demand followed by a new one, or a mode
+request. (With ``operator`` the operator is already acting: the sticks go through.)
 
 References:
     Kazerooni and Sheridan, MITSG 82-19 (1982), ch. 1 (supervisory control), ch. 5.1 (position
@@ -43,6 +44,7 @@ from uv_control_nodes.core.axis_model import FloatArray
 from uv_control_nodes.core.position import exclusive_with_orientation
 from uv_sim_node.core.allocation import Allocator
 from uv_sim_node.core.errors import MISSING, ConfigError
+from uv_sim_node.core.kinematics import rotation_matrix
 from uv_sim_node.core.vehicle import VehicleParams
 
 __all__ = [
@@ -147,12 +149,14 @@ class Capabilities:
         actuated_axes: wrench components the thrusters can produce (0..5: X, Y, Z, K, M, N).
         exclusive: position and orientation control must not run together (ch. 5.1).
         sonars: names of its sonars.
+        net_buoyancy: N, B - W (> 0: it floats up); the hold after a fallback cancels it.
     """
 
     vehicle: str
     actuated_axes: tuple[int, ...]
     exclusive: bool
     sonars: tuple[str, ...] = ()
+    net_buoyancy: float = 0.0
 
     @classmethod
     def from_vehicle(cls, params: VehicleParams) -> Capabilities:
@@ -163,6 +167,7 @@ class Capabilities:
             actuated_axes=axes,
             exclusive=exclusive_with_orientation(params),
             sonars=tuple(s.name for s in params.sonars),
+            net_buoyancy=float(params.buoyancy - params.weight),
         )
 
 
@@ -256,7 +261,7 @@ class SupervisorState:
     last_request: str
     sources: tuple[str, ...]
     link_ok: bool
-    holding_zero: bool
+    holding_zero: bool  # holding after a fallback (the trim of hold_wrench, not the sticks)
 
 
 @dataclass
@@ -318,6 +323,7 @@ class Supervisor:
         self._fallback_time = math.nan
         self._last_request = ""
         self._holding_zero = False
+        self._euler = np.zeros(3)  # rad, the newest attitude (the hold's trim follows it)
         self._teleop_neutral = False
         self._published_link_ok = True
         self._version = 0
@@ -508,6 +514,25 @@ class Supervisor:
             s.invalid_since = t
         self.tick(t)
 
+    def on_attitude(self, euler: Sequence[float] | FloatArray) -> None:
+        """The newest attitude [phi, theta, psi] (rad); a non-finite one is ignored."""
+        e = np.asarray(euler, dtype=float).reshape(3)
+        if np.all(np.isfinite(e)):
+            self._euler = e
+
+    def hold_wrench(self) -> FloatArray:
+        """The body wrench that holds the vehicle after a fallback: the trim that cancels the
+        net buoyancy (NED force [0, 0, B - W], as the position controller feeds it forward,
+        ch. 5), rotated into body axes at the newest attitude; the components the thrusters
+        cannot make are zero. In still water the vehicle then neither rises nor sinks (a
+        buoyant RCV-150 given zero thrust rises at ~0.16 m/s); a current still carries it."""
+        force = rotation_matrix(self._euler).T @ np.array([0.0, 0.0, self.caps.net_buoyancy])
+        out = np.zeros(6)
+        for a in self.caps.actuated_axes:
+            if a < 3:
+                out[a] = float(force[a])
+        return out
+
     def on_status(
         self, source: str, t: float, trouble: bool, reason: str, clearance: float = math.nan
     ) -> None:
@@ -551,7 +576,7 @@ class Supervisor:
         d = self._demands.get(TELEOP)
         if d is not None and t - d.t <= self.config.teleop_timeout:  # see _combine: not _t
             return None
-        return np.zeros(6)
+        return self.hold_wrench() if self._holding_zero else np.zeros(6)
 
     # -- internals --------------------------------------------------------------------------
 
@@ -565,7 +590,7 @@ class Supervisor:
         """
         out = np.zeros(6)
         if self.mode is Mode.MANUAL and self._holding_zero:
-            return out
+            return self.hold_wrench()
         for r in self._routes:
             d = self._demands.get(r.source)
             limit = self.config.teleop_timeout if r.source == TELEOP else self.config.source_timeout

@@ -7,7 +7,8 @@ docs/supervision.md), the moment a source's command arrives. In ``manual`` with 
 demand it sends a zero wrench at the IMU's pace, so the interpreter's watchdog stays fed and
 the thrusters stay still. It falls back to manual, with the reason, on an operator
 intervention, a mode in trouble, a lost link, a sensor invalid too long, a clearance below the
-margin or a silent controller.
+margin or a silent controller; manual then holds the vehicle with the trim that cancels its net
+buoyancy (not a zero wrench, under which a buoyant RCV-150 rises) until the operator acts.
 
 **Timing.** Sim time comes from the messages: ``/clock`` and the stamps of the IMU, the
 interpreter's status and the demands. No sim-time timer (they fall behind above real time): the
@@ -82,6 +83,7 @@ from uv_msgs.msg import (
 )
 from uv_msgs.srv import SetMode, SetSetpoint
 from uv_sim_node.core.errors import ConfigError
+from uv_sim_node.core.kinematics import quaternion_to_euler
 from uv_sim_node.core.vehicle import load_vehicle
 from uv_sim_node.nodes.common import (
     LATCHED,
@@ -216,7 +218,10 @@ class SupervisorNode(Node):
         q = msg.orientation
         self.core.set_wall(time.monotonic())
         self.core.on_link("imu", t)
-        self.core.on_sensor("imu", t, all(map(math.isfinite, (q.x, q.y, q.z, q.w))))
+        valid = all(map(math.isfinite, (q.x, q.y, q.z, q.w)))
+        self.core.on_sensor("imu", t, valid)
+        if valid and q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w > 0.5:
+            self.core.on_attitude(quaternion_to_euler(np.array([q.x, q.y, q.z, q.w])))
         out = self.core.keepalive(t)
         # While the world is held at t = 0 the teleop (or the command player) answers the
         # sensors itself; its first command must be the first to reach the simulator (a zero
