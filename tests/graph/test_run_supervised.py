@@ -3,15 +3,19 @@ unchanged, and a closed-loop run starts teleop and the mode's controller on its 
 
 from __future__ import annotations
 
+import dataclasses
 import subprocess
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from tests.graph.harness import ROOT, Graph
 from uv_msgs.msg import BodyCommand, SupervisorStatus
+from uv_sim_node.core.batch import run_open_loop
+from uv_sim_node.core.scenario import load_scenario
 
 pytestmark = [pytest.mark.ros]
 RUN = ROOT / "scripts" / "run.sh"
@@ -51,7 +55,13 @@ def test_open_loop_schedule_goes_through_the_supervisor_unchanged(
     graph: Graph, tmp_path: Path
 ) -> None:
     """default, 3 s: every command_player command is forwarded once, same stamp and wrench,
-    in manual (no teleop in an open-loop run), and nothing else is sent after t = 0."""
+    in manual (no teleop in an open-loop run), and nothing else is sent after t = 0; the
+    vehicle ends where the batch run does (so the vehicle got every command from t = 0).
+
+    The test's own subscription to /surface/body_command may be matched a few hundred ms after
+    the run starts on a loaded machine (the simulator waits for the graph's listeners, not for
+    the test's): forwarded commands are checked from the first one the test heard (by 1 s),
+    and the end position against the batch run covers the start."""
     played: list[BodyCommand] = graph.collect(BodyCommand, "/surface/teleop/body_command")
     sent: list[BodyCommand] = graph.collect(BodyCommand, "/surface/body_command")
     proc, out = _run(graph, tmp_path, "default", "--duration", "3")
@@ -64,12 +74,24 @@ def test_open_loop_schedule_goes_through_the_supervisor_unchanged(
     running = [m for m in played if _key(m) > (0, 0)]
     assert len(running) >= 50, len(running)  # 20 Hz for ~3 s
     forwarded = {_key(m): m for m in sent}
-    for m in running:
+    heard = min((k for k in forwarded if k > (0, 0)), default=(99, 0))
+    assert heard <= (1, 0), f"the test heard the first forwarded command only at {heard}"
+    for m in (m for m in running if _key(m) >= heard):
         assert _key(m) in forwarded, f"command at {_key(m)} not forwarded"
         assert _wrench(forwarded[_key(m)]) == _wrench(m)
         assert forwarded[_key(m)].source == "manual"
     extra = [m for m in sent if _key(m) > (0, 0) and _key(m) not in {_key(p) for p in played}]
     assert not extra, f"{len(extra)} commands the player did not send (keep-alive zeros?)"
+    scenario = dataclasses.replace(load_scenario("default"), duration=3.0)
+    end = run_open_loop(scenario).states[-1, :3]
+    line = next(
+        ln for ln in (logs / "simulator.log").read_text().splitlines() if "finished at" in ln
+    )
+    graph_end = [float(v) for v in line.split("position NED [")[1].split("]")[0].split(",")]
+    # The log's 3 decimals. The schedule holds 1000 N from t = 0: what can move the end is
+    # the start, i.e. whether the player's first command (not a zero of the supervisor's,
+    # wait_for_source) started the world; one 0.05 s command period late is ~5 cm of x.
+    np.testing.assert_allclose(graph_end, end, atol=1.5e-3)
 
 
 def test_closed_loop_run_has_teleop_and_the_controller_on_its_topic(
