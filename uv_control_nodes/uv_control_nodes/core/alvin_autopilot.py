@@ -75,6 +75,7 @@ from typing import Any
 
 import numpy as np
 
+from uv_control_nodes.core import control_section as section
 from uv_control_nodes.core.alvin_servo import BangBangServo
 from uv_control_nodes.core.axis_model import FloatArray
 from uv_control_nodes.core.design import MIN_SAMPLE_TIME
@@ -187,14 +188,7 @@ def parse_control(data: Mapping[str, Any], source: str) -> AlvinConfig:
     f = "control"
     reject_unknown(data, _KEYS, f, source)
     d = AlvinConfig()
-    sample_time = get_float(data, "sample_time", f, source, default=d.sample_time)
-    if sample_time < MIN_SAMPLE_TIME:
-        raise ConfigError(
-            "control.sample_time",
-            f"must be >= {MIN_SAMPLE_TIME} s (SMALL SAMPLE TIME, the report's rule)",
-            sample_time,
-            source=source,
-        )
+    sample_time = section.sample_time(data, d.sample_time, source)
     grazing = get_float(data, "grazing_deg", f, source, default=math.degrees(d.grazing),
                         minimum=0.0, strict_minimum=True, maximum=90.0)  # fmt: skip
     sw = get_mapping(data, "sweep", f, source, default={})
@@ -232,15 +226,10 @@ def parse_control(data: Mapping[str, Any], source: str) -> AlvinConfig:
     reject_unknown(yaw, ("kp", "kd"), "control.yaw", source)
     kp = get_float(yaw, "kp", "control.yaw", source, default=d.yaw_kp, minimum=0.0)
     kd = get_float(yaw, "kd", "control.yaw", source, default=d.yaw_kd, minimum=0.0)
-    predict = data.get("predict_stop", d.predict_stop)
-    if not isinstance(predict, bool):
-        raise ConfigError("control.predict_stop", "must be true or false", predict, source=source)
+    predict = section.flag(data, "predict_stop", d.predict_stop, source)
     aim = get_str(data, "aim_offset", f, source, default=d.aim_offset,
                   choices=("wanted", "fitted"))  # fmt: skip
-    noise = get_mapping(data, "noise", f, source, default={})
-    reject_unknown(noise, ("euler_deg", "rates_deg_s"), "control.noise", source)
-    euler_noise = get_float(noise, "euler_deg", "control.noise", source, default=0.0, minimum=0.0)
-    rates_noise = get_float(noise, "rates_deg_s", "control.noise", source, default=0.0, minimum=0.0)
+    euler_noise, rates_noise = section.sensor_noise(data, source)
     times, values = _setpoints(data.get("setpoints", []), source)
     return AlvinConfig(
         sample_time=sample_time,
@@ -255,35 +244,25 @@ def parse_control(data: Mapping[str, Any], source: str) -> AlvinConfig:
         yaw_kd=kd,
         predict_stop=predict,
         aim_offset=aim,
-        euler_noise=math.radians(euler_noise),
-        rates_noise=math.radians(rates_noise),
+        euler_noise=euler_noise,
+        rates_noise=rates_noise,
         setpoint_times=times,
         setpoints=values,
     )
 
 
 def _setpoints(rows: Any, source: str) -> tuple[FloatArray, FloatArray]:
-    field_name = "control.setpoints"
-    if rows is None:
-        rows = []
-    if isinstance(rows, (str, bytes)) or not isinstance(rows, (list, tuple)):
-        raise ConfigError(field_name, "must be a list of [t, range, speed] rows", rows,
-                          source=source)  # fmt: skip
-    times: list[float] = []
-    values: list[list[float]] = []
-    for i, row in enumerate(rows):
-        name = f"{field_name}[{i}]"
-        if isinstance(row, (str, bytes)) or not isinstance(row, (list, tuple)) or len(row) != 3:
-            raise ConfigError(name, "must be [t, range_m, speed_m_s]", row, source=source)
-        t = to_float(row[0], f"{name}[0]", source, minimum=0.0)
-        if times and t <= times[-1]:
-            raise ConfigError(f"{name}[0]", f"times must increase strictly (previous "
-                              f"{times[-1]:g} s)", row[0], source=source)  # fmt: skip
+    """``control.setpoints``: [t, range m (> 0), speed m/s (>= 0)] rows."""
+
+    def values(row: Sequence[Any], name: str) -> list[float]:
         rng = to_float(row[1], f"{name}[1]", source, minimum=0.0, strict_minimum=True)
         speed = to_float(row[2], f"{name}[2]", source, minimum=0.0)
-        times.append(t)
-        values.append([rng, speed])
-    return np.array(times, dtype=float), np.array(values, dtype=float).reshape(-1, 2)
+        return [rng, speed]
+
+    return section.setpoint_rows(
+        rows, (3,), 2, values, source, list_words="t, range, speed",
+        row_words="[t, range_m, speed_m_s]",
+    )  # fmt: skip
 
 
 def _sonar(vehicle: VehicleParams, name: str) -> SonarSpec:

@@ -84,6 +84,7 @@ from typing import Any
 
 import numpy as np
 
+from uv_control_nodes.core import control_section as section
 from uv_control_nodes.core.axis_model import DesignError, FloatArray, check_real
 from uv_control_nodes.core.design import (
     MIN_SAMPLE_TIME,
@@ -296,14 +297,7 @@ def parse_control(data: Mapping[str, Any], source: str) -> BottomFollowConfig:
         return get_float(data, key, f, source, default=default, minimum=minimum,
                          strict_minimum=strict)  # fmt: skip
 
-    sample_time = num("sample_time", d.sample_time)
-    if sample_time < MIN_SAMPLE_TIME:
-        raise ConfigError(
-            "control.sample_time",
-            f"must be >= {MIN_SAMPLE_TIME} s (SMALL SAMPLE TIME, the report's rule)",
-            sample_time,
-            source=source,
-        )
+    sample_time = section.sample_time(data, d.sample_time, source, positive=True)
     distance = math.nan  # absent: hold the clearance seen at the first echo
     if "distance" in data:
         distance = get_float(data, "distance", f, source, minimum=0.0, strict_minimum=True,
@@ -315,16 +309,12 @@ def parse_control(data: Mapping[str, Any], source: str) -> BottomFollowConfig:
     yaw = math.radians(get_float(data, "yaw_deg", f, source)) if "yaw_deg" in data else math.nan
     poles = get_mapping(data, "poles", f, source, default={})
     reject_unknown(poles, ("x", "z"), "control.poles", source)
-    poles_x = _pole_spec(poles, "x", d.poles_x, source)
-    poles_z = _pole_spec(poles, "z", d.poles_z, source)
-    redesign = data.get("redesign", d.redesign)
-    if not isinstance(redesign, bool):
-        raise ConfigError("control.redesign", "must be true or false", redesign, source=source)
+    poles_x = section.pole_spec(poles, "x", d.poles_x, source)
+    poles_z = section.pole_spec(poles, "z", d.poles_z, source)
+    redesign = section.flag(data, "redesign", d.redesign, source)
     rates_raw = data.get("observer_rates", list(d.observer_rates))
-    if isinstance(rates_raw, (str, bytes)) or not isinstance(rates_raw, (list, tuple)):
-        raise ConfigError("control.observer_rates", "must be 3 numbers", rates_raw,
-                          source=source)  # fmt: skip
-    if len(rates_raw) != 3:
+    listed = not isinstance(rates_raw, (str, bytes)) and isinstance(rates_raw, (list, tuple))
+    if not listed or len(rates_raw) != 3:
         raise ConfigError("control.observer_rates", "must be 3 numbers", rates_raw,
                           source=source)  # fmt: skip
     rates = tuple(
@@ -361,10 +351,7 @@ def parse_control(data: Mapping[str, Any], source: str) -> BottomFollowConfig:
     )
     margin = get_float(trouble, "clearance_margin", "control.trouble", source,
                        default=d.clearance_margin, minimum=0.0, maximum=1.0)  # fmt: skip
-    noise = get_mapping(data, "noise", f, source, default={})
-    reject_unknown(noise, ("euler_deg", "rates_deg_s"), "control.noise", source)
-    euler_noise = get_float(noise, "euler_deg", "control.noise", source, default=0.0, minimum=0.0)
-    rates_noise = get_float(noise, "rates_deg_s", "control.noise", source, default=0.0, minimum=0.0)
+    euler_noise, rates_noise = section.sensor_noise(data, source)
     times, values = _setpoints(data.get("setpoints", []), d, source)
     return BottomFollowConfig(
         sample_time=sample_time,
@@ -388,46 +375,18 @@ def parse_control(data: Mapping[str, Any], source: str) -> BottomFollowConfig:
         classifier=classifier,
         sonar_timeout=sonar_timeout,
         clearance_margin=margin,
-        euler_noise=math.radians(euler_noise),
-        rates_noise=math.radians(rates_noise),
+        euler_noise=euler_noise,
+        rates_noise=rates_noise,
         setpoint_times=times,
         setpoints=values,
     )
 
 
-def _pole_spec(data: Mapping[str, Any], key: str, default: PoleSpec, source: str) -> PoleSpec:
-    f = f"control.poles.{key}"
-    group = get_mapping(data, key, "control.poles", source, default={})
-    reject_unknown(group, ("wn", "zeta", "p3", "observer_speedup"), f, source)
-    values = {
-        name: get_float(group, name, f, source, default=getattr(default, name), minimum=0.0,
-                        strict_minimum=True)
-        for name in ("wn", "zeta", "p3", "observer_speedup")
-    }  # fmt: skip
-    return PoleSpec(**values)
-
-
 def _setpoints(rows: Any, d: BottomFollowConfig, source: str) -> tuple[FloatArray, FloatArray]:
-    name = "control.setpoints"
-    if rows is None:
-        rows = []
-    if isinstance(rows, (str, bytes)) or not isinstance(rows, (list, tuple)):
-        raise ConfigError(name, "must be a list of [t, distance, speed] rows", rows,
-                          source=source)  # fmt: skip
-    times: list[float] = []
-    values: list[list[float]] = []
-    for i, row in enumerate(rows):
-        f = f"{name}[{i}]"
-        ok = not isinstance(row, (str, bytes)) and isinstance(row, (list, tuple))
-        if not ok or len(row) not in (3, 5):
-            raise ConfigError(
-                f, "must be [t, distance, speed] or [t, distance, speed, depth, yaw_deg]", row,
-                source=source,
-            )  # fmt: skip
-        t = to_float(row[0], f"{f}[0]", source, minimum=0.0)
-        if times and t <= times[-1]:
-            raise ConfigError(f"{f}[0]", f"times must increase strictly (previous "
-                              f"{times[-1]:g} s)", row[0], source=source)  # fmt: skip
+    """``control.setpoints``: [t, distance, speed] or [t, distance, speed, depth, yaw_deg] rows,
+    as [distance m, speed m/s, depth m, yaw rad] (NaN depth and yaw for a short row)."""
+
+    def values(row: Sequence[Any], f: str) -> list[float]:
         dist = to_float(row[1], f"{f}[1]", source, minimum=0.0, strict_minimum=True,
                         maximum=d.max_distance)  # fmt: skip
         speed = to_float(row[2], f"{f}[2]", source, minimum=0.0, maximum=d.max_speed)
@@ -435,9 +394,12 @@ def _setpoints(rows: Any, d: BottomFollowConfig, source: str) -> tuple[FloatArra
         if len(row) == 5:
             depth = to_float(row[3], f"{f}[3]", source, minimum=0.0)
             yaw = math.radians(to_float(row[4], f"{f}[4]", source))
-        times.append(t)
-        values.append([dist, speed, depth, yaw])
-    return np.array(times, dtype=float), np.array(values, dtype=float).reshape(-1, 4)
+        return [dist, speed, depth, yaw]
+
+    return section.setpoint_rows(
+        rows, (3, 5), 4, values, source, list_words="t, distance, speed",
+        row_words="[t, distance, speed] or [t, distance, speed, depth, yaw_deg]",
+    )  # fmt: skip
 
 
 # ------------------------------------------------------------------------------------------

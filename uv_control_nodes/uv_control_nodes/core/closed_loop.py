@@ -70,14 +70,15 @@ from __future__ import annotations
 import importlib
 import math
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any, Protocol
 
 import numpy as np
 
+from uv_control_nodes.core import control_section as section
 from uv_control_nodes.core.axis_model import DesignError, FloatArray
-from uv_control_nodes.core.design import MIN_SAMPLE_TIME, PoleSpec
+from uv_control_nodes.core.design import PoleSpec
 from uv_control_nodes.core.measurement import (
     BodyController,
     ControllerStatus,
@@ -141,6 +142,7 @@ _CONTROL_KEYS = (
     *_POSITION_ONLY,
 )
 _ORIENTATION_ONLY = ("damping_floor",)
+_ORIENTATION_POLES = PoleSpec(wn=1.0, zeta=0.7, p3=2.0, observer_speedup=5.0)
 _FIX_STREAM = 7919  # the fix noise's stream: seeded (seed, 7919), apart from the sensor noise
 
 
@@ -243,42 +245,25 @@ def control_from_mapping(data: Mapping[str, Any], source: str = "") -> Any:
             )
     if mode == "position":
         return _position_spec(data, source)
-    sample_time = get_float(data, "sample_time", f, source, default=0.05)
-    if sample_time < MIN_SAMPLE_TIME:
-        raise ConfigError(
-            "control.sample_time",
-            f"must be >= {MIN_SAMPLE_TIME} s (SMALL SAMPLE TIME, the report's rule)",
-            sample_time,
-            source=source,
-        )
+    sample_time = section.sample_time(data, 0.05, source)
     poles_map = get_mapping(data, "poles", f, source, default={})
-    reject_unknown(poles_map, ("wn", "zeta", "p3", "observer_speedup"), "control.poles", source)
-    pole_values = {
-        key: get_float(poles_map, key, "control.poles", source, default=default,
-                       minimum=0.0, strict_minimum=True)
-        for key, default in (("wn", 1.0), ("zeta", 0.7), ("p3", 2.0), ("observer_speedup", 5.0))
-    }  # fmt: skip
-    redesign = data.get("redesign", True)
-    if not isinstance(redesign, bool):
-        raise ConfigError("control.redesign", "must be true or false", redesign, source=source)
+    poles = section.pole_values(poles_map, _ORIENTATION_POLES, "control.poles", source)
+    redesign = section.flag(data, "redesign", True, source)
     threshold = get_float(
         data, "redesign_threshold", f, source, default=0.05, minimum=0.0, strict_minimum=True
     )
     floor = get_float(data, "damping_floor", f, source, default=5.0, minimum=0.0)
-    noise = get_mapping(data, "noise", f, source, default={})
-    reject_unknown(noise, ("euler_deg", "rates_deg_s"), "control.noise", source)
-    euler_noise = get_float(noise, "euler_deg", "control.noise", source, default=0.0, minimum=0.0)
-    rates_noise = get_float(noise, "rates_deg_s", "control.noise", source, default=0.0, minimum=0.0)
+    euler_noise, rates_noise = section.sensor_noise(data, source)
     times, values = _setpoints(data.get("setpoints", []), mode, source)
     return ControlSpec(
         mode=mode,
         sample_time=sample_time,
-        poles=PoleSpec(**pole_values),
+        poles=PoleSpec(**poles),
         redesign=redesign,
         redesign_threshold=threshold,
         damping_floor=floor,
-        euler_noise=math.radians(euler_noise),
-        rates_noise=math.radians(rates_noise),
+        euler_noise=euler_noise,
+        rates_noise=rates_noise,
         setpoint_times=times,
         setpoints=values,
     )
@@ -288,21 +273,12 @@ def _position_spec(data: Mapping[str, Any], source: str) -> ControlSpec:
     """The ``control`` section of mode ``position`` (mode and unknown keys already checked)."""
     f = "control"
     d = PositionConfig()
-    sample_time = get_float(data, "sample_time", f, source, default=d.sample_time)
-    if sample_time < MIN_SAMPLE_TIME:
-        raise ConfigError(
-            "control.sample_time",
-            f"must be >= {MIN_SAMPLE_TIME} s (SMALL SAMPLE TIME, the report's rule)",
-            sample_time,
-            source=source,
-        )
+    sample_time = section.sample_time(data, d.sample_time, source)
     poles_map = get_mapping(data, "poles", f, source, default={})
     reject_unknown(poles_map, ("horizontal", "vertical"), "control.poles", source)
-    horizontal = _pole_spec(poles_map, "horizontal", d.horizontal, source)
-    vertical = _pole_spec(poles_map, "vertical", d.vertical, source)
-    redesign = data.get("redesign", d.redesign)
-    if not isinstance(redesign, bool):
-        raise ConfigError("control.redesign", "must be true or false", redesign, source=source)
+    horizontal = section.pole_spec(poles_map, "horizontal", d.horizontal, source)
+    vertical = section.pole_spec(poles_map, "vertical", d.vertical, source)
+    redesign = section.flag(data, "redesign", d.redesign, source)
 
     def positive(key: str, default: float, *, zero_ok: bool = False) -> float:
         return get_float(
@@ -320,10 +296,7 @@ def _position_spec(data: Mapping[str, Any], source: str) -> ControlSpec:
     tilt = positive("max_tilt_deg", math.degrees(d.max_tilt))
     if tilt >= 90.0:
         raise ConfigError("control.max_tilt_deg", "must be < 90", tilt, source=source)
-    noise = get_mapping(data, "noise", f, source, default={})
-    reject_unknown(noise, ("euler_deg", "rates_deg_s"), "control.noise", source)
-    euler_noise = get_float(noise, "euler_deg", "control.noise", source, default=0.0, minimum=0.0)
-    rates_noise = get_float(noise, "rates_deg_s", "control.noise", source, default=0.0, minimum=0.0)
+    euler_noise, rates_noise = section.sensor_noise(data, source)
     config = PositionConfig(
         sample_time=sample_time,
         horizontal=horizontal,
@@ -361,8 +334,8 @@ def _position_spec(data: Mapping[str, Any], source: str) -> ControlSpec:
         redesign=redesign,
         redesign_threshold=threshold,
         damping_floor=0.0,
-        euler_noise=math.radians(euler_noise),
-        rates_noise=math.radians(rates_noise),
+        euler_noise=euler_noise,
+        rates_noise=rates_noise,
         setpoint_times=times,
         setpoints=values,
         position=config,
@@ -370,41 +343,19 @@ def _position_spec(data: Mapping[str, Any], source: str) -> ControlSpec:
     )
 
 
-def _pole_spec(data: Mapping[str, Any], key: str, default: PoleSpec, source: str) -> PoleSpec:
-    f = f"control.poles.{key}"
-    group = get_mapping(data, key, "control.poles", source, default={})
-    reject_unknown(group, ("wn", "zeta", "p3", "observer_speedup"), f, source)
-    values = {
-        name: get_float(group, name, f, source, default=getattr(default, name), minimum=0.0,
-                        strict_minimum=True)
-        for name in ("wn", "zeta", "p3", "observer_speedup")
-    }  # fmt: skip
-    return PoleSpec(**values)
-
-
 def _setpoints(rows: Any, mode: str, source: str) -> tuple[FloatArray, FloatArray]:
-    field = "control.setpoints"
-    if rows is None:
-        rows = []
-    if isinstance(rows, (str, bytes)) or not isinstance(rows, (list, tuple)):
-        raise ConfigError(field, "must be a list of [t, a, b, c] rows", rows, source=source)
-    times: list[float] = []
-    values: list[list[float]] = []
-    for i, row in enumerate(rows):
-        name = f"{field}[{i}]"
-        if isinstance(row, (str, bytes)) or not isinstance(row, (list, tuple)) or len(row) != 4:
-            unit = "phi_deg, theta_deg, psi_deg" if mode == "orientation" else "x, y, z"
-            raise ConfigError(name, f"must be [t, {unit}]", row, source=source)
-        t = to_float(row[0], f"{name}[0]", source, minimum=0.0)
-        if times and t <= times[-1]:
-            raise ConfigError(
-                f"{name}[0]", f"times must increase strictly (previous {times[-1]:g} s)", row[0],
-                source=source,
-            )  # fmt: skip
+    """``control.setpoints`` of the built-in modes: [t, phi_deg, theta_deg, psi_deg] rows
+    (converted to rad) or [t, x, y, z] (m)."""
+    degrees = mode == "orientation"
+
+    def values(row: Sequence[Any], name: str) -> list[float]:
         v = [to_float(row[j], f"{name}[{j}]", source) for j in (1, 2, 3)]
-        times.append(t)
-        values.append([math.radians(x) for x in v] if mode == "orientation" else v)
-    return np.array(times, dtype=float), np.array(values, dtype=float).reshape(-1, 3)
+        return [math.radians(x) for x in v] if degrees else v
+
+    unit = "phi_deg, theta_deg, psi_deg" if degrees else "x, y, z"
+    return section.setpoint_rows(
+        rows, (4,), 3, values, source, list_words="t, a, b, c", row_words=f"[t, {unit}]"
+    )
 
 
 def orientation_controller(
