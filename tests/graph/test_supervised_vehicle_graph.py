@@ -178,6 +178,6 @@ def test_rcv150_position_keeps_the_yaw_hold_only(graph: Graph) -> None:
     assert "ch. 5.1" in answer.reason
     sp.values = [0.0, 0.0, 0.3]
     answer = _call(graph, set_setpoint, sp)
-    assert answer.accepted, answer.reason
+    assert answer.accepted, f"{answer.reason}; fallback: {status[-1].last_fallback_reason!r}"
     assert graph.spin_until(lambda: _yaw(states[-1]) > 0.2, 30.0), f"yaw {_yaw(states[-1])}"
     assert status[-1].mode == "position", status[-1].last_fallback_reason
