@@ -54,8 +54,16 @@ def test_bad_body_commands_are_rejected_and_never_reach_the_thrusters(graph: Gra
     cmd = Commander(graph)
     cmd.wait_ready()
 
-    cmd.send(GOOD)
+    # The good command, until the simulator has applied one: a single message can still be
+    # lost to discovery (wait_ready counts the test's own thruster_command subscription too,
+    # so the simulator's may not be matched yet; seen once in a fresh-clone CI run).
+    applied_seen = lambda: bool(states) and states[-1].applied_body_seq == cmd.seq  # noqa: E731
+    for _ in range(5):
+        cmd.send(GOOD)
+        if graph.spin_until(applied_seen, 2.0):
+            break
     good_seq = cmd.seq
+    assert applied_seen(), f"the simulator applied no good command ({states[-1:]})"
     assert graph.spin_until(lambda: any(c.body_seq == good_seq for c in commands), 10.0)
     good = next(c for c in commands if c.body_seq == good_seq)
     n_before = len(commands)
