@@ -147,8 +147,15 @@ fi
 # its ready subscription, which the simulator waits for, once they are all there and it
 # listens to every topic they publish (bag_record's nodes, settle_time; /rosout is latched,
 # so the start-up logs are in the bag too).
+# The ship's fix goes from the simulator straight to the surface: its listeners (the
+# supervisor, the position controller, the recorder) must be matched before t = 0 too, or the
+# supervisor may hear no fix for the first seconds and fall back (seen: "no position_fix for
+# 3.06 s" at 3x real time).
+fix_nodes=1
+[ "$control" = position ] && fix_nodes=2
 wait_rec=""
 if [ -n "$bag" ]; then
+  fix_nodes=$((fix_nodes + 1))
   graph_nodes="$(printf "'%s', " "${names[@]}")'simulator'"
   start_node uv_sim_node bag_record --ros-args -p "path:=$bag" -p "nodes:=[$graph_nodes]"
   rec_pid="${pids[-1]}"; wait_rec=", '/bag_recorder/ready=1'"
@@ -158,7 +165,8 @@ fi
 # first thruster command has come back through the link and the interpreter (the controller
 # answers the sensors the simulator publishes, through the link, while it holds t = 0).
 start_node uv_sim_node simulator "${ros_args[@]}" "${sim_args[@]}" \
-  -p "wait_for_subscribers:=['/clock=$clock_nodes'$wait_rec]" -p wait_for_command:=true
+  -p "wait_for_subscribers:=['/clock=$clock_nodes', '/surface/position_fix=$fix_nodes'$wait_rec]" \
+  -p wait_for_command:=true
 sim_pid="${pids[-1]}"
 
 # Wait for the simulator to finish its scenario, or for any node to die.

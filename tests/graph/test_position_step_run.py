@@ -1,23 +1,20 @@
 """The whole ``position_step`` (Fig. 5.3) through ``scripts/run.sh``'s supervised graph.
 
-300 s of sim time at 5x real time (about 75 s of wall time), recorded with ``--record`` and read
-back with rosbags' own ``Reader``: simulator, link, thruster interpreter, supervisor, teleop and
-position controller, one process each over DDS. The criterion is the batch test's
-(``test_position_scenarios.test_position_step_fig_5_3``: the true position, ``/sim/state``,
-within 0.1 m of R = 30 I - 40 J + 50 K ft from the start) with a looser timing: held over the
-last 10 % of the run instead of the last 20 %, and the mode still ``position`` at the end with
-no fallback. Why looser: the graph draws another fix-noise realisation than the batch run and
-adds the transport (a demand a few IMU periods late when the 2-core VM stalls a process); the
-slow, tilt-limited sway (0.4 rad/s, arriving at ~190 s) then settles later. Measured on
-2026-12-17: last 20 % 0.072 m (lightly loaded) and 0.118 m (a fresh-clone CI run, 277 stalls:
-y 0.116 m at 250-270 s), last 10 % 0.05 and 0.086 m. The batch run holds 0.081-0.084 m over the
-last 20 %.
+300 s of sim time at 3x real time (about 110 s of wall time), recorded with ``--record`` and
+read back with rosbags' own ``Reader``: simulator, link, thruster interpreter, supervisor,
+teleop and position controller, one process each over DDS. The criterion is the batch test's
+(``test_position_scenarios.test_position_step_fig_5_3``): the true position (``/sim/state``)
+within 0.1 m of R = 30 I - 40 J + 50 K ft from the start over the last 20 % of the run, and the
+mode still ``position`` at the end with no fallback. Measured 2026-12-17 at 3x: 0.083 m (11
+stalls of the simulator); the batch run holds 0.081-0.084 m.
 
-What it caught: above real time on the 2-core VM the sensor pipeline trails ``/clock`` by more
-than the supervisor's 1 s ``source_timeout`` of sim time, and the supervisor (1) zeroed the
-controller's demands as stale (the vehicle ended 47 m from the target) and (2) read a starved
-relay as a lost link (fallback at 7.8 s). Both rules now allow for it (``_combine`` counts a
-demand's age from its own stamp; ``stall_tolerance``).
+Why 3x: at 5x with the recorder the 2-core VM stalls the simulator 300-370 times a run, the
+demands reach the vehicle late, and the slow tilt-limited sway (0.4 rad/s, arriving at ~190 s)
+settles later: 0.07-0.13 m over the last 20 %. What the run caught on the way: the supervisor
+zeroing fresh demands as stale against a clock the pipeline trailed (the vehicle ended 47 m off),
+reading a starved relay as a lost link, hearing no fix for 3 s because the simulator did not
+wait for the fix's listeners, and freezing ~4.7 s at its first fallback while numba loaded a
+kernel.
 """
 
 from __future__ import annotations
@@ -39,7 +36,7 @@ RUN = ROOT / "scripts" / "run.sh"
 START = np.array([0.0, 0.0, 10.0])  # m NED, the scenario's initial position
 FIG_5_3 = np.array([30.0, -40.0, 50.0]) * 0.3048  # ft -> m
 HOLD = 0.1  # m
-RTF = 5.0
+RTF = 3.0
 DURATION = 300.0  # s of sim time
 
 
@@ -73,17 +70,17 @@ def test_position_step_holds_0_1_m_through_the_graph(tmp_path: Path) -> None:
     assert t[-1] == pytest.approx(DURATION, abs=0.05)
     target = START + FIG_5_3
     distance = np.linalg.norm(position - target, axis=1)
-    tail = t >= 0.9 * DURATION
+    tail = t >= 0.8 * DURATION
     inside = np.flatnonzero(distance < HOLD)
     report = (
         f"first within {HOLD} m at {t[inside[0]] if inside.size else float('nan'):.1f} s; "
-        f"max over the last 20 % {distance[t >= 0.8 * DURATION].max():.3f} m, the last 10 % "
-        f"{distance[tail].max():.3f} m; end {position[-1].round(3).tolist()} m"
+        f"max over the last 20 % {distance[tail].max():.3f} m, the last 10 % "
+        f"{distance[t >= 0.9 * DURATION].max():.3f} m; end {position[-1].round(3).tolist()} m"
     )
     assert supervisor, "no supervisor status in the bag"
     last = supervisor[-1]
     assert last.mode == "position", f"{last.mode}: {last.last_fallback_reason}; {report}"
     assert not last.last_fallback_reason, f"{last.last_fallback_reason}; {report}"
     assert inside.size, report
-    assert t[inside[0]] < 0.9 * DURATION, report
+    assert t[inside[0]] < 0.8 * DURATION, report
     assert float(distance[tail].max()) < HOLD, report

@@ -139,3 +139,22 @@ def test_zero_quaternion_is_refused() -> None:
 def test_wrap_angle(angle: float, wrapped: float) -> None:
     """wrap_angle maps into [-pi, pi) by whole turns."""
     assert wrap_angle(angle) == pytest.approx(wrapped, abs=TOL)
+
+
+def test_warm_up_compiles_every_kernel_in_a_fresh_process() -> None:
+    """warm_up leaves each numba kernel with a compiled signature (loaded, not pending for the
+    first message that needs it); a fresh interpreter, so other tests' calls do not count."""
+    import subprocess  # noqa: PLC0415
+    import sys  # noqa: PLC0415
+
+    code = (
+        "from uv_sim_node.core import kinematics as k\n"
+        "kernels = (k.rotation_entries, k.euler_rate_entries, k.wrap_angle)\n"
+        "before = [len(f.signatures) for f in kernels]\n"
+        "k.warm_up()\n"
+        "print(before, [len(f.signatures) for f in kernels])\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True
+    ).stdout.strip()
+    assert out == "[0, 0, 0] [1, 1, 1]", out

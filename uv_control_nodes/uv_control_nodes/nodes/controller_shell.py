@@ -49,7 +49,7 @@ from uv_control_nodes.nodes.supervised import Supervision
 from uv_msgs.msg import BodyCommand, ControllerStatus, Depth, SonarPing
 from uv_sim_node.core.allocation import Allocator
 from uv_sim_node.core.errors import MISSING, ConfigError, ModelError
-from uv_sim_node.core.kinematics import quaternion_to_euler
+from uv_sim_node.core.kinematics import quaternion_to_euler, warm_up
 from uv_sim_node.core.scenario import Scenario
 from uv_sim_node.core.vehicle import SonarSpec, load_vehicle
 from uv_sim_node.nodes.common import RELIABLE, SENSOR, declare_float, declare_scenario
@@ -114,6 +114,9 @@ class ControllerShell(Node):
             raise ConfigError("redesign", "must be true or false", redesign)
         self.vehicle = load_vehicle(scenario.vehicle)
         allocator = Allocator(self.vehicle)
+        # The numba kinematics kernels now: an inactive controller would otherwise load them
+        # (~0.7 s) on its first sample after the supervisor switches to it.
+        warm_up()
         try:
             spec = self.configure(spec, sample_time, redesign)
             self.core: Any = self.build(scenario, spec, allocator)

@@ -83,7 +83,7 @@ from uv_msgs.msg import (
 )
 from uv_msgs.srv import SetMode, SetSetpoint
 from uv_sim_node.core.errors import ConfigError
-from uv_sim_node.core.kinematics import quaternion_to_euler
+from uv_sim_node.core.kinematics import quaternion_to_euler, warm_up
 from uv_sim_node.core.vehicle import load_vehicle
 from uv_sim_node.nodes.common import (
     LATCHED,
@@ -145,6 +145,9 @@ class SupervisorNode(Node):
         self.heard_from: set[str] = set()
         caps = Capabilities.from_vehicle(load_vehicle(scenario.vehicle))
         self.core = Supervisor(caps, config, mode=mode, owner=owner)
+        # The numba kinematics kernels now, not at the first fallback's hold: that first call
+        # froze the supervisor for ~4.7 s of wall time in a 3x run (the watchdog fired).
+        warm_up()
         self.seq = 0
         self.published_version = -1
         self.next_status = 0.0

@@ -175,6 +175,16 @@ def wrap_angle(angle: float) -> float:
     return (angle + math.pi) % (2.0 * math.pi) - math.pi
 
 
+def warm_up() -> None:
+    """Load the compiled kernels of this module now (from numba's cache, ~0.7 s; longer when
+    it compiles). A node calls it at start-up so that no message waits for it later: the first
+    call otherwise lands on whichever message needs it first (a supervisor's first fallback
+    froze it for seconds, and the interpreter's watchdog fired)."""
+    rotation_entries(0.0, 0.0, 0.0)
+    euler_rate_entries(0.0, 0.0)
+    wrap_angle(0.0)
+
+
 # The report's and Fossen's symbols, for readers who look for them.
 R = rotation_matrix
 T = euler_rate_matrix
