@@ -305,6 +305,26 @@ def test_a_stall_shorter_than_the_tolerance_is_not_a_lost_link(rcv150: Capabilit
     assert _fallen(sup).startswith("link lost: no /surface/imu for 2.10 s")
 
 
+def test_a_lost_link_at_2x_is_not_read_as_silence(rcv150: Capabilities) -> None:
+    """2x real time, the link killed: the controller's last demand reached the supervisor 0.1 s
+    (wall) before the last IMU and interpreter messages (the controller lagging). When the
+    demand's wall second of tolerance has passed, the IMU's has not quite: the reason must
+    still be the link's."""
+    sup = _in(Mode.ORIENTATION, rcv150)
+    for k in range(0, 21):  # 0 .. 2 s of sim time, the wall clock at half speed
+        t = 0.1 * k
+        sup.set_wall(100.0 + 0.5 * t)
+        sup.on_demand("orientation", t, W)
+        sup.set_wall(100.0 + 0.5 * t + 0.1)
+        sup.on_link("imu", t)
+        sup.on_link("interpreter", t)
+    for k in range(1, 60):  # only the clock now, 1.5 s of wall time
+        t = 2.0 + 0.05 * k
+        sup.set_wall(101.0 + 0.1 + 0.5 * (t - 2.0))
+        sup.tick(t)
+    assert _fallen(sup).startswith("link lost"), sup.state().last_fallback_reason
+
+
 def test_without_the_tolerance_the_same_stall_is_a_lost_link(rcv150: Capabilities) -> None:
     """The same 2 s gap with stall_tolerance 0 (or at real time: 2 s of wall time) falls
     back at 1.5 s of sim time: the tolerance only hides a gap the wall clock did not see."""

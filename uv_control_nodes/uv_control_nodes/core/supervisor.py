@@ -622,7 +622,10 @@ class Supervisor:
                     break
         # A controller is paced by the IMU: without it, its silence is the link's (the IMU
         # has stopped for about as long; half the timeout tells the two apart).
-        imu_fresh = self._quiet(self._link["imu"], "link:imu") <= 0.5 * self.config.source_timeout
+        # Raw sim age, no stall_tolerance: the tolerance would keep a stopped IMU "fresh" for
+        # its wall second while the controller's (earlier) last demand already counts as
+        # silent: a lost link read as "silent" (seen at 2x in a fresh-clone CI run).
+        imu_fresh = self._t - self._link["imu"] <= 0.5 * self.config.source_timeout
         if not reason and imu_fresh:
             for r in self._routes:
                 if not r.required:
