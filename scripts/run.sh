@@ -117,7 +117,10 @@ stop_all() {
   done
   for i in "${!pids[@]}"; do
     if kill -0 "${pids[$i]}" 2>/dev/null; then
-      uv_log "${names[$i]} did not stop in 5 s after SIGINT: killing it"
+      uv_log "${names[$i]} did not stop in 5 s after SIGINT: killing it (its stack is in its log)"
+      # Every node dumps its threads' stacks to its log on SIGUSR1 (nodes/common.run_node).
+      kill -USR1 "${pids[$i]}" 2>/dev/null || true
+      sleep 0.3
       kill -KILL "${pids[$i]}" 2>/dev/null || true
     fi
   done

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import faulthandler
 import math
 import signal
 import sys
@@ -171,6 +172,9 @@ def run_node(
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     signal.signal(signal.SIGINT, _request_stop)
     signal.signal(signal.SIGTERM, _request_stop)
+    # A node that does not stop: run.sh sends SIGUSR1 before SIGKILL, and the stacks of all its
+    # threads go to its log (a teleop hung once in 3 fresh-clone CI runs; where, unknown).
+    faulthandler.register(signal.SIGUSR1, all_threads=True)
     node: NodeT | None = None
     code = 0
     try:
