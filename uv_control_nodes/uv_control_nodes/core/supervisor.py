@@ -116,7 +116,7 @@ class SupervisorConfig:
             controller) counts as quiet only once the wall clock too has moved this long since
             it was last heard: above real time a process starved for a moment on a loaded
             machine (0.3 s of wall time is 1.5 s of sim time at 5x) is not a lost link. It
-            applies only when the shell reports wall time (``tick(t, wall)``); 0 disables it.
+            applies only when the shell reports wall time (``set_wall``); 0 disables it.
     """
 
     link_timeout: float = 1.5
