@@ -173,6 +173,7 @@ BAD_PARAMETERS: list[tuple[str, str, str, tuple[str, ...]]] = [
     ("uv_control_nodes", "supervisor", "wait_for_source:=joystick", ("wait_for_source", "joy")),
     ("uv_control_nodes", "supervisor", "mode:=autopilot", ("mode", "autopilot")),
     ("uv_control_nodes", "supervisor", "source_timeout:=.nan", ("source_timeout", "nan")),
+    ("uv_control_nodes", "supervisor", "stall_tolerance:=-1.0", ("stall_tolerance", "-1.0")),
 ]
 
 
