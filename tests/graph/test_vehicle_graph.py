@@ -11,7 +11,13 @@ from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 
 from tests.graph.harness import LATEST, QOS, Graph
-from uv_msgs.msg import BodyCommand, InterpreterStatus, ThrusterCommand, VehicleState
+from uv_msgs.msg import (
+    BodyCommand,
+    InterpreterStatus,
+    LinkStatus,
+    ThrusterCommand,
+    VehicleState,
+)
 from uv_sim_node.core.scenario import load_scenario
 
 pytestmark = pytest.mark.ros
@@ -143,8 +149,11 @@ def test_acoustic_link_delays_by_range_over_sound_speed(graph: Graph) -> None:
         BodyCommand, "/vehicle/body_command", lambda m: arrived.setdefault(m.seq, cmd.now()), QOS
     )
     states: list[VehicleState] = graph.collect(VehicleState, "/sim/state")
+    # The link publishes its status on its clock ticks: once one is heard, the link knows the
+    # time (before that it holds what it gets, and the delay would count the wait).
+    link_status: list[LinkStatus] = graph.collect(LinkStatus, "/link/status")
     cmd.wait_ready(vehicle_side_listeners=2)
-    assert graph.spin_until(lambda: len(states) > 2, 20.0)
+    assert graph.spin_until(lambda: len(states) > 2 and len(link_status) > 0, 20.0)
     delays = []
     for _ in range(5):
         msg = cmd.send((0.0, 0.0, 0.0, 0.0, 0.0, 0.0))
@@ -160,3 +169,48 @@ def test_acoustic_link_delays_by_range_over_sound_speed(graph: Graph) -> None:
         # send and arrival may each lag by a step: +-2 dt.
         assert abs(measured - expected) <= 2 * scenario.dt + 1e-9, (measured, expected)
     assert delays[0][1] > 0.45, "the scenario should put the vehicle ~750 m from the ship"
+
+
+def test_acoustic_link_holds_what_comes_before_its_first_clock(graph: Graph) -> None:
+    """A command that reaches the link before it knows the time still takes its full delay.
+
+    The test is the clock: it sends a command, waits, then starts /clock at t = 100 s. Had the
+    link submitted the command at its initial t = 0, the first tick would release it.
+    """
+    path = SCENARIOS / "hold_acoustic.yaml"
+    scenario = load_scenario(path)
+    graph.start("uv_sim_node", "link", f"scenario:={path}")
+    node = graph.observer()
+    pub_cmd = node.create_publisher(BodyCommand, "/surface/body_command", QOS)
+    pub_clock = node.create_publisher(Clock, "/clock", QOS)
+    arrived: list[BodyCommand] = graph.collect(BodyCommand, "/vehicle/body_command")
+    assert graph.spin_until(
+        lambda: (
+            pub_cmd.get_subscription_count() >= 1
+            and pub_clock.get_subscription_count() >= 1
+            and node.count_publishers("/vehicle/body_command") >= 1
+        ),
+        20.0,
+    ), "the link did not subscribe"
+    graph.spin_for(0.5)  # discovery: the link's relay publisher matches the test's subscription
+    msg = BodyCommand()
+    msg.seq = 1
+    pub_cmd.publish(msg)
+    graph.spin_for(0.5)
+    assert not arrived, "an acoustic link released a command before it knew the time"
+    size = len(serialize_message(msg)) + scenario.link.overhead_bytes
+    depth = scenario.initial.position[2]  # no fix yet: the range is the starting point's
+    expected = depth / scenario.link.sound_speed + 8.0 * size / scenario.link.bit_rate
+
+    def tick(t: float) -> None:
+        clock = Clock()
+        clock.clock.sec, clock.clock.nanosec = int(t), round((t - int(t)) * 1e9)
+        pub_clock.publish(clock)
+
+    t0 = 100.0
+    for t in (t0, t0 + expected - 0.01):
+        tick(t)
+        graph.spin_for(0.5)
+        assert not arrived, f"released {t - t0:.3f} s after the first clock, due {expected:.3f} s"
+    tick(t0 + expected + 0.001)
+    assert graph.spin_until(lambda: bool(arrived), 10.0), "not released once due"

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import importlib
 import sys
+from collections import deque
 from typing import Any, cast
 
 import numpy as np
@@ -84,9 +85,18 @@ class LinkNode(Node):
         self.model = LinkModel(spec)
         self.spec = spec
         self.t = 0.0
+        # Messages that came before the first /clock: the link does not know the time yet, and
+        # one submitted at t = 0 would be released at once, ahead of its propagation delay.
+        self.heard_clock = False
+        self.before_clock: deque[tuple[str, str, bytes]] = deque(maxlen=2 * spec.max_queue)
         # Until the first fix arrives (1 Hz), the range is the scenario's starting point's.
         self.range = float(np.linalg.norm(scenario.initial.position - ship))
         self.next_status = 0.0
+        # /clock before the relayed topics: rclpy's executor serves the subscriptions that are
+        # ready together in the order they were made, so after a stall the newest time is read
+        # before the messages that waited with it (a message submitted at a stale time arrives
+        # early by the stall; seen as 0.02 s instead of 0.52 s in a CI run).
+        self.create_subscription(Clock, "/clock", self._on_clock, LATEST)
         self.publishers_: dict[tuple[str, str], Any] = {}
         topics = relayed_topics(scenario.vehicle)
         sides = {"down": ("/surface", "/vehicle"), "up": ("/vehicle", "/surface")}
@@ -109,7 +119,6 @@ class LinkNode(Node):
         # an acoustic modem would know it; the true state at 50 Hz would cost more CPU than the
         # rest of the link at high real-time factors.
         self.create_subscription(PointStamped, "/surface/position_fix", self._on_fix, RELIABLE)
-        self.create_subscription(Clock, "/clock", self._on_clock, LATEST)
         self.get_logger().info(
             f"link {spec.mode.value}: {sum(len(v) for v in topics.values())} topics, "
             f"bit rate {spec.bit_rate:g} bit/s, loss {spec.loss_probability:g}"
@@ -120,6 +129,9 @@ class LinkNode(Node):
             self.publishers_[(direction, name)].get_subscription_count() == 0
         ):
             return  # a tether has no budget to spend: nobody listens, nothing to carry
+        if self.spec.propagation and not self.heard_clock:
+            self.before_clock.append((direction, name, data))
+            return
         self.model.submit(self.t, direction, (name, data), len(data), self.range)
         # A tether has no delay: release at once rather than at the next clock tick.
         self._release()
@@ -130,6 +142,11 @@ class LinkNode(Node):
 
     def _on_clock(self, msg: Clock) -> None:
         self.t = msg.clock.sec + msg.clock.nanosec * 1e-9
+        if not self.heard_clock:
+            self.heard_clock = True
+            for direction, name, data in self.before_clock:
+                self.model.submit(self.t, direction, (name, data), len(data), self.range)
+            self.before_clock.clear()
         self._release()
         if self.t >= self.next_status:
             self.next_status = self.t + STATUS_PERIOD
