@@ -94,5 +94,13 @@ uv_log "building the workspace (colcon, ~15 s)"
     }
 )
 
+uv_log "compiling the physics kernels into numba's cache (~5 s)"
+(
+  uv_activate
+  # Cold, the first node to step the world would spend ~3.5 s compiling them, and the graph
+  # around it would starve (see uv_sim_node.core.simulation.warm_up).
+  python -c "from uv_sim_node.core.simulation import warm_up; warm_up()"
+) || { uv_log "error: the physics kernels did not compile"; exit 1; }
+
 uv_inputs_digest > "$UV_STAMP"
 uv_log "set up: venv $UV_VENV, workspace $UV_WS/install"

@@ -170,6 +170,7 @@ BAD_PARAMETERS: list[tuple[str, str, str, tuple[str, ...]]] = [
     ("uv_control_nodes", "thruster_interpreter", "watchdog_timeout:=0", ("watchdog", "0")),
     ("uv_control_nodes", "thruster_interpreter", "vehicle:=nautilus", ("vehicle", "nautilus")),
     ("uv_control_nodes", "command_player", "command_rate:=-2.0", ("command_rate", "-2.0")),
+    ("uv_control_nodes", "command_player", "min_subscribers:=-1", ("min_subscribers", "-1")),
     ("uv_control_nodes", "supervisor", "wait_for_source:=joystick", ("wait_for_source", "joy")),
     ("uv_control_nodes", "supervisor", "mode:=autopilot", ("mode", "autopilot")),
     ("uv_control_nodes", "supervisor", "source_timeout:=.nan", ("source_timeout", "nan")),

@@ -62,13 +62,14 @@ def _run(graph: Graph, rtf: float) -> Run:
     sent: list[BodyCommand] = graph.collect(BodyCommand, "/surface/body_command")
     graph.start("uv_sim_node", "link", *params)
     graph.start("uv_control_nodes", "thruster_interpreter", *params)
-    graph.start("uv_control_nodes", "command_player", *params)
+    # The test must hear every command: the player waits for the link's and the test's match.
+    graph.start("uv_control_nodes", "command_player", *params, "min_subscribers:=2")
     graph.start(
         "uv_sim_node",
         "simulator",
         *params,
         f"realtime_factor:={rtf}",
-        "wait_for_subscribers:=['/clock=3', '/sim/state=1', '/surface/body_command=2']",
+        "wait_for_subscribers:=['/clock=3', '/sim/state=1']",
         "wait_for_command:=true",
         sim_time=False,
     )
@@ -146,6 +147,8 @@ def _latencies(run: Run) -> np.ndarray:
 
 
 def _describe(run: Run, lat: np.ndarray) -> str:
+    if len(lat) == 0:
+        return f"{run.rtf:g}x: no command heard on the surface was seen applied"
     p50, p90, worst = np.percentile(lat, [50, 90, 100]) / run.rtf
     started = np.flatnonzero(run.applied)[0] if np.any(run.applied) else len(run.applied)
     watchdog = int(np.sum(run.applied[started:] == 0))

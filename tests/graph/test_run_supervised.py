@@ -7,13 +7,16 @@ import dataclasses
 import subprocess
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosbags.rosbag2 import Reader
 
 from tests.graph.harness import ROOT, Graph
 from uv_msgs.msg import BodyCommand, SupervisorStatus
+from uv_sim_node.core.bags import typestore
 from uv_sim_node.core.batch import run_open_loop
 from uv_sim_node.core.scenario import load_scenario
 
@@ -107,9 +110,16 @@ def test_closed_loop_run_has_teleop_and_the_controller_on_its_topic(
     graph.observer().create_subscription(
         SupervisorStatus, "/surface/supervisor/status", status.append, latched
     )
-    own: list[BodyCommand] = graph.collect(BodyCommand, "/surface/orientation/body_command")
-    proc, out = _run(graph, tmp_path, "yaw_step", "--duration", "2")
+    # The controller's own topic from the run's bag: the recorder is matched before t = 0 (a
+    # live subscription of the test's was matched too late in a fresh-clone CI run, 2 s runs).
+    proc, out = _run(graph, tmp_path, "yaw_step", "--duration", "2", "--record")
     _wait(graph, proc, 60.0)
+    store = typestore()
+    with Reader(out / "bag") as reader:
+        wanted = [c for c in reader.connections if c.topic == "/surface/orientation/body_command"]
+        own: list[Any] = [
+            store.deserialize_cdr(raw, c.msgtype) for c, _, raw in reader.messages(wanted)
+        ]
     logs = out / "logs"
     assert "orientation control of rcv150" in (logs / "orientation_controller.log").read_text()
     assert "teleop with mapping xbox" in (logs / "teleop.log").read_text()
@@ -118,7 +128,7 @@ def test_closed_loop_run_has_teleop_and_the_controller_on_its_topic(
     assert status[-1].mode == "orientation"
     assert status[-1].owner == "scenario"
     assert list(status[-1].sources) == ["orientation"]
-    assert own, "the controller's output is not on its own topic"
+    assert own, "the controller's output is not on its own topic (in the bag)"
     assert any(m.wrench.torque.z != 0.0 for m in own)  # the 45 deg step is being made
     sim_log = (logs / "simulator.log").read_text()
     assert "scenario finished at t=2.000 s" in sim_log, sim_log

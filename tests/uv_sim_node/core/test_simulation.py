@@ -186,3 +186,28 @@ def test_bad_dt_is_refused() -> None:
         with pytest.raises(ConfigError, match=r"^dt: must be finite and > 0"):
             Simulation(load_vehicle("mdl6"), dt, np.zeros(12), CurrentModel(CurrentSpec()),
                        WrenchSchedule())  # fmt: skip
+
+
+def test_warm_up_compiles_every_kernel_in_a_fresh_process() -> None:
+    """simulation.warm_up leaves every numba kernel of the physics with a compiled signature
+    (what setup.sh relies on to fill the cache); a fresh interpreter, so other tests' calls do
+    not count. The kernels are found by type, so a new one is covered without editing this;
+    ``_cross`` is only ever called by other kernels (and compiled into them)."""
+    import subprocess  # noqa: PLC0415
+    import sys  # noqa: PLC0415
+
+    code = (
+        "from numba.core.registry import CPUDispatcher\n"
+        "from uv_sim_node.core import dynamics, kinematics, simulation, thrusters\n"
+        "mods = (dynamics, kinematics, simulation, thrusters)\n"
+        "ks = {f'{m.__name__}.{n}': f for m in mods for n, f in vars(m).items()\n"
+        "      if isinstance(f, CPUDispatcher) and n != '_cross'}\n"
+        "before = sorted(n for n, f in ks.items() if f.signatures)\n"
+        "simulation.warm_up()\n"
+        "print(len(ks), before, sorted(n for n, f in ks.items() if not f.signatures))\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True
+    ).stdout.strip()
+    assert out.endswith("[] []"), out
+    assert int(out.split()[0]) >= 10, out

@@ -4,6 +4,13 @@ Stands on the surface side where a controller will stand: it sends ``inputs.body
 scenario as uv_msgs/BodyCommand at ``command_rate`` (Hz of sim time). Paced by ``/clock``
 messages rather than a sim-time timer, which falls behind above real time.
 
+Parameters:
+    command_rate (Hz of sim time, default the scenario's ``graph.command_rate``)
+    min_subscribers (default 0): publish nothing until this many subscriptions have matched
+        ``/surface/body_command`` (the link and, say, a test or a recorder that must hear every
+        command; the simulator's ``wait_for_subscribers`` counts subscriptions it has
+        discovered, which is not the same as matched to this publisher).
+
 Topics:
     sub /clock
     pub /surface/body_command (uv_msgs/BodyCommand)
@@ -21,6 +28,7 @@ from uv_sim_node.nodes.common import (
     LATEST,
     RELIABLE,
     declare_float,
+    declare_int,
     declare_scenario,
     run_node,
 )
@@ -35,6 +43,7 @@ class CommandPlayerNode(Node):
         rate = declare_float(
             self, "command_rate", scenario.graph.command_rate, minimum=0.0, strict=True
         )
+        self.min_subscribers = declare_int(self, "min_subscribers", 0)
         self.schedule = scenario.body_wrench
         self.period_ns = round(1e9 / rate)
         self.next_ns = 0
@@ -43,6 +52,8 @@ class CommandPlayerNode(Node):
         self.create_subscription(Clock, "/clock", self._on_clock, LATEST)
 
     def _on_clock(self, msg: Clock) -> None:
+        if self.pub.get_subscription_count() < self.min_subscribers:
+            return
         now_ns = msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
         # While the simulator holds the world at t = 0 waiting for the graph, answer every
         # clock tick: the first command may be lost to discovery, and its answer starts the run.

@@ -16,12 +16,13 @@ import numpy as np
 import numpy.typing as npt
 from numba import njit
 
+from uv_sim_node.core import kinematics
 from uv_sim_node.core.config import FloatArray
 from uv_sim_node.core.current import CurrentModel
 from uv_sim_node.core.disturbance import WrenchFrame, WrenchSchedule
 from uv_sim_node.core.dynamics import OK, RigidBodyModel, _rk4
 from uv_sim_node.core.errors import ConfigError, ModelError
-from uv_sim_node.core.scenario import Scenario
+from uv_sim_node.core.scenario import Scenario, load_scenario
 from uv_sim_node.core.sonar import SonarReading, measure
 from uv_sim_node.core.terrain import Terrain, load_terrain
 from uv_sim_node.core.thrusters import ThrusterBank, _step_kernel, _wrench_kernel
@@ -362,3 +363,27 @@ def simulation_from_scenario(scenario: Scenario) -> Simulation:
         scenario.disturbance,
         terrain,
     )
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's cache) every kernel the simulator and batch runs use.
+
+    ``scripts/setup.sh`` calls it once, so that the cache is filled before the first node runs:
+    cold, the kernels take ~3.5 s of CPU to compile, and the first graph of a fresh machine
+    would spend them in its first physics step (the world slips) while the other nodes starve.
+    From the cache it takes ~0.5 s.
+    """
+    # Every kernel that Python calls: a kernel's cached code includes what it calls, so a
+    # callee compiled into _world_steps is still compiled again for a direct call.
+    sim = simulation_from_scenario(load_scenario("default"))
+    m = len(sim.vehicle.thrusters)
+    sim.step()
+    sim.advance(np.zeros((2, m)), np.zeros((2, m)))
+    body = RigidBodyModel(sim.vehicle)
+    body.derivatives(sim.state, np.zeros(6), np.zeros(3))
+    body.step(sim.state, np.zeros(6), np.zeros(3), sim.dt)
+    body.simulate(sim.state, np.zeros((1, 6)), np.zeros((1, 3)), sim.dt)
+    bank = ThrusterBank(sim.vehicle.thrusters)
+    bank.step(np.zeros(m), np.zeros(m), sim.dt)
+    bank.wrench()
+    kinematics.warm_up()
