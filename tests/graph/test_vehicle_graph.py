@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -124,18 +125,79 @@ def test_watchdog_stops_thrusters_after_timeout(graph: Graph) -> None:
     cmd.wait_ready(vehicle_side_listeners=2)
     cmd.stream((300.0, 0.0, 0.0, 0.0, 0.0, 100.0), sim_seconds=1.5)
     t_last = arrived[-1][0]
-    assert graph.spin_until(lambda: any(s.state == "WATCHDOG" for s in statuses), 10.0)
-    fired = next(s for s in statuses if s.state == "WATCHDOG")
-    delay = _t(fired.header.stamp) - t_last
+
+    def fired_after(t: float) -> list[InterpreterStatus]:
+        return [s for s in statuses if s.state == "WATCHDOG" and _t(s.header.stamp) > t]
+
+    assert graph.spin_until(lambda: bool(fired_after(t_last)), 10.0), "no watchdog stop"
+    # Every stop, also one in the stream if the test's sending stalled for a second on a busy
+    # machine (seen in a fresh-clone CI run), comes one timeout after the command before it.
     # Timeout 1.0 s; the watchdog ticks every 0.05 s of sim time and the test reads the clock
     # up to a few steps late, so it must fire in [1.0 - 0.03, 1.0 + 0.05 + 0.05] s.
-    assert 0.97 <= delay <= 1.10, f"watchdog fired {delay:.3f} s after the last command"
+    stops = [s for i, s in enumerate(statuses) if s.state == "WATCHDOG"
+             and (i == 0 or statuses[i - 1].state != "WATCHDOG")]  # fmt: skip
+    for stop in stops:
+        t_stop = _t(stop.header.stamp)
+        before = [t for t, _ in arrived if t <= t_stop]
+        assert before, f"a watchdog stop at t={t_stop:.3f} s before any command arrived"
+        delay = t_stop - before[-1]
+        assert 0.97 <= delay <= 1.10, f"watchdog fired {delay:.3f} s after the last command"
     graph.spin_for(0.3)
     after = [c for c in thruster_cmds if _t(c.header.stamp) > t_last + 0.5]
     assert after, "no thruster command after the watchdog fired"
     for c in after:
         np.testing.assert_allclose(c.thrust, 0.0, atol=0.0)
+    fired = fired_after(t_last)[0]
     assert "1" in fired.reason or "timeout" in fired.reason.lower()
+
+
+def test_watchdog_counts_from_the_first_clock_for_a_command_before_it(graph: Graph) -> None:
+    """A command that reaches the interpreter before it knows the time is judged at its first
+    tick: the watchdog fires one timeout after that tick, not at it.
+
+    The test is the clock (t = 100 s on). Judged at time 0, the command would be 100 s old at
+    the first tick and the thrusters stopped at once.
+    """
+    path = SCENARIOS / "hold_tether.yaml"
+    timeout = load_scenario(path).graph.watchdog_timeout
+    graph.start("uv_control_nodes", "thruster_interpreter", f"scenario:={path}")
+    node = graph.observer()
+    pub_cmd = node.create_publisher(BodyCommand, "/vehicle/body_command", QOS)
+    pub_clock = node.create_publisher(Clock, "/clock", QOS)
+    statuses: list[InterpreterStatus] = graph.collect(
+        InterpreterStatus, "/vehicle/interpreter/status"
+    )
+    outputs: list[ThrusterCommand] = graph.collect(ThrusterCommand, "/vehicle/thruster_command")
+    assert graph.spin_until(
+        lambda: (
+            pub_cmd.get_subscription_count() >= 1
+            and pub_clock.get_subscription_count() >= 1
+            and node.count_publishers("/vehicle/interpreter/status") >= 1
+        ),
+        20.0,
+    ), "the interpreter did not subscribe"
+    graph.spin_for(0.5)  # discovery: its publishers match the test's subscriptions
+    msg = BodyCommand()
+    msg.seq = 7
+    msg.wrench.force.x = 100.0
+    pub_cmd.publish(msg)
+    graph.spin_for(0.5)
+
+    def tick(t: float) -> None:
+        clock = Clock()
+        clock.clock.sec, clock.clock.nanosec = int(t), round((t - int(t)) * 1e9)
+        pub_clock.publish(clock)
+        graph.spin_for(0.3)
+
+    t0 = 100.0
+    for t in (t0, t0 + 0.5 * timeout, t0 + timeout):
+        tick(t)
+        states = [s.state for s in statuses]
+        assert "WATCHDOG" not in states, f"watchdog stop by t = {t - t0:g} s: {states}"
+    assert any(o.body_seq == 7 and o.thrust[0] != 0.0 for o in outputs), "command not applied"
+    assert statuses[-1].last_seq == 7
+    tick(t0 + timeout + 0.05)
+    assert graph.spin_until(lambda: statuses[-1].state == "WATCHDOG", 5.0), "no watchdog stop"
 
 
 def test_acoustic_link_delays_by_range_over_sound_speed(graph: Graph) -> None:
@@ -158,7 +220,7 @@ def test_acoustic_link_delays_by_range_over_sound_speed(graph: Graph) -> None:
     for _ in range(5):
         msg = cmd.send((0.0, 0.0, 0.0, 0.0, 0.0, 0.0))
         seq, t_sent = cmd.sent[-1]
-        assert graph.spin_until(lambda s=seq: s in arrived, 10.0), "command never arrived"
+        assert graph.spin_until(partial(arrived.__contains__, seq), 10.0), "command never arrived"
         depth = states[-1].position[2]
         size = len(serialize_message(msg)) + scenario.link.overhead_bytes
         expected = depth / scenario.link.sound_speed + 8.0 * size / scenario.link.bit_rate

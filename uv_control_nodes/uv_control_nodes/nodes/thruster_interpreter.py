@@ -4,8 +4,13 @@ Takes body-axis demands that came down the link, allocates them to the vehicle's
 saturates keeping the demanded direction, rejects bad commands, and stops the thrusters when the
 command stream is lost for longer than ``watchdog_timeout`` (s of sim time).
 
+Time is the newest ``/clock`` message this node's own subscription has had (not the node's
+sim-time clock: rclpy's time source has its own ``/clock`` subscription, which may be matched
+later; a command judged at its time 0 made the watchdog fire on the first tick after it in a
+fresh-clone CI run). A command that comes before the first clock is judged at the first tick.
+
 Topics:
-    sub /vehicle/body_command (uv_msgs/BodyCommand)
+    sub /clock, /vehicle/body_command (uv_msgs/BodyCommand)
     pub /vehicle/thruster_command (uv_msgs/ThrusterCommand),
         /vehicle/interpreter/status (uv_msgs/InterpreterStatus, on every change and at 5 Hz)
 """
@@ -56,20 +61,27 @@ class ThrusterInterpreterNode(Node):
         self.pub_status = self.create_publisher(
             InterpreterStatus, "/vehicle/interpreter/status", RELIABLE
         )
-        self.create_subscription(BodyCommand, "/vehicle/body_command", self._on_command, RELIABLE)
+        self.clock: Clock | None = None  # the newest tick; None until the first
+        self.before_clock: BodyCommand | None = None  # the newest command that came before it
         self.next_status = 0.0
         self.last_state = self.core.status().state
         # The watchdog ticks on every /clock message (every physics step, or a few above real
-        # time), not on a sim-time timer, which falls behind above real time.
+        # time), not on a sim-time timer, which falls behind above real time. Made before the
+        # command subscription: rclpy's executor serves ready subscriptions in the order they
+        # were made, so after a stall a command is judged at the newest time.
         self.create_subscription(Clock, "/clock", self._tick, LATEST)
+        self.create_subscription(BodyCommand, "/vehicle/body_command", self._on_command, RELIABLE)
         self.get_logger().info(
             f"interpreting for {vehicle.name}: thrusters {self.names}, watchdog {timeout:g} s"
         )
 
     def _now(self) -> float:
-        return self.get_clock().now().nanoseconds * 1e-9
+        return 0.0 if self.clock is None else _seconds(self.clock.clock)
 
     def _on_command(self, msg: BodyCommand) -> None:
+        if self.clock is None:
+            self.before_clock = msg
+            return
         f, m = msg.wrench.force, msg.wrench.torque
         demand = np.array([f.x, f.y, f.z, m.x, m.y, m.z])
         result = self.core.on_command(self._now(), int(msg.seq), demand)
@@ -88,9 +100,14 @@ class ThrusterInterpreterNode(Node):
         # while ACTIVE); the periodic ones go back to the state's reason.
         self._publish_status(reason=f"rejected body_command {msg.seq}: {result.reason}")
 
-    def _tick(self, _clock: Clock) -> None:
-        # One time base for commands and ticks (the node's sim-time clock): a tick must never
-        # see an older time than the command before it, or the core reads a clock reset.
+    def _tick(self, clock: Clock) -> None:
+        # One time base for commands and ticks: a tick must never see an older time than the
+        # command before it, or the core reads a clock reset.
+        first = self.clock is None
+        self.clock = clock
+        if first and self.before_clock is not None:
+            self._on_command(self.before_clock)
+            self.before_clock = None
         now = self._now()
         self.core.tick(now)
         state = self.core.status().state
@@ -103,10 +120,13 @@ class ThrusterInterpreterNode(Node):
         elif now >= self.next_status:
             self._publish_status()
 
+    def _stamp(self):  # type: ignore[no-untyped-def]
+        return self.clock.clock if self.clock is not None else Clock().clock
+
     def _publish_output(self, seq: int) -> None:
         out: Allocation = self.core.output()
         msg = ThrusterCommand()
-        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.header.stamp = self._stamp()
         msg.body_seq = seq
         msg.name = self.names
         msg.thrust = [float(v) for v in out.thrust]
@@ -117,7 +137,7 @@ class ThrusterInterpreterNode(Node):
         self.next_status = self._now() + STATUS_PERIOD
         s = self.core.status()
         msg = InterpreterStatus()
-        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.header.stamp = self._stamp()
         msg.state = s.state.name
         msg.reason = s.reason if reason is None else reason
         msg.last_seq = int(s.last_seq) & 0xFFFFFFFF
