@@ -11,6 +11,8 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>uv_msgs</exec_depend>
   <exec_depend>uv_sim_node</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>

@@ -99,7 +99,16 @@ def test_manual_hold_mode_change_set_point_and_link_lost(graph: Graph) -> None:
     # the scenario's 45 deg row, long past).
     req = SetMode.Request()
     req.mode, req.requester = "orientation", "test"
+    # The supervisor refuses a mode whose controller's publisher it has not discovered (right);
+    # that process may be the last one up on a busy machine (refused once at t = 3 s here).
+    topic = "/surface/orientation/body_command"
+    assert graph.spin_until(lambda: node.count_publishers(topic) >= 1, 20.0), "no controller"
     answer = _call(graph, set_mode, req)
+    for _ in range(20):
+        if answer.accepted or "no controller publishes" not in answer.reason:
+            break
+        graph.spin_for(0.5)  # the supervisor's discovery may trail the test's
+        answer = _call(graph, set_mode, req)
     assert answer.accepted, answer.reason
     t_on = now()
     assert graph.spin_until(lambda: now() >= t_on + 3.0, 20.0)

@@ -41,6 +41,7 @@ import sys
 from typing import Any
 
 import numpy as np
+from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PointStamped, Vector3Stamped
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
@@ -211,21 +212,25 @@ class TeleopNode(Node):
         for mode, sp in self.core.setpoints(t, dt, self.heading).items():
             if mode is Mode.ORIENTATION:
                 v = Vector3Stamped()
-                v.header.stamp = self.get_clock().now().to_msg()
+                v.header.stamp = self._stamp()
                 v.vector.x, v.vector.y, v.vector.z = (float(x) for x in sp)
                 self.pub_orientation.publish(v)
             else:
                 p = PointStamped()
-                p.header.stamp = self.get_clock().now().to_msg()
+                p.header.stamp = self._stamp()
                 p.header.frame_id = "map_ned"
                 p.point.x, p.point.y, p.point.z = (float(x) for x in sp)
                 self.pub_position.publish(p)
 
+    def _stamp(self) -> Time:
+        # The time base of the demands (this node's /clock), not rclpy's time source, which
+        # has its own /clock subscription and reads 0 until that one is matched.
+        return Time(sec=self.now_ns // 1_000_000_000, nanosec=self.now_ns % 1_000_000_000)
+
     def _send(self, demand: FloatArray) -> None:
         self.seq = (self.seq + 1) & 0xFFFFFFFF
         cmd = BodyCommand()
-        cmd.header.stamp.sec = self.now_ns // 1_000_000_000
-        cmd.header.stamp.nanosec = self.now_ns % 1_000_000_000
+        cmd.header.stamp = self._stamp()
         cmd.header.frame_id = "base_link_frd"
         cmd.seq = self.seq
         cmd.source = "teleop"
