@@ -86,7 +86,11 @@ def test_manual_hold_mode_change_set_point_and_link_lost(graph: Graph) -> None:
     )  # fmt: skip
     now = lambda: _t(states[-1].header.stamp) if states else 0.0  # noqa: E731
     # 1. Manual, nobody at the sticks: the supervisor's zeros start the run and hold it still.
-    assert graph.spin_until(lambda: now() >= 3.0, 40.0), graph.log("supervisor")
+    # The test's own subscriptions may match after the run started (a fresh-clone CI run had
+    # no supervisor status by t = 3 s): the status is latched, the interpreter's comes at 5 Hz.
+    assert graph.spin_until(lambda: now() >= 3.0 and bool(status) and bool(interp), 40.0), (
+        graph.log("supervisor")
+    )
     assert status[-1].mode == "manual"
     assert status[-1].owner == "test"
     late = [c for c in thrust if _t(c.header.stamp) > 0.5]
