@@ -193,6 +193,12 @@ status=0
 [ -n "$died" ] && status=1
 for i in "${!pids[@]}"; do
   code=0; wait "${pids[$i]}" 2>/dev/null || code=$?
+  if [ "$code" -eq 142 ]; then
+    # 128 + SIGALRM: the node had stopped cleanly and the middleware's teardown hung past its
+    # 3 s alarm (nodes/common.run_node, TEARDOWN_HUNG); its work, a bag too, was done.
+    uv_log "warning: ${names[$i]} stopped, but its DDS teardown hung and was cut off after 3 s"
+    code=0
+  fi
   if [ "$code" -ne 0 ]; then
     uv_log "error: ${names[$i]} exited with code $code (log: $out/logs/${names[$i]}.log)"
     tail -n 5 "$out/logs/${names[$i]}.log" | sed 's/^/    /' >&2

@@ -140,6 +140,9 @@ def spin(
 
 NodeT = TypeVar("NodeT", bound=Node)
 
+TEARDOWN_TIMEOUT = 3  # s of wall time the middleware's teardown may take after a clean stop
+TEARDOWN_HUNG = 128 + signal.SIGALRM  # the exit status (shell) when it took longer
+
 # SIGINT and SIGTERM only set this flag; the spin loop sees it within one wait (<= 0.1 s) and the
 # node then shuts down in order. rclpy's own handlers shut the context down from inside a
 # signal, racing publishes and wait sets, and a node on them was seen to hang on SIGINT.
@@ -195,7 +198,15 @@ def run_node(
         if rclpy.ok():
             raise
     finally:
+        # The node's work is done here (a bag is closed in its run). Fast DDS has been seen to
+        # hang in the teardown after a clean stop (a thruster_interpreter, once in about four
+        # fresh-clone CI runs: its SIGUSR1 stack was in Node.destroy_node, inside the
+        # middleware, holding the GIL). Bound it: SIGALRM's default action ends the process,
+        # with exit code 128 + 14, which run.sh and the test harness read as "stopped cleanly,
+        # the middleware's teardown hung" (TEARDOWN_HUNG).
+        signal.alarm(TEARDOWN_TIMEOUT)
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+        signal.alarm(0)
     return code
