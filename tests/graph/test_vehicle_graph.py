@@ -89,6 +89,36 @@ class Commander:
             self.graph.spin_until(lambda: False, 0.005)
 
 
+class ClockSource:
+    """The test as the clock of one node under test, with a command publisher next to it."""
+
+    def __init__(self, graph: Graph, command_topic: str, published: str) -> None:
+        self.graph = graph
+        node = graph.observer()
+        self.pub_cmd = node.create_publisher(BodyCommand, command_topic, QOS)
+        self.pub_clock = node.create_publisher(Clock, "/clock", QOS)
+        self.published = published
+
+    def wait_ready(self) -> None:
+        """Until the node subscribes to both and its ``published`` topic is discovered."""
+        node = self.graph.observer()
+        assert self.graph.spin_until(
+            lambda: (
+                self.pub_cmd.get_subscription_count() >= 1
+                and self.pub_clock.get_subscription_count() >= 1
+                and node.count_publishers(self.published) >= 1
+            ),
+            20.0,
+        ), f"the node did not subscribe or publish {self.published}"
+        self.graph.spin_for(0.5)  # discovery: its publishers match the test's subscriptions
+
+    def tick(self, t: float, settle: float) -> None:
+        clock = Clock()
+        clock.clock.sec, clock.clock.nanosec = int(t), round((t - int(t)) * 1e9)
+        self.pub_clock.publish(clock)
+        self.graph.spin_for(settle)
+
+
 def test_surface_command_reaches_the_thrusters(graph: Graph) -> None:
     """A surge demand on the surface side becomes the demanded thrust on the simulated body."""
     _start_vehicle_graph(graph, SCENARIOS / "hold_tether.yaml")
@@ -161,42 +191,26 @@ def test_watchdog_counts_from_the_first_clock_for_a_command_before_it(graph: Gra
     path = SCENARIOS / "hold_tether.yaml"
     timeout = load_scenario(path).graph.watchdog_timeout
     graph.start("uv_control_nodes", "thruster_interpreter", f"scenario:={path}")
-    node = graph.observer()
-    pub_cmd = node.create_publisher(BodyCommand, "/vehicle/body_command", QOS)
-    pub_clock = node.create_publisher(Clock, "/clock", QOS)
+    clock = ClockSource(graph, "/vehicle/body_command", "/vehicle/interpreter/status")
     statuses: list[InterpreterStatus] = graph.collect(
         InterpreterStatus, "/vehicle/interpreter/status"
     )
     outputs: list[ThrusterCommand] = graph.collect(ThrusterCommand, "/vehicle/thruster_command")
-    assert graph.spin_until(
-        lambda: (
-            pub_cmd.get_subscription_count() >= 1
-            and pub_clock.get_subscription_count() >= 1
-            and node.count_publishers("/vehicle/interpreter/status") >= 1
-        ),
-        20.0,
-    ), "the interpreter did not subscribe"
-    graph.spin_for(0.5)  # discovery: its publishers match the test's subscriptions
+    clock.wait_ready()
     msg = BodyCommand()
     msg.seq = 7
     msg.wrench.force.x = 100.0
-    pub_cmd.publish(msg)
+    clock.pub_cmd.publish(msg)
     graph.spin_for(0.5)
-
-    def tick(t: float) -> None:
-        clock = Clock()
-        clock.clock.sec, clock.clock.nanosec = int(t), round((t - int(t)) * 1e9)
-        pub_clock.publish(clock)
-        graph.spin_for(0.3)
 
     t0 = 100.0
     for t in (t0, t0 + 0.5 * timeout, t0 + timeout):
-        tick(t)
+        clock.tick(t, 0.3)
         states = [s.state for s in statuses]
         assert "WATCHDOG" not in states, f"watchdog stop by t = {t - t0:g} s: {states}"
     assert any(o.body_seq == 7 and o.thrust[0] != 0.0 for o in outputs), "command not applied"
     assert statuses[-1].last_seq == 7
-    tick(t0 + timeout + 0.05)
+    clock.tick(t0 + timeout + 0.05, 0.3)
     assert graph.spin_until(lambda: statuses[-1].state == "WATCHDOG", 5.0), "no watchdog stop"
 
 
@@ -242,37 +256,20 @@ def test_acoustic_link_holds_what_comes_before_its_first_clock(graph: Graph) -> 
     path = SCENARIOS / "hold_acoustic.yaml"
     scenario = load_scenario(path)
     graph.start("uv_sim_node", "link", f"scenario:={path}")
-    node = graph.observer()
-    pub_cmd = node.create_publisher(BodyCommand, "/surface/body_command", QOS)
-    pub_clock = node.create_publisher(Clock, "/clock", QOS)
+    clock = ClockSource(graph, "/surface/body_command", "/vehicle/body_command")
     arrived: list[BodyCommand] = graph.collect(BodyCommand, "/vehicle/body_command")
-    assert graph.spin_until(
-        lambda: (
-            pub_cmd.get_subscription_count() >= 1
-            and pub_clock.get_subscription_count() >= 1
-            and node.count_publishers("/vehicle/body_command") >= 1
-        ),
-        20.0,
-    ), "the link did not subscribe"
-    graph.spin_for(0.5)  # discovery: the link's relay publisher matches the test's subscription
+    clock.wait_ready()
     msg = BodyCommand()
     msg.seq = 1
-    pub_cmd.publish(msg)
+    clock.pub_cmd.publish(msg)
     graph.spin_for(0.5)
     assert not arrived, "an acoustic link released a command before it knew the time"
     size = len(serialize_message(msg)) + scenario.link.overhead_bytes
     depth = scenario.initial.position[2]  # no fix yet: the range is the starting point's
     expected = depth / scenario.link.sound_speed + 8.0 * size / scenario.link.bit_rate
-
-    def tick(t: float) -> None:
-        clock = Clock()
-        clock.clock.sec, clock.clock.nanosec = int(t), round((t - int(t)) * 1e9)
-        pub_clock.publish(clock)
-
     t0 = 100.0
     for t in (t0, t0 + expected - 0.01):
-        tick(t)
-        graph.spin_for(0.5)
+        clock.tick(t, 0.5)
         assert not arrived, f"released {t - t0:.3f} s after the first clock, due {expected:.3f} s"
-    tick(t0 + expected + 0.001)
+    clock.tick(t0 + expected + 0.001, 0.0)
     assert graph.spin_until(lambda: bool(arrived), 10.0), "not released once due"
