@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
+from tests.fresh_python import fresh_python
 from uv_sim_node.core.errors import ModelError
 from uv_sim_node.core.kinematics import (
     COS_PITCH_MIN,
@@ -144,9 +145,6 @@ def test_wrap_angle(angle: float, wrapped: float) -> None:
 def test_warm_up_compiles_every_kernel_in_a_fresh_process() -> None:
     """warm_up leaves each numba kernel with a compiled signature (loaded, not pending for the
     first message that needs it); a fresh interpreter, so other tests' calls do not count."""
-    import subprocess  # noqa: PLC0415
-    import sys  # noqa: PLC0415
-
     code = (
         "from uv_sim_node.core import kinematics as k\n"
         "kernels = (k.rotation_entries, k.euler_rate_entries, k.wrap_angle)\n"
@@ -154,7 +152,5 @@ def test_warm_up_compiles_every_kernel_in_a_fresh_process() -> None:
         "k.warm_up()\n"
         "print(before, [len(f.signatures) for f in kernels])\n"
     )
-    out = subprocess.run(
-        [sys.executable, "-c", code], capture_output=True, text=True, check=True
-    ).stdout.strip()
+    out = fresh_python(code)
     assert out == "[0, 0, 0] [1, 1, 1]", out

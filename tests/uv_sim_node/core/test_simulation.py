@@ -9,6 +9,7 @@ import pytest
 from numpy.testing import assert_allclose
 from scipy.spatial.transform import Rotation
 
+from tests.fresh_python import fresh_python
 from uv_sim_node.core.current import CurrentModel, CurrentSpec
 from uv_sim_node.core.disturbance import WrenchFrame, WrenchSchedule
 from uv_sim_node.core.errors import ConfigError, ModelError
@@ -193,9 +194,6 @@ def test_warm_up_compiles_every_kernel_in_a_fresh_process() -> None:
     (what setup.sh relies on to fill the cache); a fresh interpreter, so other tests' calls do
     not count. The kernels are found by type, so a new one is covered without editing this;
     ``_cross`` is only ever called by other kernels (and compiled into them)."""
-    import subprocess  # noqa: PLC0415
-    import sys  # noqa: PLC0415
-
     code = (
         "from numba.core.registry import CPUDispatcher\n"
         "from uv_sim_node.core import dynamics, kinematics, simulation, thrusters\n"
@@ -206,8 +204,6 @@ def test_warm_up_compiles_every_kernel_in_a_fresh_process() -> None:
         "simulation.warm_up()\n"
         "print(len(ks), before, sorted(n for n, f in ks.items() if not f.signatures))\n"
     )
-    out = subprocess.run(
-        [sys.executable, "-c", code], capture_output=True, text=True, check=True
-    ).stdout.strip()
+    out = fresh_python(code)
     assert out.endswith("[] []"), out
     assert int(out.split()[0]) >= 10, out

@@ -58,11 +58,6 @@ def declare_scenario(node: Node) -> Scenario:
     return load_scenario(str(name))
 
 
-def stamp(node: Node):  # type: ignore[no-untyped-def]
-    """The node clock's now as a message stamp (sim time under use_sim_time)."""
-    return node.get_clock().now().to_msg()
-
-
 def declare_float(
     node: Node, name: str, default: float, *, minimum: float | None = None, strict: bool = False
 ) -> float:
