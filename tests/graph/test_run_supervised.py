@@ -63,7 +63,7 @@ def test_open_loop_schedule_goes_through_the_supervisor_unchanged(
 
     The test's own subscription to /surface/body_command may be matched a few hundred ms after
     the run starts on a loaded machine (the simulator waits for the graph's listeners, not for
-    the test's): forwarded commands are checked from the first one the test heard (by 1 s),
+    the test's): forwarded commands are checked from the first one the test heard (by 2 s),
     and the end position against the batch run covers the start."""
     played: list[BodyCommand] = graph.collect(BodyCommand, "/surface/teleop/body_command")
     sent: list[BodyCommand] = graph.collect(BodyCommand, "/surface/body_command")
@@ -78,7 +78,9 @@ def test_open_loop_schedule_goes_through_the_supervisor_unchanged(
     assert len(running) >= 50, len(running)  # 20 Hz for ~3 s
     forwarded = {_key(m): m for m in sent}
     heard = min((k for k in forwarded if k > (0, 0)), default=(99, 0))
-    assert heard <= (1, 0), f"the test heard the first forwarded command only at {heard}"
+    # By 2 s of the 3 s run (1.15 s was seen in a fresh-clone CI run), so that a second of
+    # forwarded commands is still checked one by one.
+    assert heard <= (2, 0), f"the test heard the first forwarded command only at {heard}"
     for m in (m for m in running if _key(m) >= heard):
         assert _key(m) in forwarded, f"command at {_key(m)} not forwarded"
         assert _wrench(forwarded[_key(m)]) == _wrench(m)
