@@ -1,24 +1,28 @@
 #!/usr/bin/env bash
 # Run a scenario through the whole node graph, one process per node, as `ros2 run` would.
 #
-#   scripts/run.sh [SCENARIO] [--bag DIR | --record] [--pictures] [--realtime-factor X]
-#                  [--duration S] [--out DIR]
+#   scripts/run.sh [SCENARIO] [--pacing realtime|sync] [--realtime-factor X] [--duration S]
+#                  [--bag DIR | --record] [--pictures] [--out DIR]
 #
 # SCENARIO is a shipped name (uv_sim_node/uv_sim_node/data/scenarios/NAME.yaml) or a file; the
-# default is "default". The simulator stops at the scenario's duration; every node is then
-# stopped with SIGINT (Ctrl-C or SIGTERM to this script does the same). Exit code: 0 when every
-# node ended cleanly (after Ctrl-C too), 1 when a node died or stopped early, 2 for a bad
-# scenario or argument (a --duration or --realtime-factor the simulator refuses included).
-# --bag DIR records every topic into the rosbag2 (MCAP) bag DIR, --record into OUT/bag
-# (docs/bags.md); the recorder stops last, after every other node, and its summary ends the run.
-# --pictures (needs --bag or --record) then makes the figures and the two-view display from
-# the bag into OUT/pictures and names them in the summary (docs/pictures.md).
+# default is "default". --pacing realtime (the scenario's default unless it says otherwise)
+# follows the wall clock and slips when the machine stalls; sync waits for every node of the
+# closed loop at each sample and gives the batch answer under any load (docs/sync.md), with
+# --realtime-factor as a ceiling (0: as fast as the graph goes). The simulator stops at the
+# scenario's duration; every node is then stopped with SIGINT (Ctrl-C or SIGTERM to this
+# script does the same). Exit code: 0 when every node ended cleanly (after Ctrl-C too), 1 when
+# a node died or stopped early, 2 for a bad scenario or argument. --bag DIR records every
+# topic into the rosbag2 (MCAP) bag DIR, --record into OUT/bag (docs/bags.md); the recorder
+# stops last. --pictures (needs --bag or --record) then makes the figures and the two-view
+# display from the bag into OUT/pictures (docs/pictures.md). While it runs, one line shows the
+# sim time, the speed, the mode and the slip (realtime) or the slowest participant (sync): in
+# place on a terminal, at every tenth of the run in a log or a pipe.
 set -euo pipefail
 . "$(dirname "${BASH_SOURCE[0]}")/_common.sh"
 
-usage() { sed -n '2,14p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,17p' "$0" | sed 's/^# \{0,1\}//'; }
 
-scenario="default" bag="" record=0 rtf="" duration="" out=""
+scenario="default" bag="" record=0 rtf="" duration="" out="" pacing=""
 positional=0 pictures=0
 # An option's value, or exit 2 naming the option (`${2:?}` would exit 1).
 value() { if [ $# -lt 3 ] || [ -z "$3" ]; then uv_log "error: $1 needs $2"; exit 2; fi; }
@@ -29,6 +33,7 @@ while [ $# -gt 0 ]; do
     --record) record=1; shift ;;
     --pictures) pictures=1; shift ;;
     --realtime-factor) value "$1" "a number" "${2:-}"; rtf="$2"; shift 2 ;;
+    --pacing) value "$1" "realtime or sync" "${2:-}"; pacing="$2"; shift 2 ;;
     --duration) value "$1" "seconds" "${2:-}"; duration="$2"; shift 2 ;;
     --out) value "$1" "a directory" "${2:-}"; out="$2"; shift 2 ;;
     -*) uv_log "error: unknown option $1"; usage >&2; exit 2 ;;
@@ -46,34 +51,23 @@ if [ "$pictures" -eq 1 ] && [ "$record" -eq 0 ]; then
   exit 2
 fi
 
-summary="$("$(uv_exe uv_sim_node batch)" --check "$scenario")" || exit 2
-field() { python -c "import json,sys; print(json.load(sys.stdin)['$1'])" <<<"$summary"; }
-name="$(field name)"; source_file="$(field source)"
-[ -n "$rtf" ] || rtf="$(field realtime_factor)"
-[ -n "$duration" ] || duration="$(field duration)"
-control="$(field control)"
-# The surface side (docs/supervision.md): the supervisor is the one writer of
-# /surface/body_command; every source publishes on /surface/<source>/body_command. Open loop:
-# command_player plays the schedule as the manual source (no teleop). Closed loop: teleop is
-# the manual source and the scenario's mode has its controller, one line per mode:
-surface=""
-case "$control" in
-  "") ;;
-  orientation) surface="orientation_controller" ;;
-  position) surface="position_controller" ;;
-  alvin_autopilot) surface="alvin_autopilot" ;;
-  bottom_follow) surface="bottom_follower" ;;
-  *)
-    # No node for this mode in the graph yet: running this scenario here would silently run
-    # it open loop.
-    uv_log "error: scenario $name is closed loop (control mode '$control'); its controller node"
-    uv_log "  is not in the graph yet: run it in-process with scripts/batch.sh $scenario --csv OUT"
-    exit 2 ;;
-esac
-
-out="${out:-$UV_ROOT/runs/$name-$(date +%Y%m%d-%H%M%S)}"
+# The graph's description lives in one place, uv_control_nodes.core.graph_plan: which nodes,
+# their parameters and remappings, what the simulator waits for, who takes part in sync rounds.
+# It also checks the scenario and the options (exit 2, one line naming it).
+plan_args=("$scenario" --runs "$UV_ROOT/runs")
+[ -n "$pacing" ] && plan_args+=(--pacing "$pacing")
+[ -n "$rtf" ] && plan_args+=(--realtime-factor "$rtf")
+[ -n "$duration" ] && plan_args+=(--duration "$duration")
+[ -n "$out" ] && plan_args+=(--out "$out")
+[ -n "$bag" ] && plan_args+=(--bag "$bag")
+[ "$record" -eq 1 ] && plan_args+=(--record)
+plan="$(python -m uv_control_nodes.tools.graph_plan "${plan_args[@]}" 2> >(sed 's/^/[run.sh] /' >&2))" \
+  || exit 2
+IFS=$'\t' read -r name source_file control pacing rtf duration out bag <<<"$(head -n 1 <<<"$plan")"
+[ "$control" = "-" ] && control=""
+[ "$bag" = "-" ] && bag=""
 mkdir -p "$out/logs"
-if [ "$record" -eq 1 ] && [ -z "$bag" ]; then bag="$out/bag"; fi
+progress="$out/logs/progress"
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
 export RCUTILS_LOGGING_BUFFERED_STREAM=0
 
@@ -127,54 +121,37 @@ stop_all() {
 }
 trap 'uv_log "interrupted: stopping the graph"; stop_all' INT TERM
 
-ros_args=(--ros-args -p "scenario:=$source_file")
-sim_args=(-p "realtime_factor:=$rtf" -p "duration:=$duration")
-uv_log "scenario $name ($source_file): ${duration} s at ${rtf}x real time; logs in $out/logs"
-start_node uv_sim_node link "${ros_args[@]}" -p use_sim_time:=true
-start_node uv_control_nodes thruster_interpreter "${ros_args[@]}" -p use_sim_time:=true
-clock_nodes=2  # the sim-time nodes the simulator waits for: link, interpreter, and these
-start_node uv_control_nodes supervisor "${ros_args[@]}" -p use_sim_time:=true \
-  -p "mode:=${control:-manual}" -p owner:=scenario -p wait_for_source:=teleop
-if [ -n "$surface" ]; then
-  start_node uv_control_nodes teleop "${ros_args[@]}" -p use_sim_time:=true
-  # The controller's output on its own topic, which the supervisor forwards.
-  start_node uv_control_nodes "$surface" "${ros_args[@]}" -p use_sim_time:=true \
-    -r "/surface/body_command:=/surface/$control/body_command"
-  clock_nodes=$((clock_nodes + 3))
-else
-  start_node uv_control_nodes command_player "${ros_args[@]}" -p use_sim_time:=true \
-    -r /surface/body_command:=/surface/teleop/body_command
-  clock_nodes=$((clock_nodes + 2))
-fi
-# The bag recorder, just before the simulator: it is told every node of the graph and makes
-# its ready subscription, which the simulator waits for, once they are all there and it
-# listens to every topic they publish (bag_record's nodes, settle_time; /rosout is latched,
-# so the start-up logs are in the bag too).
-# The ship's fix goes from the simulator straight to the surface: its listeners (the
-# supervisor, the position controller, the recorder) must be matched before t = 0 too, or the
-# supervisor may hear no fix for the first seconds and fall back (seen: "no position_fix for
-# 3.06 s" at 3x real time).
-fix_nodes=1
-[ "$control" = position ] && fix_nodes=2
-wait_rec=""
-if [ -n "$bag" ]; then
-  fix_nodes=$((fix_nodes + 1))
-  graph_nodes="$(printf "'%s', " "${names[@]}")'simulator'"
-  start_node uv_sim_node bag_record --ros-args -p "path:=$bag" -p "nodes:=[$graph_nodes]"
-  rec_pid="${pids[-1]}"; wait_rec=", '/bag_recorder/ready=1'"
-  uv_log "recording every topic into $bag"
-fi
-# The simulator holds the world at t = 0 until the nodes above listen to its clock and the
-# first thruster command has come back through the link and the interpreter (the controller
-# answers the sensors the simulator publishes, through the link, while it holds t = 0).
-start_node uv_sim_node simulator "${ros_args[@]}" "${sim_args[@]}" \
-  -p "wait_for_subscribers:=['/clock=$clock_nodes', '/surface/position_fix=$fix_nodes'$wait_rec]" \
-  -p wait_for_command:=true
-sim_pid="${pids[-1]}"
+uv_log "scenario $name ($source_file): ${duration} s, $pacing pacing at $(
+  [ "$rtf" = "0.0" ] && echo "as fast as the graph goes" || echo "${rtf}x real time"); logs in $out/logs"
+sim_pid=""
+while IFS=$'\t' read -r -a words; do
+  [ "${#words[@]}" -ge 2 ] || continue
+  [ "${words[1]}" = "bag_record" ] && uv_log "recording every topic into $bag"
+  start_node "${words[@]}"
+  [ "${words[1]}" = "bag_record" ] && rec_pid="${pids[-1]}"
+  [ "${words[1]}" = "simulator" ] && sim_pid="${pids[-1]}"
+done < <(tail -n +2 <<<"$plan")
+
+# The simulator's progress (FRACTION<TAB>LINE): in place on a terminal, else every tenth.
+shown_tenth=-1 tty=0
+[ -t 2 ] && tty=1
+show_progress() {
+  local fraction line tenth
+  [ -f "$progress" ] || return 0
+  IFS=$'\t' read -r fraction line <"$progress" 2>/dev/null || return 0
+  [ -n "$line" ] || return 0
+  if [ "$tty" -eq 1 ]; then
+    printf '\r\033[K[run.sh] %s' "$line" >&2
+  else
+    tenth=$(awk -v f="$fraction" 'BEGIN { printf "%d", f * 10 + 1e-9 }')
+    if [ "$tenth" -gt "$shown_tenth" ]; then shown_tenth=$tenth; uv_log "$line"; fi
+  fi
+}
 
 # Wait for the simulator to finish its scenario, or for any node to die.
 died=""
 while [ "$stopping" -eq 0 ]; do
+  show_progress
   if ! kill -0 "$sim_pid" 2>/dev/null; then break; fi
   for i in "${!pids[@]}"; do
     # The simulator ending is the end of the run (checked above), not a death: skip it here,
@@ -184,6 +161,8 @@ while [ "$stopping" -eq 0 ]; do
   done
   sleep 0.2
 done
+show_progress
+[ "$tty" -eq 1 ] && [ -f "$progress" ] && printf '\n' >&2
 [ -n "$died" ] && uv_log "error: ${died} stopped unexpectedly; stopping the graph"
 stop_all
 

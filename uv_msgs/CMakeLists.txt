@@ -18,6 +18,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/SupervisorStatus.msg"
   "msg/BottomFollowStatus.msg"
   "msg/AutopilotStatus.msg"
+  "msg/SyncDone.msg"
   "srv/SetMode.srv"
   "srv/SetSetpoint.srv"
   DEPENDENCIES std_msgs geometry_msgs

@@ -236,6 +236,13 @@ class ThrusterInterpreter:
                 f"{timeout:g} s), last seq {self._last_seq}"
             )
 
+    def watchdog_deadline(self) -> float | None:
+        """s of sim time after which :meth:`tick` stops the thrusters if no command comes
+        (it fires at the first tick strictly later); None unless ACTIVE."""
+        if self._state is not InterpreterState.ACTIVE:
+            return None
+        return self._last_time + self._config.watchdog_timeout
+
     def output(self) -> Allocation:
         """What to send to the thrusters now."""
         return self._output

@@ -66,7 +66,7 @@ class AlvinAutopilotNode(ControllerShell):
         # The shell's generic ControllerStatus goes to .../controller/status; the mode's own
         # AutopilotStatus takes .../status (docs/supervision.md's status topic).
         super().__init__("alvin_autopilot", MODE, f"{TOPIC}/controller", Float64MultiArray)
-        self.pub_autopilot = self.create_publisher(AutopilotStatus, f"{TOPIC}/status", RELIABLE)
+        self.pub_autopilot = self.sync.publisher(AutopilotStatus, f"{TOPIC}/status", RELIABLE)
         # The documented service, answered as the shell's own (.../controller/set_setpoint):
         # the core checks the values, a set point taken while inactive waits for activation.
         self.create_service(SetSetpoint, f"{TOPIC}/set_setpoint", self.supervision._on_set_setpoint)

@@ -76,14 +76,14 @@ class BottomFollowerNode(ControllerShell):
         self.fixes: list[tuple[int, FloatArray]] = []  # (stamp ns, NED m), not yet handed over
         self.published_trouble: bool | None = None
         super().__init__("bottom_follower", MODE, f"{TOPIC}/controller", Vector3Stamped)
-        self.pub_bottom = self.create_publisher(BottomFollowStatus, f"{TOPIC}/status", RELIABLE)
+        self.pub_bottom = self.sync.publisher(BottomFollowStatus, f"{TOPIC}/status", RELIABLE)
         # The documented service name (the shell's is under .../controller), answered by the
         # shell's supervision handler: while the mode is inactive an accepted set point waits
         # and is taken on activation.
         self.create_service(SetSetpoint, f"{TOPIC}/set_setpoint", self.supervision._on_set_setpoint)
         # The shell's setpoint topic is .../controller/setpoint: add the documented one.
         self.create_subscription(Vector3Stamped, f"{TOPIC}/setpoint", self._on_setpoint, RELIABLE)
-        self.create_subscription(PointStamped, "/surface/position_fix", self._on_fix, SENSOR)
+        self.sync.subscribe(PointStamped, "/surface/position_fix", self._on_fix, SENSOR)
 
     def configure(self, spec: Any, sample_time: float, redesign: bool) -> Any:
         return dataclasses.replace(spec, sample_time=sample_time, redesign=redesign)

@@ -11,9 +11,13 @@ Parameters:
         command; the simulator's ``wait_for_subscribers`` counts subscriptions it has
         discovered, which is not the same as matched to this publisher).
 
+In ``sync`` pacing (docs/sync.md) it takes part in the rounds: it asks the world to stop at
+each command time and sends the command in that round (``min_subscribers`` is not needed:
+the world starts once every participant's reader is matched).
+
 Topics:
-    sub /clock
-    pub /surface/body_command (uv_msgs/BodyCommand)
+    sub /clock (realtime), /sync/done (sync)
+    pub /surface/body_command (uv_msgs/BodyCommand), /sync/done (sync)
 """
 
 from __future__ import annotations
@@ -32,6 +36,7 @@ from uv_sim_node.nodes.common import (
     declare_scenario,
     run_node,
 )
+from uv_sim_node.nodes.sync import Participant, declare_pacing, declare_timeout, ns_to_stamp
 
 
 class CommandPlayerNode(Node):
@@ -48,8 +53,21 @@ class CommandPlayerNode(Node):
         self.period_ns = round(1e9 / rate)
         self.next_ns = 0
         self.seq = 0
-        self.pub = self.create_publisher(BodyCommand, "/surface/body_command", RELIABLE)
-        self.create_subscription(Clock, "/clock", self._on_clock, LATEST)
+        self.sync = Participant(
+            self, "command_player", declare_pacing(self, scenario), self._on_round,
+            declare_timeout(self),
+        )  # fmt: skip
+        self.pub = self.sync.publisher(BodyCommand, "/surface/body_command", RELIABLE)
+        if self.sync.sync:
+            self.sync.start()
+        else:
+            self.create_subscription(Clock, "/clock", self._on_clock, LATEST)
+
+    def _on_round(self, t_ns: int) -> int:
+        """Sync: the command of this round, if it is a command time; the next one's time."""
+        if t_ns >= self.next_ns:
+            self._send(t_ns)
+        return self.next_ns
 
     def _on_clock(self, msg: Clock) -> None:
         if self.pub.get_subscription_count() < self.min_subscribers:
@@ -59,12 +77,15 @@ class CommandPlayerNode(Node):
         # clock tick: the first command may be lost to discovery, and its answer starts the run.
         if now_ns < self.next_ns and now_ns > 0:
             return
+        self._send(now_ns)
+
+    def _send(self, now_ns: int) -> None:
         # Stay on the grid of the schedule: k * period, whatever the clock's jitter.
         self.next_ns = (now_ns // self.period_ns + 1) * self.period_ns
         wrench = self.schedule.at(now_ns * 1e-9)
         self.seq = (self.seq + 1) & 0xFFFFFFFF
         cmd = BodyCommand()
-        cmd.header.stamp = msg.clock
+        cmd.header.stamp = ns_to_stamp(now_ns)
         cmd.header.frame_id = "base_link_frd"
         cmd.seq = self.seq
         cmd.source = "command_player"

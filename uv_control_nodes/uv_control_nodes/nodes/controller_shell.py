@@ -21,6 +21,11 @@ time and on every change of reason). A sample whose update fails (a design or mo
 command) is published at once with ``trouble`` set and the error as the reason. The scenario's
 open-loop ``inputs.body_wrench`` is added to the demand, as in the batch run.
 
+**Sync pacing** (docs/sync.md): the controller takes part in the rounds. A round's messages
+are handed over in order of their stamps, and an IMU message after the others of its stamp,
+so a sample sees the depth, fix and pings of its own time whichever came first; it asks the
+world to stop at the IMU sample that will trigger its next sample.
+
 **Sonars.** Every sonar of the vehicle is heard through the link: fixed beams on
 ``/surface/sonar/<name>`` (sensor_msgs/Range, +Inf: no echo), steerable ones on
 ``/surface/sonar_ping/<name>`` (uv_msgs/SonarPing). A sample hands the core the pings stamped
@@ -50,9 +55,11 @@ from uv_msgs.msg import BodyCommand, ControllerStatus, Depth, SonarPing
 from uv_sim_node.core.allocation import Allocator
 from uv_sim_node.core.errors import MISSING, ConfigError, ModelError
 from uv_sim_node.core.kinematics import quaternion_to_euler, warm_up
-from uv_sim_node.core.scenario import Scenario
+from uv_sim_node.core.scenario import Scenario, publish_every
+from uv_sim_node.core.sync import NEVER, ceil_to_step
 from uv_sim_node.core.vehicle import SonarSpec, load_vehicle
 from uv_sim_node.nodes.common import RELIABLE, SENSOR, declare_float, declare_scenario
+from uv_sim_node.nodes.sync import Participant, declare_pacing, declare_timeout
 
 STATUS_PERIOD_NS = 200_000_000  # 5 Hz of sim time
 
@@ -134,10 +141,18 @@ class ControllerShell(Node):
         self.last_demand: FloatArray | None = None
         self.prev_imu: ImuSample | None = None
         self.published_reason: str | None = None
-        self.pub_cmd = self.create_publisher(BodyCommand, "/surface/body_command", RELIABLE)
-        self.pub_status = self.create_publisher(ControllerStatus, f"{topic}/status", RELIABLE)
-        self.create_subscription(Imu, "/surface/imu", self._on_imu, SENSOR)
-        self.create_subscription(Depth, "/surface/depth", self._on_depth, SENSOR)
+        self.sync = Participant(
+            self, name, declare_pacing(self, scenario), self._on_round, declare_timeout(self)
+        )
+        self.imu_period_ns = publish_every(scenario.graph.imu_rate, scenario.dt) * round(
+            scenario.dt * 1e9
+        )
+        self.pub_cmd = self.sync.publisher(BodyCommand, "/surface/body_command", RELIABLE)
+        self.pub_status = self.sync.publisher(ControllerStatus, f"{topic}/status", RELIABLE)
+        # After the round's other messages of the same stamp (sync): the sample it triggers
+        # sees their depth, fix and pings.
+        self.sync.subscribe(Imu, "/surface/imu", self._on_imu, SENSOR, last=True)
+        self.sync.subscribe(Depth, "/surface/depth", self._on_depth, SENSOR)
         self.create_subscription(setpoint_type, f"{topic}/setpoint", self._on_setpoint, RELIABLE)
         self.pings: dict[str, list[tuple[int, SonarEcho]]] = {}
         self.pub_sonar_angle: dict[str, Any] = {}
@@ -147,6 +162,8 @@ class ControllerShell(Node):
         self.supervision = Supervision(
             self, mode, topic, functools.partial(self.build, scenario, spec, allocator)
         )
+        # Joins once the constructors are done: a subclass adds its own loop entities first.
+        self.sync.start()
         imu_period = 1.0 / scenario.graph.imu_rate
         ratio = sample_time / imu_period
         jitter = "" if abs(ratio - round(ratio)) < 1e-6 else f", up to {imu_period:g} s late"
@@ -198,15 +215,15 @@ class ControllerShell(Node):
         name = sonar.name
         self.pings[name] = []
         if sonar.steerable:
-            self.create_subscription(
+            self.sync.subscribe(
                 SonarPing, f"/surface/sonar_ping/{name}",
                 lambda msg, spec=sonar: self._on_ping(spec, msg), SENSOR,
             )  # fmt: skip
-            self.pub_sonar_angle[name] = self.create_publisher(
+            self.pub_sonar_angle[name] = self.sync.publisher(
                 Float64, f"/surface/sonar_angle/{name}", RELIABLE
             )
         else:
-            self.create_subscription(
+            self.sync.subscribe(
                 Range, f"/surface/sonar/{name}",
                 lambda msg, spec=sonar: self._on_range(spec, msg), SENSOR,
             )  # fmt: skip
@@ -256,6 +273,13 @@ class ControllerShell(Node):
                 pub.publish(Float64(data=float(value)))
 
     # -- callbacks: translate, call the core, publish ---------------------------------------
+
+    def _on_round(self, t_ns: int) -> int:
+        """Sync: the round's messages have been handled (its samples taken); stop the world
+        again at the IMU sample that triggers the next one (none while inactive)."""
+        if not self.supervision.active:
+            return NEVER
+        return ceil_to_step(max(self.next_ns, t_ns + 1), self.imu_period_ns)
 
     def _on_depth(self, msg: Depth) -> None:
         self.depth = float(msg.depth)

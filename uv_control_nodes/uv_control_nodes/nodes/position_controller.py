@@ -63,7 +63,7 @@ class PositionControllerNode(ControllerShell):
     def __init__(self) -> None:
         self.fixes: list[tuple[int, FloatArray]] = []  # (stamp ns, NED m), not yet handed over
         super().__init__("position_controller", "position", "/surface/position", PointStamped)
-        self.create_subscription(PointStamped, "/surface/position_fix", self._on_fix, SENSOR)
+        self.sync.subscribe(PointStamped, "/surface/position_fix", self._on_fix, SENSOR)
 
     def configure(self, spec: ControlSpec, sample_time: float, redesign: bool) -> ControlSpec:
         position = spec.position

@@ -51,9 +51,18 @@ class Supervision:
         self.active = True
         self.supervised = False
         self.pending: list[float] | None = None
-        node.create_subscription(
-            SupervisorStatus, "/surface/supervisor/status", self._on_status, LATCHED
-        )
+        # In sync it comes back from downstream of the controller (its commands went through
+        # the supervisor): a cycle, taken a round late (docs/sync.md).
+        sync = getattr(node, "sync", None)
+        if sync is not None:
+            sync.subscribe(
+                SupervisorStatus, "/surface/supervisor/status", self._on_status, LATCHED,
+                lag=1, keep_qos=True,
+            )  # fmt: skip
+        else:
+            node.create_subscription(
+                SupervisorStatus, "/surface/supervisor/status", self._on_status, LATCHED
+            )
         node.create_service(SetSetpoint, f"{topic}/set_setpoint", self._on_set_setpoint)
 
     def _on_status(self, msg: SupervisorStatus) -> None:

@@ -18,6 +18,13 @@ wall clock has moved ``stall_tolerance`` (1 s) too: above real time, a relay sta
 by a loaded machine is 1.5 s of sim time at 5x, which is not a lost link (measured: a 300 s
 ``position_step`` at 5x with the bag recorder fell back at 7.8 s before this rule).
 
+**Sync pacing** (docs/sync.md): the supervisor takes part in the rounds. A round's messages are
+handed over in one order once all have come; the time-outs are judged at the round's time (no
+``stall_tolerance``: in sync a stream is quiet only in sim time); it forwards at most once per
+round, the last wrench the round asked for; in manual it asks the world to stop at every IMU
+sample, where the keep-alive goes out. Which sources are in the graph is read from the
+participants' declared topics (and the graph), not from discovery alone.
+
 Parameters:
     scenario: the scenario (its vehicle says which modes are allowed; its ``control.mode`` is
         the default initial mode).
@@ -57,7 +64,6 @@ from typing import Any
 
 import numpy as np
 from geometry_msgs.msg import PointStamped
-from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu
@@ -72,6 +78,7 @@ from uv_control_nodes.core.supervisor import (
     SupervisorConfig,
     parse_mode,
 )
+from uv_control_nodes.nodes.setpoint_relay import SetpointRelay
 from uv_msgs.msg import (
     AutopilotStatus,
     BodyCommand,
@@ -84,6 +91,8 @@ from uv_msgs.msg import (
 from uv_msgs.srv import SetMode, SetSetpoint
 from uv_sim_node.core.errors import ConfigError
 from uv_sim_node.core.kinematics import quaternion_to_euler, warm_up
+from uv_sim_node.core.scenario import publish_every
+from uv_sim_node.core.sync import NEVER, ceil_to_step
 from uv_sim_node.core.vehicle import load_vehicle
 from uv_sim_node.nodes.common import (
     LATCHED,
@@ -94,6 +103,7 @@ from uv_sim_node.nodes.common import (
     declare_scenario,
     run_node,
 )
+from uv_sim_node.nodes.sync import Participant, declare_pacing, declare_timeout
 
 ACOUSTIC_LINK_TIMEOUT = 5.0  # s of sim time, the default link_timeout over an acoustic link
 
@@ -143,6 +153,14 @@ class SupervisorNode(Node):
                 self.wait_for_source,
             )  # fmt: skip
         self.heard_from: set[str] = set()
+        self.part = Participant(
+            self, "supervisor", declare_pacing(self, scenario), self._on_round,
+            declare_timeout(self),
+        )  # fmt: skip
+        self.sync = self.part.sync
+        dt_ns = round(scenario.dt * 1e9)
+        self.imu_period_ns = publish_every(scenario.graph.imu_rate, scenario.dt) * dt_ns
+        self.wanted: tuple[np.ndarray, Any] | None = None  # sync: the round's forward
         caps = Capabilities.from_vehicle(load_vehicle(scenario.vehicle))
         self.core = Supervisor(caps, config, mode=mode, owner=owner)
         # The numba kinematics kernels now, not at the first fallback's hold: that first call
@@ -152,55 +170,48 @@ class SupervisorNode(Node):
         self.published_version = -1
         self.next_status = 0.0
         self.logged_fallback = math.nan
-        self.pub_cmd = self.create_publisher(BodyCommand, "/surface/body_command", RELIABLE)
-        self.pub_status = self.create_publisher(
-            SupervisorStatus, "/surface/supervisor/status", LATCHED
+        self.pub_cmd = self.part.publisher(BodyCommand, "/surface/body_command", RELIABLE)
+        # Latched in sync too (a late reader must get the newest), and counted: the
+        # controllers take it (a round late) before they sample.
+        self.pub_status = self.part.publisher(
+            SupervisorStatus, "/surface/supervisor/status", LATCHED, keep_qos=True
         )
         # The demands first: the executor serves ready subscriptions in the order they were
         # made, so a command waits behind no sensor message (the hop costs ~2 ms, p50).
+        sub = self.part.subscribe
         for source in SOURCES:
-            self.create_subscription(
+            sub(
                 BodyCommand, f"/surface/{source}/body_command",
                 lambda msg, s=source: self._on_demand(s, msg), RELIABLE,
             )  # fmt: skip
-        self.create_subscription(Clock, "/clock", self._on_clock, LATEST)
-        self.create_subscription(Imu, "/surface/imu", self._on_imu, SENSOR)
-        self.create_subscription(
-            InterpreterStatus, "/surface/interpreter/status", self._on_interpreter, RELIABLE
-        )
-        self.create_subscription(Depth, "/surface/depth", self._on_depth, SENSOR)
-        self.create_subscription(PointStamped, "/surface/position_fix", self._on_fix, SENSOR)
+        if not self.sync:
+            self.create_subscription(Clock, "/clock", self._on_clock, LATEST)
+        sub(Imu, "/surface/imu", self._on_imu, SENSOR)
+        sub(InterpreterStatus, "/surface/interpreter/status", self._on_interpreter, RELIABLE)
+        sub(Depth, "/surface/depth", self._on_depth, SENSOR)
+        sub(PointStamped, "/surface/position_fix", self._on_fix, SENSOR)
         for source in ("orientation", "position"):
-            self.create_subscription(
+            sub(
                 ControllerStatus, f"/surface/{source}/status",
                 lambda msg, s=source: self._on_status(s, msg, math.nan), RELIABLE,
             )  # fmt: skip
-        self.create_subscription(
+        sub(
             BottomFollowStatus, "/surface/bottom_follow/status",
             lambda msg: self._on_status("bottom_follow", msg, float(msg.clearance)), RELIABLE,
         )  # fmt: skip
-        self.create_subscription(
+        sub(
             AutopilotStatus, "/surface/alvin_autopilot/status",
             lambda msg: self._on_status(
                 "alvin_autopilot", msg, float(msg.track_range) if msg.track_valid else math.nan
             ),
             RELIABLE,
         )  # fmt: skip
-        # Reentrant: the set-point service awaits the controller's answer, which this
-        # (single-threaded) executor must be free to deliver meanwhile.
-        group = ReentrantCallbackGroup()
-        self.create_service(
-            SetMode, "/surface/supervisor/set_mode", self._on_set_mode, callback_group=group
-        )
-        self.create_service(
-            SetSetpoint, "/surface/supervisor/set_setpoint", self._on_set_setpoint,
-            callback_group=group,
-        )  # fmt: skip
-        self.clients_ = {
-            m: self.create_client(SetSetpoint, f"/surface/{m.value}/set_setpoint",
-                                  callback_group=group)
-            for m in AUTOMATIC
-        }  # fmt: skip
+        self.create_service(SetMode, "/surface/supervisor/set_mode", self._on_set_mode)
+        self.create_service(SetSetpoint, "/surface/supervisor/set_setpoint", self._on_set_setpoint)
+        # The controllers' set-point services are called from a thread of their own: the
+        # answer is waited for in the callback (nodes/setpoint_relay.py says why).
+        self.relay = SetpointRelay(self.context, [m.value for m in AUTOMATIC])
+        self.part.start()
         self._publish_status()
         allowed = self.core.state().available_modes
         self.get_logger().info(
@@ -211,15 +222,34 @@ class SupervisorNode(Node):
 
     # -- inputs ------------------------------------------------------------------------------
 
+    def _wall(self) -> None:
+        # The stall tolerance is for realtime pacing; in sync a stream is quiet in sim time.
+        if not self.sync:
+            self.core.set_wall(time.monotonic())
+
+    def _on_round(self, t_ns: int) -> int:
+        """Sync: the round's messages are in; judge the time-outs at its time, forward the
+        round's wrench once, publish the status if due. In manual the keep-alive needs the
+        world at every IMU sample."""
+        self.core.tick(t_ns * 1e-9)
+        if self.wanted is not None:
+            wrench, stamp = self.wanted
+            self.wanted = None
+            self._send(wrench, stamp)
+        self._publish_status_if_due(round_end=True)
+        if self.core.mode is Mode.MANUAL:
+            return ceil_to_step(t_ns + 1, self.imu_period_ns)
+        return NEVER
+
     def _on_clock(self, msg: Clock) -> None:
-        self.core.set_wall(time.monotonic())
+        self._wall()
         self.core.tick(stamp_s(msg.clock))
         self._publish_status_if_due()
 
     def _on_imu(self, msg: Imu) -> None:
         t = stamp_s(msg.header.stamp)
         q = msg.orientation
-        self.core.set_wall(time.monotonic())
+        self._wall()
         self.core.on_link("imu", t)
         valid = all(map(math.isfinite, (q.x, q.y, q.z, q.w)))
         self.core.on_sensor("imu", t, valid)
@@ -230,30 +260,30 @@ class SupervisorNode(Node):
         # sensors itself; its first command must be the first to reach the simulator (a zero
         # of ours would start the clock before discovery has matched it: its first commands
         # were lost). Without wait_for_source, the publisher count is the best guess.
-        if out is not None and (t > 0.0 or self._may_start_the_world()):
+        if out is not None and (t > 0.0 or self.sync or self._may_start_the_world()):
             self._forward(out, msg.header.stamp)
         self._publish_status_if_due()
 
     def _on_interpreter(self, msg: InterpreterStatus) -> None:
-        self.core.set_wall(time.monotonic())
+        self._wall()
         self.core.on_link("interpreter", stamp_s(msg.header.stamp))
         self._publish_status_if_due()
 
     def _on_depth(self, msg: Depth) -> None:
-        self.core.set_wall(time.monotonic())
+        self._wall()
         self.core.on_sensor("depth", stamp_s(msg.header.stamp), math.isfinite(msg.depth))
         self._publish_status_if_due()
 
     def _on_fix(self, msg: PointStamped) -> None:
         p = msg.point
         valid = all(map(math.isfinite, (p.x, p.y, p.z)))
-        self.core.set_wall(time.monotonic())
+        self._wall()
         self.core.on_sensor("position_fix", stamp_s(msg.header.stamp), valid)
         self._publish_status_if_due()
 
     def _on_status(self, source: str, msg: Any, clearance: float) -> None:
         t = stamp_s(msg.header.stamp)
-        self.core.set_wall(time.monotonic())
+        self._wall()
         self.core.on_status(source, t, bool(msg.trouble), str(msg.reason), clearance)
         self._publish_status_if_due()
 
@@ -264,7 +294,7 @@ class SupervisorNode(Node):
 
     def _on_demand(self, source: str, msg: BodyCommand) -> None:
         self.heard_from.add(source)
-        self.core.set_wall(time.monotonic())
+        self._wall()
         out = self.core.on_demand(source, stamp_s(msg.header.stamp), _wrench(msg))
         if out is not None:
             self._forward(out, msg.header.stamp)
@@ -273,7 +303,7 @@ class SupervisorNode(Node):
     # -- services ----------------------------------------------------------------------------
 
     def _on_set_mode(self, request: Any, response: Any) -> Any:
-        self.core.set_wall(time.monotonic())
+        self._wall()
         answer = self.core.request_mode(request.mode, request.requester, self._present())
         response.accepted = answer.accepted
         response.reason = answer.reason
@@ -282,20 +312,25 @@ class SupervisorNode(Node):
         self._publish_status_if_due()
         return response
 
-    async def _on_set_setpoint(self, request: Any, response: Any) -> Any:
+    def _on_set_setpoint(self, request: Any, response: Any) -> Any:
         values: Sequence[float] = [float(v) for v in request.values]
         who = request.requester or "?"
         reason = self.core.check_setpoint(request.mode, values)
         mode = parse_mode(request.mode)
         if not reason and mode is not None:
-            client = self.clients_[mode]
-            if not client.service_is_ready():
-                reason = f"no {mode.value} controller answers /surface/{mode.value}/set_setpoint"
+            service = f"/surface/{mode.value}/set_setpoint"
+            if not self.relay.ready(mode.value):
+                reason = f"no {mode.value} controller answers {service}"
             else:
                 forward = SetSetpoint.Request()
                 forward.mode, forward.values, forward.requester = mode.value, list(values), who
-                answer = await client.call_async(forward)
-                reason = "" if answer.accepted else (answer.reason or "refused by the controller")
+                answer = self.relay.call(mode.value, forward)
+                if answer is None:
+                    reason = f"the {mode.value} controller did not answer {service} in time"
+                else:
+                    reason = (
+                        "" if answer.accepted else (answer.reason or "refused by the controller")
+                    )
         response.accepted = not reason
         response.reason = reason
         word = "accepted" if not reason else f"refused: {reason}"
@@ -318,6 +353,12 @@ class SupervisorNode(Node):
         return f"/surface/{source}/body_command"
 
     def _forward(self, wrench: np.ndarray, stamp: Any) -> None:
+        if self.sync:
+            self.wanted = (wrench, stamp)  # the round's last ask goes out at its end
+            return
+        self._send(wrench, stamp)
+
+    def _send(self, wrench: np.ndarray, stamp: Any) -> None:
         self.seq = (self.seq + 1) & 0xFFFFFFFF
         cmd = BodyCommand()
         cmd.header.stamp = stamp
@@ -328,13 +369,23 @@ class SupervisorNode(Node):
         f.x, f.y, f.z, m.x, m.y, m.z = (float(v) for v in wrench)
         self.pub_cmd.publish(cmd)
 
-    def _publish_status_if_due(self) -> None:
+    def _publish_status_if_due(self, *, round_end: bool = False) -> None:
+        if self.sync and not round_end:
+            return  # once, at the round's end
         if self.core.version != self.published_version or self.core.t >= self.next_status:
             self._publish_status()
 
     def _present(self) -> list[str]:
-        """The sources that have a publisher now."""
-        return [s for s in SOURCES if self.count_publishers(self._topic(s)) > 0]
+        """The sources that have a publisher now (in sync: a participant that declares the
+        topic, so that the routes do not depend on when discovery saw it, or one seen)."""
+        declared: set[str] = set()
+        if self.sync:
+            for done in self.part.ledger.latest.values():
+                declared.update(done.topics)
+        return [
+            s for s in SOURCES
+            if self._topic(s) in declared or self.count_publishers(self._topic(s)) > 0
+        ]  # fmt: skip
 
     def _publish_status(self) -> None:
         # Optional routes (the yaw hold under position) follow the controllers in the graph.
@@ -360,6 +411,11 @@ class SupervisorNode(Node):
         msg.sources = list(s.sources)
         msg.link_ok = bool(s.link_ok)
         self.pub_status.publish(msg)
+
+    def destroy_node(self) -> None:
+        """The relay's thread and node first."""
+        self.relay.close()
+        super().destroy_node()
 
 
 def main(args: list[str] | None = None) -> int:

@@ -9,10 +9,15 @@ sim-time clock: rclpy's time source has its own ``/clock`` subscription, which m
 later; a command judged at its time 0 made the watchdog fire on the first tick after it in a
 fresh-clone CI run). A command that comes before the first clock is judged at the first tick.
 
+In ``sync`` pacing (docs/sync.md) the time is the round's instead: the commands of a round are
+judged at its time, then the watchdog ticks, and the interpreter asks the world to stop at the
+watchdog's deadline, so that it fires at the same sim time however slow the machine.
+
 Topics:
-    sub /clock, /vehicle/body_command (uv_msgs/BodyCommand)
+    sub /clock, /vehicle/body_command (uv_msgs/BodyCommand), /sync/done (sync)
     pub /vehicle/thruster_command (uv_msgs/ThrusterCommand),
-        /vehicle/interpreter/status (uv_msgs/InterpreterStatus, on every change and at 5 Hz)
+        /vehicle/interpreter/status (uv_msgs/InterpreterStatus, on every change and at 5 Hz),
+        /sync/done (sync)
 """
 
 from __future__ import annotations
@@ -26,6 +31,7 @@ from rosgraph_msgs.msg import Clock
 from uv_control_nodes.core.interpreter import InterpreterConfig, ThrusterInterpreter
 from uv_msgs.msg import BodyCommand, InterpreterStatus, ThrusterCommand
 from uv_sim_node.core.allocation import Allocation, Allocator
+from uv_sim_node.core.sync import NEVER
 from uv_sim_node.core.vehicle import load_vehicle
 from uv_sim_node.nodes.common import (
     LATEST,
@@ -34,6 +40,7 @@ from uv_sim_node.nodes.common import (
     declare_scenario,
     run_node,
 )
+from uv_sim_node.nodes.sync import Participant, declare_pacing, declare_timeout, ns_to_stamp
 
 STATUS_PERIOD = 0.2  # s of sim time: 5 Hz
 
@@ -57,8 +64,12 @@ class ThrusterInterpreterNode(Node):
         self.core = ThrusterInterpreter(
             Allocator(vehicle), InterpreterConfig(watchdog_timeout=timeout)
         )
-        self.pub_cmd = self.create_publisher(ThrusterCommand, "/vehicle/thruster_command", RELIABLE)
-        self.pub_status = self.create_publisher(
+        self.sync = Participant(
+            self, "thruster_interpreter", declare_pacing(self, scenario), self._on_round,
+            declare_timeout(self),
+        )  # fmt: skip
+        self.pub_cmd = self.sync.publisher(ThrusterCommand, "/vehicle/thruster_command", RELIABLE)
+        self.pub_status = self.sync.publisher(
             InterpreterStatus, "/vehicle/interpreter/status", RELIABLE
         )
         self.clock: Clock | None = None  # the newest tick; None until the first
@@ -68,9 +79,12 @@ class ThrusterInterpreterNode(Node):
         # The watchdog ticks on every /clock message (every physics step, or a few above real
         # time), not on a sim-time timer, which falls behind above real time. Made before the
         # command subscription: rclpy's executor serves ready subscriptions in the order they
-        # were made, so after a stall a command is judged at the newest time.
-        self.create_subscription(Clock, "/clock", self._tick, LATEST)
-        self.create_subscription(BodyCommand, "/vehicle/body_command", self._on_command, RELIABLE)
+        # were made, so after a stall a command is judged at the newest time. In sync the
+        # rounds are the time.
+        if not self.sync.sync:
+            self.create_subscription(Clock, "/clock", self._tick, LATEST)
+        self.sync.subscribe(BodyCommand, "/vehicle/body_command", self._on_command, RELIABLE)
+        self.sync.start()
         self.get_logger().info(
             f"interpreting for {vehicle.name}: thrusters {self.names}, watchdog {timeout:g} s"
         )
@@ -78,7 +92,16 @@ class ThrusterInterpreterNode(Node):
     def _now(self) -> float:
         return 0.0 if self.clock is None else _seconds(self.clock.clock)
 
+    def _on_round(self, t_ns: int) -> int:
+        """Sync: the round's commands have been judged at its time; tick the watchdog, and
+        stop the world again just after its deadline."""
+        self._tick(Clock(clock=ns_to_stamp(t_ns)))
+        deadline = self.core.watchdog_deadline()
+        return NEVER if deadline is None else round(deadline * 1e9) + 1
+
     def _on_command(self, msg: BodyCommand) -> None:
+        if self.sync.sync:
+            self.clock = Clock(clock=ns_to_stamp(self.sync.round_ns))
         if self.clock is None:
             self.before_clock = msg
             return

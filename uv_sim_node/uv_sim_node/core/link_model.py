@@ -33,6 +33,9 @@ DIRECTIONS = ("down", "up")
 ACOUSTIC_BIT_RATE = 30000.0
 """bit/s, the report's sonic link "under good conditions" (ch. 1)."""
 
+ARRIVAL_TOLERANCE = 1e-12
+"""s: a message whose arrival time is this close after ``t`` counts as arrived at ``t``."""
+
 _FIELDS = ("mode", "sound_speed", "bit_rate", "loss_probability", "max_queue", "seed",
            "overhead_bytes")  # fmt: skip
 
@@ -185,7 +188,7 @@ class LinkModel:
             d: _Channel(rng=np.random.default_rng(s))
             for d, s in zip(DIRECTIONS, streams, strict=True)
         }
-        self._t = 0.0
+        self._t = dict.fromkeys(DIRECTIONS, 0.0)
         self._delay = 0.0
         self._seq = 0
 
@@ -212,7 +215,7 @@ class LinkModel:
             raise ValueError(
                 f"size_bytes and range_m must be >= 0, got {size_bytes!r}, {range_m!r}"
             )
-        self._advance(t)
+        self._advance(t, direction)
         channel.sent += 1
         channel.prune(t)
         if len(channel.at_transmitter) >= self.spec.max_queue:
@@ -235,26 +238,36 @@ class LinkModel:
             channel.lost += 1
         return not lost
 
-    def poll(self, t: float) -> list[tuple[str, object]]:
+    def poll(self, t: float, direction: str | None = None) -> list[tuple[str, object]]:
         """Messages that have arrived by t, in arrival order (submit order on ties).
 
         Args:
-            t: s, now (must not go back in time).
+            t: s, now (must not go back in time, per direction).
+            direction: only this direction's (default: both).
 
         Returns:
             ``(direction, payload)`` pairs; lost messages are never returned.
         """
-        self._advance(t)
+        directions = DIRECTIONS if direction is None else (direction,)
+        for d in directions:
+            self._advance(t, d)
         due: list[tuple[float, int, str, object]] = []
-        for direction, channel in self._channels.items():
+        for d in directions:
+            channel = self._channels[d]
             channel.prune(t)
-            while channel.in_flight and channel.in_flight[0].arrival <= t:
+            # 1 ps of tolerance: an arrival computed in float at a step's time is due at it.
+            while channel.in_flight and channel.in_flight[0].arrival <= t + ARRIVAL_TOLERANCE:
                 msg = channel.in_flight.popleft()
                 if not msg.lost:
                     channel.delivered += 1
-                    due.append((msg.arrival, msg.seq, direction, msg.payload))
+                    due.append((msg.arrival, msg.seq, d, msg.payload))
         due.sort(key=lambda item: (item[0], item[1]))
         return [(direction, payload) for _, _, direction, payload in due]
+
+    def next_arrival(self, direction: str) -> float | None:
+        """s, when the next message still in the channel arrives (None: none in it)."""
+        channel = self._channel(direction)
+        return channel.in_flight[0].arrival if channel.in_flight else None
 
     @property
     def stats(self) -> LinkStats:
@@ -274,10 +287,13 @@ class LinkModel:
         except KeyError:
             raise ValueError(f"direction must be one of {DIRECTIONS}, got {direction!r}") from None
 
-    def _advance(self, t: float) -> None:
-        if not math.isfinite(t) or t < self._t:
-            raise ValueError(f"time must be finite and not go backwards: {t!r} < {self._t!r}")
-        self._t = t
+    def _advance(self, t: float, direction: str) -> None:
+        # Each direction's clock on its own: in sync pacing the two are served in their own
+        # rounds (docs/sync.md), and only each channel's order matters.
+        last = self._t[direction]
+        if not math.isfinite(t) or t < last:
+            raise ValueError(f"time must be finite and not go backwards: {t!r} < {last!r}")
+        self._t[direction] = t
 
 
 def link_from_mapping(data: Mapping[str, Any], field: str, source: str) -> LinkSpec:

@@ -33,6 +33,7 @@ from uv_sim_node.core.current import CurrentSpec, current_from_mapping
 from uv_sim_node.core.disturbance import WrenchFrame, WrenchSchedule, wrench_schedule_from_rows
 from uv_sim_node.core.errors import ConfigError
 from uv_sim_node.core.link_model import LinkSpec, link_from_mapping
+from uv_sim_node.core.sync import Pacing, parse_pacing
 from uv_sim_node.core.terrain import terrain_path
 from uv_sim_node.core.vehicle import resolve_vehicle_path
 
@@ -81,7 +82,11 @@ class GraphSettings:
     """How the node graph runs the scenario (ignored by batch runs).
 
     Args:
-        realtime_factor: sim seconds per wall second (> 0).
+        pacing: ``realtime`` (the world follows the wall clock and slips when the machine
+            stalls) or ``sync`` (the world waits for every participant of the loop at each
+            round: the batch answer under any load); docs/sync.md.
+        realtime_factor: sim seconds per wall second (> 0); in ``sync`` a ceiling, and 0
+            there means as fast as the graph goes.
         command_rate: Hz, rate of the open-loop body commands from the surface.
         imu_rate: Hz, attitude and body rates.
         depth_rate: Hz.
@@ -99,6 +104,14 @@ class GraphSettings:
     position_fix_noise: float = 0.3
     state_rate: float = 50.0
     watchdog_timeout: float = 1.0
+    pacing: Pacing = Pacing.REALTIME
+
+
+def publish_every(rate: float, dt: float) -> int:
+    """Physics steps between two messages of a stream at ``rate`` Hz (at least one): the
+    simulator publishes at every such step from t = 0, and every reader that models it (the
+    batch runs, the nodes' sync rounds) counts the same way."""
+    return max(1, round(1.0 / (rate * dt)))
 
 
 @dataclass(frozen=True)
@@ -313,10 +326,16 @@ def _graph(data: Mapping[str, Any], source: str) -> GraphSettings:
     defaults = GraphSettings()
     names = tuple(GraphSettings.__dataclass_fields__)
     reject_unknown(data, names, "graph", source)
-    values: dict[str, float] = {}
+    pacing = parse_pacing(data.get("pacing", defaults.pacing.value), "graph.pacing", source)
+    values: dict[str, Any] = {"pacing": pacing}
     for name in names:
+        if name == "pacing":
+            continue
         default = getattr(defaults, name)
-        minimum_zero_ok = name == "position_fix_noise"
+        # position_fix_noise may be 0; so may a sync run's realtime_factor (no ceiling).
+        minimum_zero_ok = name == "position_fix_noise" or (
+            name == "realtime_factor" and pacing is Pacing.SYNC
+        )
         values[name] = get_float(
             data,
             name,

@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import cProfile
 import faulthandler
 import math
+import os
 import signal
 import sys
+import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import TYPE_CHECKING, TypeVar
 
 import rclpy
@@ -95,7 +99,7 @@ def declare_int(node: Node, name: str, default: int, *, minimum: int = 0) -> int
     return int(value)
 
 
-def make_executor(node: Node, *, events: bool = False) -> Executor:
+def make_executor(node: Node, *, events: bool = True) -> Executor:
     """The executor a node of the graph runs on.
 
     The default is the SingleThreadedExecutor. rclpy's experimental EventsExecutor halves the
@@ -119,7 +123,7 @@ def spin(
     *,
     done: Callable[[], bool] = lambda: False,
     timeout: Callable[[], float] = lambda: 0.1,
-    events: bool = False,
+    events: bool = True,
 ) -> None:
     """Serve callbacks until shutdown (Ctrl-C, SIGTERM) or ``done()``.
 
@@ -144,9 +148,30 @@ TEARDOWN_HUNG = 128 + signal.SIGALRM  # the exit status (shell) when it took lon
 _stop_requested = False
 
 
+def stop_requested() -> bool:
+    """True once SIGINT or SIGTERM has asked this process to stop."""
+    return _stop_requested
+
+
 def _request_stop(signum: int, frame: object) -> None:
     global _stop_requested  # noqa: PLW0603  (the one process-wide stop flag)
     _stop_requested = True
+
+
+def _run_profiled(name: str, node: NodeT, run: Callable[[NodeT], None]) -> None:
+    """``run(node)``; with ``UV_PROFILE_DIR`` set, under cProfile into ``DIR/<name>.prof`` (for
+    developers: where a node's CPU goes, e.g. per sync round)."""
+    folder = os.environ.get("UV_PROFILE_DIR", "")
+    if not folder:
+        run(node)
+        return
+    profile = cProfile.Profile(time.process_time)
+    profile.enable()
+    try:
+        run(node)
+    finally:
+        profile.disable()
+        profile.dump_stats(str(Path(folder) / f"{name}.prof"))
 
 
 def run_node(
@@ -177,7 +202,7 @@ def run_node(
     code = 0
     try:
         node = make()
-        run(node)
+        _run_profiled(name, node, run)
     except (ConfigError, InvalidParameterTypeException) as exc:
         print(f"{name}: error: {exc}", file=sys.stderr)
         code = 2

@@ -5,17 +5,28 @@ bytes (so its size is what the bit-rate budget charges) through :class:`LinkMode
 released when the model says it arrives. Time is the simulator's ``/clock``: each clock tick
 releases what is due, so the delay is exact to one physics step.
 
+In ``sync`` pacing (docs/sync.md) each direction takes part in the rounds on its own
+(``link/down``, ``link/up``): in a round it submits what came, in one canonical order (by the
+stamp a vehicle message carries, a surface message at the round it was sent in), releases
+what has arrived by the round's time, and asks the world to stop when the next message is due
+(acoustic: and before a message sent now could arrive, half the propagation delay ahead), so
+that every delay is exact in sim time however slow the machine. The vehicle's status, which
+comes back up from downstream of ``link/down``, is taken one round late.
+
 Topics:
     down (``/surface/<t>`` -> ``/vehicle/<t>``): body_command, sonar_angle/<name>
     up (``/vehicle/<t>`` -> ``/surface/<t>``): imu, depth, sonar/<name>, sonar_ping/<name>,
         interpreter/status
-    sub /clock, /surface/position_fix (the ship's tracking fix gives the acoustic range)
-    pub /link/status (uv_msgs/LinkStatus, 2 Hz of sim time)
+    sub /clock, /surface/position_fix (the ship's tracking fix gives the acoustic range),
+        /sync/done (sync)
+    pub /link/status (uv_msgs/LinkStatus, 2 Hz of sim time), /sync/done (sync)
 """
 
 from __future__ import annotations
 
+import functools
 import importlib
+import math
 import sys
 from collections import deque
 from typing import Any, cast
@@ -28,11 +39,22 @@ from rosgraph_msgs.msg import Clock
 from uv_msgs.msg import LinkStatus
 from uv_sim_node.core.errors import ConfigError
 from uv_sim_node.core.link_model import LinkMode, LinkModel, LinkSpec
+from uv_sim_node.core.sync import NEVER, Pacing, ceil_to_step
 from uv_sim_node.core.vehicle import load_vehicle
 from uv_sim_node.nodes.common import LATEST, RELIABLE, declare_scenario, run_node
+from uv_sim_node.nodes.sync import (
+    Participant,
+    declare_pacing,
+    declare_timeout,
+    has_header,
+    ns_to_stamp,
+    raw_stamp_ns,
+)
 
 STATUS_PERIOD = 0.5  # s of sim time
 DIRECTIONS = ("down", "up")
+# The vehicle's status comes back up from downstream of link/down: a cycle, taken a round late.
+LAGGED = ("interpreter/status",)
 
 
 def message_class(type_name: str) -> type:
@@ -85,6 +107,16 @@ class LinkNode(Node):
         self.model = LinkModel(spec)
         self.spec = spec
         self.t = 0.0
+        pacing = declare_pacing(self, scenario)
+        timeout = declare_timeout(self)
+        self.dt_ns = round(scenario.dt * 1e9)
+        self.parts = {
+            d: Participant(self, f"link/{d}", pacing, functools.partial(self._on_round, d),
+                           timeout)
+            for d in DIRECTIONS
+        }  # fmt: skip
+        self.sync = pacing is Pacing.SYNC
+        self.stamped: dict[tuple[str, str], bool] = {}
         # Messages that came before the first /clock: the link does not know the time yet, and
         # one submitted at t = 0 would be released at once, ahead of its propagation delay.
         self.heard_clock = False
@@ -96,29 +128,37 @@ class LinkNode(Node):
         # ready together in the order they were made, so after a stall the newest time is read
         # before the messages that waited with it (a message submitted at a stale time arrives
         # early by the stall; seen as 0.02 s instead of 0.52 s in a CI run).
-        self.create_subscription(Clock, "/clock", self._on_clock, LATEST)
+        if not self.sync:
+            self.create_subscription(Clock, "/clock", self._on_clock, LATEST)
         self.publishers_: dict[tuple[str, str], Any] = {}
         topics = relayed_topics(scenario.vehicle)
         sides = {"down": ("/surface", "/vehicle"), "up": ("/vehicle", "/surface")}
         for direction in DIRECTIONS:
             src, dst = sides[direction]
+            part = self.parts[direction]
             for name, type_name in topics[direction]:
                 cls = message_class(type_name)
-                self.publishers_[(direction, name)] = self.create_publisher(
-                    cls, f"{dst}/{name}", RELIABLE
-                )
-                self.create_subscription(
+                self.stamped[(direction, name)] = has_header(cls)
+                self.publishers_[(direction, name)] = part.publisher(cls, f"{dst}/{name}", RELIABLE)
+                part.subscribe(
                     cls,
                     f"{src}/{name}",
                     lambda data, d=direction, n=name: self._on_message(d, n, data),
                     RELIABLE,
                     raw=True,
+                    lag=1 if name in LAGGED else 0,
                 )
         self.pub_status = self.create_publisher(LinkStatus, "/link/status", RELIABLE)
         # The range from the ship's own tracking fix (1 Hz, ~0.3 m noise: ~0.2 ms of delay), as
         # an acoustic modem would know it; the true state at 50 Hz would cost more CPU than the
-        # rest of the link at high real-time factors.
-        self.create_subscription(PointStamped, "/surface/position_fix", self._on_fix, RELIABLE)
+        # rest of the link at high real-time factors. In sync each direction takes the fixes
+        # in its own rounds, in order with what it submits.
+        for direction in DIRECTIONS if self.sync else ("down",):
+            self.parts[direction].subscribe(
+                PointStamped, "/surface/position_fix", self._on_fix, RELIABLE
+            )
+        for part in self.parts.values():
+            part.start()
         self.get_logger().info(
             f"link {spec.mode.value}: {sum(len(v) for v in topics.values())} topics, "
             f"bit rate {spec.bit_rate:g} bit/s, loss {spec.loss_probability:g}"
@@ -129,6 +169,16 @@ class LinkNode(Node):
             self.publishers_[(direction, name)].get_subscription_count() == 0
         ):
             return  # a tether has no budget to spend: nobody listens, nothing to carry
+        if self.sync:
+            # Sent when the vehicle stamped it (an up message with a header), else in the
+            # round it came in (the surface's messages are all made in rounds).
+            part = self.parts[direction]
+            t_ns = part.round_ns
+            stamp = raw_stamp_ns(data) if self.stamped[(direction, name)] else None
+            if direction == "up" and stamp is not None:
+                t_ns = min(t_ns, stamp)
+            self.model.submit(t_ns * 1e-9, direction, (name, data), len(data), self.range)
+            return
         if self.spec.propagation and not self.heard_clock:
             self.before_clock.append((direction, name, data))
             return
@@ -152,10 +202,31 @@ class LinkNode(Node):
             self.next_status = self.t + STATUS_PERIOD
             self._publish_status(msg)
 
-    def _release(self) -> None:
-        for direction, payload in self.model.poll(self.t):
+    def _release(self, direction: str | None = None) -> None:
+        t = self.t if direction is None else self.parts[direction].round_ns * 1e-9
+        for d, payload in self.model.poll(t, direction):
             name, data = cast("tuple[str, bytes]", payload)
-            self.publishers_[(direction, name)].publish(data)
+            self.publishers_[(d, name)].publish(data)
+
+    def _on_round(self, direction: str, t_ns: int) -> int:
+        """Sync: what came in this round is submitted; release what is due, and say when the
+        next message is (or, acoustic, when one sent now could be) due."""
+        self.t = max(self.t, t_ns * 1e-9)
+        self._release(direction)
+        if direction == "down" and self.t >= self.next_status:
+            self.next_status = self.t + STATUS_PERIOD
+            self._publish_status(Clock(clock=ns_to_stamp(t_ns)))
+        wants: list[int] = []
+        arrival = self.model.next_arrival(direction)
+        if arrival is not None:
+            # The step at or after it (to the model's 1 ps tolerance on arrival times).
+            wants.append(ceil_to_step(math.ceil(arrival * 1e9 - 1e-3), self.dt_ns))
+        delay = self.range / self.spec.sound_speed if self.spec.propagation else 0.0
+        if direction == "up" and delay > 0.0:
+            # A vehicle message made after this round arrives no earlier than its delay later:
+            # look again before then (half of it: the range may shrink between two fixes).
+            wants.append(t_ns + max(self.dt_ns, round(0.5 * delay * 1e9)))
+        return min(wants) if wants else NEVER
 
     def _publish_status(self, clock: Clock) -> None:
         stats = self.model.stats

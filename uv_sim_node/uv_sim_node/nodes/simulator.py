@@ -4,15 +4,22 @@ Steps the vehicle's physics at a fixed dt, paced against the wall clock at ``rea
 publishes ``/clock`` after every step and the sensors at their rates; applies the thruster
 commands of the vehicle's interpreter.
 
+**Pacing** (parameter ``pacing``, default the scenario's ``graph.pacing``): ``realtime``
+follows the wall clock at ``realtime_factor`` and slips when the machine stalls; ``sync`` runs
+in rounds and steps past one only when every participant of the closed loop is done with it
+(docs/sync.md; ``realtime_factor`` is then a ceiling, 0: as fast as the graph goes).
+
 Topics (namespaces: ``/vehicle`` is what the vehicle's own computer sees, ``/surface`` what the
 surface ship measures, ``/sim`` ground truth):
     pub /clock (rosgraph_msgs/Clock), /sim/state (uv_msgs/VehicleState),
         /vehicle/imu (sensor_msgs/Imu: attitude NED->FRD and body rates),
         /vehicle/depth (uv_msgs/Depth), /vehicle/sonar/<name> (sensor_msgs/Range, fixed beams),
         /vehicle/sonar_ping/<name> (uv_msgs/SonarPing, steerable beams),
-        /surface/position_fix (geometry_msgs/PointStamped, map_ned, noisy, low rate)
+        /surface/position_fix (geometry_msgs/PointStamped, map_ned, noisy, low rate),
+        /sync/done (uv_msgs/SyncDone, sync pacing: the world's round)
     sub /vehicle/thruster_command (uv_msgs/ThrusterCommand),
-        /vehicle/sonar_angle/<name> (std_msgs/Float64, rad, steerable beams)
+        /vehicle/sonar_angle/<name> (std_msgs/Float64, rad, steerable beams),
+        /sync/done (sync pacing), /surface/supervisor/status (the mode, for the progress line)
 """
 
 from __future__ import annotations
@@ -20,6 +27,7 @@ from __future__ import annotations
 import math
 import sys
 import time
+from typing import Any
 
 import numpy as np
 import rclpy
@@ -29,26 +37,34 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, Range
 from std_msgs.msg import Float64
 
-from uv_msgs.msg import Depth, SonarPing, ThrusterCommand, VehicleState
+from uv_msgs.msg import Depth, SonarPing, SupervisorStatus, ThrusterCommand, VehicleState
 from uv_sim_node.core.errors import ConfigError
 from uv_sim_node.core.kinematics import euler_to_quaternion
+from uv_sim_node.core.progress import ProgressFile, Snapshot
+from uv_sim_node.core.scenario import publish_every
 from uv_sim_node.core.simulation import Simulation, simulation_from_scenario
+from uv_sim_node.core.sync import Pacing
 from uv_sim_node.core.vehicle import SonarSpec
+from uv_sim_node.nodes import common
 from uv_sim_node.nodes.common import (
+    LATCHED,
     LATEST,
     RELIABLE,
     SENSOR,
     declare_float,
     declare_scenario,
+    make_executor,
     run_node,
     spin,
 )
+from uv_sim_node.nodes.sync import WorldSync, declare_pacing, declare_timeout
 
 # Steps run back to back before incoming messages are served again: after a VM freeze the world
 # catches up a few steps at a time, so that commands are applied within a few steps.
 MAX_CATCH_UP_STEPS = 5
 SLIP_STEPS = 20  # steps behind the wall clock beyond which the world slips instead (see advance)
 WAIT_POLL = 0.05  # s wall, while waiting for the graph at start-up
+PROGRESS_PERIOD = 0.25  # s wall between progress lines (progress_path)
 
 
 def parse_wait_for(entries: list[str]) -> dict[str, int]:
@@ -68,20 +84,19 @@ def parse_wait_for(entries: list[str]) -> dict[str, int]:
     return out
 
 
-def _every(rate: float, dt: float) -> int:
-    """Steps between two publications at ``rate`` Hz (at least every step)."""
-    return max(1, round(1.0 / (rate * dt)))
-
-
 class SimulatorNode(Node):
     """Thin shell around :class:`Simulation`."""
 
     def __init__(self) -> None:
         super().__init__("simulator")
         scenario = declare_scenario(self)
+        self.pacing = declare_pacing(self, scenario)
+        self.sync = self.pacing is Pacing.SYNC
+        # In sync the factor is a ceiling, and 0 means none: as fast as the graph goes.
         rtf = declare_float(
-            self, "realtime_factor", scenario.graph.realtime_factor, minimum=0.0, strict=True
-        )
+            self, "realtime_factor", scenario.graph.realtime_factor, minimum=0.0,
+            strict=not self.sync,
+        )  # fmt: skip
         duration = declare_float(self, "duration", scenario.duration, minimum=0.0)
         self.sim: Simulation = simulation_from_scenario(scenario)
         self.scenario = scenario
@@ -90,10 +105,10 @@ class SimulatorNode(Node):
         self.rng = np.random.default_rng(scenario.seed + 7919)  # own stream for sensor noise
         dt = scenario.dt
         g = scenario.graph
-        self.every_imu = _every(g.imu_rate, dt)
-        self.every_depth = _every(g.depth_rate, dt)
-        self.every_fix = _every(g.position_fix_rate, dt)
-        self.every_state = _every(g.state_rate, dt)
+        self.every_imu = publish_every(g.imu_rate, dt)
+        self.every_depth = publish_every(g.depth_rate, dt)
+        self.every_fix = publish_every(g.position_fix_rate, dt)
+        self.every_state = publish_every(g.state_rate, dt)
         self.fix_noise = g.position_fix_noise
         # Every node of the graph wakes on each /clock message; above real time, cap its wall
         # rate so that the clock does not eat the CPU the graph needs (2 cores here).
@@ -101,33 +116,47 @@ class SimulatorNode(Node):
         self.every_clock = max(1, math.ceil(rtf / (dt * max_clock_rate) - 1e-9))
         self.applied_seq = 0
         self.rejected_commands = 0
+        self.rounds = 0
+        self.slowest = ""
+        self.last_progress = 0.0
 
         self.pub_clock = self.create_publisher(Clock, "/clock", RELIABLE)
         self.pub_state = self.create_publisher(VehicleState, "/sim/state", RELIABLE)
-        self.pub_imu = self.create_publisher(Imu, "/vehicle/imu", SENSOR)
-        self.pub_depth = self.create_publisher(Depth, "/vehicle/depth", SENSOR)
-        self.pub_fix = self.create_publisher(PointStamped, "/surface/position_fix", SENSOR)
+        # The world's part in sync pacing: the sensors are loop topics (counted), the thruster
+        # commands and the steered sonars' angles its loop inputs.
+        self.world: WorldSync | None = None
+        if self.sync:
+            required = [str(n) for n in self.declare_parameter("sync_participants", [""]).value]
+            self.world = WorldSync(self, [n for n in required if n], declare_timeout(self))
+        self.pub_imu = self._sensor_publisher(Imu, "/vehicle/imu")
+        self.pub_depth = self._sensor_publisher(Depth, "/vehicle/depth")
+        self.pub_fix = self._sensor_publisher(PointStamped, "/surface/position_fix")
         self.sonars: list[tuple[SonarSpec, int, object]] = []
         self.sonar_angle: dict[str, float] = {}
         for spec in self.sim.vehicle.sonars:
-            every = _every(spec.rate, dt)
+            every = publish_every(spec.rate, dt)
             if spec.steerable:
-                pub = self.create_publisher(SonarPing, f"/vehicle/sonar_ping/{spec.name}", SENSOR)
+                pub = self._sensor_publisher(SonarPing, f"/vehicle/sonar_ping/{spec.name}")
                 self.sonar_angle[spec.name] = spec.pitch
-                self.create_subscription(
+                self._loop_subscription(
                     Float64,
                     f"/vehicle/sonar_angle/{spec.name}",
                     lambda msg, name=spec.name: self._on_sonar_angle(name, msg),
                     RELIABLE,
                 )
             else:
-                pub = self.create_publisher(Range, f"/vehicle/sonar/{spec.name}", SENSOR)
+                pub = self._sensor_publisher(Range, f"/vehicle/sonar/{spec.name}")
             self.sonars.append((spec, every, pub))
-        # Depth 1: only the newest command matters; when the world is busy catching up, a queue
-        # of stale commands would only delay the newest one.
-        self.create_subscription(
+        # Depth 1 in realtime: only the newest command matters; when the world is busy
+        # catching up, a queue of stale commands would only delay the newest one.
+        self._loop_subscription(
             ThrusterCommand, "/vehicle/thruster_command", self._on_thruster_command, LATEST
         )
+        self.mode = ""
+        self.create_subscription(
+            SupervisorStatus, "/surface/supervisor/status", self._on_supervisor, LATCHED
+        )
+        self.progress = ProgressFile(str(self.declare_parameter("progress_path", "").value))
 
         # Don't start the world before the graph can hear it: commands sent before discovery
         # completes would be lost, and the run would not be the scenario. While waiting, the
@@ -150,7 +179,21 @@ class SimulatorNode(Node):
             f"{rtf:g}x real time for {duration:g} s; /clock every {self.every_clock} step(s)"
         )
 
+    def _sensor_publisher(self, msg_type: type, topic: str) -> Any:
+        if self.world is not None:
+            return self.world.publisher(msg_type, topic)
+        return self.create_publisher(msg_type, topic, SENSOR)
+
+    def _loop_subscription(self, msg_type: type, topic: str, handler: Any, qos: Any) -> None:
+        if self.world is not None:
+            self.world.subscribe(msg_type, topic, handler)
+        else:
+            self.create_subscription(msg_type, topic, handler, qos)
+
     # -- callbacks: translate, call the core, publish ---------------------------------------
+
+    def _on_supervisor(self, msg: SupervisorStatus) -> None:
+        self.mode = str(msg.mode)
 
     def _on_thruster_command(self, msg: ThrusterCommand) -> None:
         if tuple(msg.name) != self.sim.thruster_names:
@@ -200,16 +243,128 @@ class SimulatorNode(Node):
 
     def run(self) -> None:
         """Step the world until the scenario's end (or shutdown), then log where it ended."""
-        spin(self, done=lambda: self.finished, timeout=self.advance, events=False)
+        if self.world is not None:
+            self.run_sync(self.world)
+        else:
+            spin(self, done=lambda: self.finished, timeout=self.advance)
+        self.progress.write(self._snapshot())
         if self.finished:
             x = self.sim.state
             self.get_logger().info(
                 f"scenario finished at t={self.sim.t:.3f} s: position NED "
                 f"[{x[0]:.3f}, {x[1]:.3f}, {x[2]:.3f}] m, euler "
                 f"[{math.degrees(x[3]):.2f}, {math.degrees(x[4]):.2f}, "
-                f"{math.degrees(x[5]):.2f}] deg; slipped {self.slipped:.3f} s of wall time "
-                f"in {self.slips} stall(s)"
+                f"{math.degrees(x[5]):.2f}] deg; "
+                + (
+                    f"{self.rounds} sync rounds, {self.sim.t / self._wall_elapsed():.1f}x real time"
+                    if self.sync
+                    else f"slipped {self.slipped:.3f} s of wall time in {self.slips} stall(s)"
+                )
             )
+
+    def _wall_elapsed(self) -> float:
+        return max(1e-9, time.monotonic() - self.wall_start) if self.wall_start else 1e-9
+
+    def _snapshot(self) -> Snapshot:
+        """Where the run is, for run.sh's progress line."""
+        return Snapshot(
+            t=self.sim.t,
+            duration=self.duration,
+            speed=self.sim.t / self._wall_elapsed() if self.started else 0.0,
+            pacing=self.pacing.value,
+            mode=self.mode,
+            slip=self.slipped,
+            slowest=self.slowest,
+            rounds=self.rounds,
+        )
+
+    # -- sync pacing --------------------------------------------------------------------------
+
+    def run_sync(self, world: WorldSync) -> None:
+        """Step the world in rounds: at each, wait until every participant is done with it.
+
+        Before the first round the world stands at t = 0 (publishing only /clock) until every
+        required participant has joined and every loop reader is matched, so that nothing of
+        the first round is lost to discovery; the recorder's ``wait_for_subscribers`` too.
+        """
+        executor = make_executor(self)
+        dt_ns = round(self.sim.dt * 1e9)
+        end_ns = round(self.duration * 1e9) if self.duration > 0.0 else 2**62
+        if not self._sync_start(world, executor):
+            return
+        self.started = True
+        self.wall_start = time.monotonic()
+        self._publish_clock()
+        self._publish_sensors()
+        world.open(0)
+        last_progress = time.monotonic()
+        while not self._stopped():
+            while not world.closed():
+                if self._stopped():
+                    return
+                executor.spin_once(timeout_sec=0.05)
+                self.slowest = world.ledger.slowest() or self.slowest
+            self.rounds += 1
+            stop_ns = world.next_stop(dt_ns, end_ns)
+            step_ns = self.sim.step_count * dt_ns
+            if step_ns >= end_ns:
+                self.finished = True
+                return
+            while step_ns < stop_ns:
+                self._pace_ceiling(executor)
+                self.sim.step()
+                step_ns += dt_ns
+                if self.sim.state[2] < 0.0 and not self.warned_surface:
+                    self._warn_surface()
+                now = time.monotonic()
+                if step_ns == stop_ns:
+                    # /clock at the rounds only: between two, nobody of the loop acts, and every
+                    # node on sim time wakes on each tick (2 callbacks each: its own and its
+                    # time source's), which was most of the CPU of a round.
+                    self._publish_clock()
+                self._publish_sensors()
+                if now - last_progress >= PROGRESS_PERIOD:
+                    last_progress = now
+                    self.progress.write(self._snapshot())
+                    executor.spin_once(timeout_sec=0.0)  # keep the inbound queues drained
+            if step_ns >= end_ns:
+                self.finished = True
+                return
+            world.open(step_ns)
+
+    def _stopped(self) -> bool:
+        return not rclpy.ok(context=self.context) or common.stop_requested()
+
+    def _pace_ceiling(self, executor: Any) -> None:
+        """In sync with a real-time factor: never run ahead of the wall clock (but never slip:
+        the world only waits)."""
+        if self.rtf <= 0.0:
+            return
+        due = self.wall_start + (self.sim.step_count + 1) * self.sim.dt / self.rtf
+        wait = due - time.monotonic()
+        if wait > 0.0:
+            executor.spin_once(timeout_sec=wait)
+
+    def _sync_start(self, world: WorldSync, executor: Any) -> bool:
+        """Hold t = 0 until the graph is there; False if stopped meanwhile."""
+        start = time.monotonic()
+        warned = False
+        while not self._stopped():
+            missing = world.start_missing()
+            missing += [
+                f"{t}: {self.count_subscribers(t)} of {n} subscriber(s)"
+                for t, n in self.wait_for.items() if self.count_subscribers(t) < n
+            ]  # fmt: skip
+            if not missing:
+                return True
+            if not warned and time.monotonic() - start > self.startup_timeout:
+                warned = True
+                self.get_logger().warning(
+                    f"sync: still waiting for the graph after {self.startup_timeout:g} s: {missing}"
+                )
+            self._publish_clock()
+            executor.spin_once(timeout_sec=WAIT_POLL)
+        return False
 
     def advance(self) -> float:
         """Run the physics steps that are due by the wall clock; seconds until the next one.
@@ -241,8 +396,12 @@ class SimulatorNode(Node):
             if self.sim.step_count % self.every_clock == 0:
                 self._publish_clock()
             self._publish_sensors()
+        now = time.monotonic()
+        if now - self.last_progress >= PROGRESS_PERIOD:
+            self.last_progress = now
+            self.progress.write(self._snapshot())
         due = self.wall_start + (self.sim.step_count + 1) * self.sim.dt / self.rtf
-        return max(0.0, due - time.monotonic())
+        return max(0.0, due - now)
 
     def _warn_surface(self) -> None:
         # The model has no free surface (DESIGN §3: buoyancy acts at any depth): a vehicle
