@@ -68,6 +68,7 @@ References:
 from __future__ import annotations
 
 import importlib
+import itertools
 import math
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -78,15 +79,23 @@ import numpy as np
 
 from uv_control_nodes.core import control_section as section
 from uv_control_nodes.core.axis_model import DesignError, FloatArray
+from uv_control_nodes.core.command_path import CommandPath
 from uv_control_nodes.core.design import PoleSpec
 from uv_control_nodes.core.measurement import (
     BodyController,
     ControllerStatus,
+    ImuSample,
     Measurement,
     SonarEcho,
+    echo_from_ping,
+    echo_from_range,
+    interpolate,
+    take_fix,
 )
 from uv_control_nodes.core.orientation import OrientationController, OrientationSettings
 from uv_control_nodes.core.position import PositionConfig, PositionController
+from uv_control_nodes.core.supervisor import Mode
+from uv_sim_node.core import kinematics
 from uv_sim_node.core.allocation import Allocator
 from uv_sim_node.core.config import (
     get_float,
@@ -96,9 +105,10 @@ from uv_sim_node.core.config import (
     to_float,
 )
 from uv_sim_node.core.errors import ConfigError
-from uv_sim_node.core.scenario import Scenario
-from uv_sim_node.core.simulation import simulation_from_scenario
-from uv_sim_node.core.sonar import measure
+from uv_sim_node.core.position_fix import PositionFix
+from uv_sim_node.core.scenario import Scenario, publish_every
+from uv_sim_node.core.simulation import Simulation, simulation_from_scenario, sonar_reading
+from uv_sim_node.core.sonar import range_message_value
 from uv_sim_node.core.vehicle import load_vehicle
 
 __all__ = [
@@ -143,7 +153,6 @@ _CONTROL_KEYS = (
 )
 _ORIENTATION_ONLY = ("damping_floor",)
 _ORIENTATION_POLES = PoleSpec(wn=1.0, zeta=0.7, p3=2.0, observer_speedup=5.0)
-_FIX_STREAM = 7919  # the fix noise's stream: seeded (seed, 7919), apart from the sensor noise
 
 
 @dataclass(frozen=True)
@@ -469,138 +478,165 @@ def run_closed_loop(
     sonar_commands = getattr(controller, "sonar_commands", None)
     log_values = getattr(controller, "log", None)
     log_rows: list[Mapping[str, float]] = []
-    sonars = _SonarBank(sim.vehicle.sonars, sim.terrain, scenario.dt)
+    path = CommandPath(sim.vehicle, Mode(mode), scenario.graph.watchdog_timeout)
+    sensors = _Sensors(scenario, sim)
 
     n = scenario.steps
-    samples = math.ceil(n / every)
+    dt_ns = round(scenario.dt * 1e9)
+    period_ns = round(spec.sample_time * 1e9)
     m = len(sim.thruster_names)
     states = np.empty((n + 1, 12))
     thrust = np.empty((n + 1, m))
     states[0] = sim.state
     thrust[0] = sim.thrusters.thrust
     width = spec.setpoints.shape[1] if spec.setpoints.ndim == 2 else 3
-    setpoints = np.full((samples, width), np.nan)
-    demands = np.empty((samples, 6))
-    open_loop = scenario.body_wrench.per_step(n, scenario.dt)
+    sample_grid: list[int] = []
+    setpoints: list[FloatArray] = []
+    demands: list[FloatArray] = []
     rng = np.random.default_rng(scenario.seed)
     euler_noise, rates_noise = spec.euler_noise, spec.rates_noise
-    # The fix as the graph's simulator publishes it: every `every_fix` physics steps from 0.
-    graph = scenario.graph
-    every_fix = max(1, round(1.0 / (graph.position_fix_rate * scenario.dt)))
-    fix_noise = graph.position_fix_noise
-    fix_rng = np.random.default_rng([scenario.seed, _FIX_STREAM])
-    last_fix_step = -1
     row = -1
     times = spec.setpoint_times
-    thrust_block = np.empty((every, m))
-    angle_block = np.empty((every, m))
+    command = (np.zeros(m), np.zeros(m))  # what the thrusters hold: nothing before sample 0
+    step = 0  # the world's step: its sensors are out
+    sensors.publish(0, states)
     start = time.perf_counter()
-    for k in range(samples):
-        step = k * every
-        t = step * scenario.dt
+    for k in itertools.count():
+        grid_ns = k * period_ns
+        at = sensors.sample_step(grid_ns)  # the IMU message that triggers sample k
+        if at >= n:
+            break
+        # The world holds the last command up to that message, publishing its sensors.
+        count = at - step
+        if count > 0:
+            s, th = sim.advance(np.tile(command[0], (count, 1)), np.tile(command[1], (count, 1)))
+            states[step + 1 : at + 1] = s[1:]
+            thrust[step + 1 : at + 1] = th[1:]
+            for j in sensors.due_steps(step + 1, at + 1):
+                sensors.publish(j, states)
+            step = at
+        t = grid_ns * 1e-9
         while row + 1 < len(times) and times[row + 1] <= t + 1e-9:
             row += 1
             if set_setpoint is not None:
                 set_setpoint(spec.setpoints[row])
-        if row >= 0:
-            setpoints[k] = spec.setpoints[row]
-        x = sim.state
-        euler = x[3:6]
-        rates = x[9:12]
+        setpoints.append(spec.setpoints[row] if row >= 0 else np.full(width, np.nan))
+        measurement = sensors.measurement(grid_ns, at, states)
+        # Sensor noise (batch only: the graph's sensors are exact), seeded by the scenario.
         if euler_noise > 0.0:
-            euler = euler + rng.normal(0.0, euler_noise, 3)
+            measurement = replace(
+                measurement, euler=measurement.euler + rng.normal(0.0, euler_noise, 3)
+            )
         if rates_noise > 0.0:
-            rates = rates + rng.normal(0.0, rates_noise, 3)
-        newest = step - step % every_fix  # the newest fix step at or before this sample
-        fix = None
-        if newest > last_fix_step:
-            last_fix_step = newest
-            fix = states[newest, :3] + fix_rng.normal(0.0, fix_noise, 3)
-        taken = sonars.take()  # the pings strictly before this sample
-        if sonars.is_due(step):  # this step's, at the last update's angles: the next sample's
-            sonars.ping(step, states)
-        measurement = Measurement(t, euler, rates, float(x[2]), fix, taken)
+            measurement = replace(
+                measurement, rates=measurement.rates + rng.normal(0.0, rates_noise, 3)
+            )
         demand = controller.update(measurement)
-        demands[k] = demand
+        sample_grid.append(grid_ns)
+        demands.append(demand)
         if sonar_commands is not None:
-            sonars.point(sonar_commands())
+            sensors.point(sonar_commands())  # from the step after this one (the graph's too)
         if log_values is not None:
             log_rows.append(dict(log_values()))
-        alloc = allocator.allocate(demand + open_loop[step])
-        count = min(every, n - step)
-        thrust_block[:count] = alloc.thrust
-        angle_block[:count] = alloc.angle
-        s, th = sim.advance(thrust_block[:count], angle_block[:count])
-        states[step + 1 : step + count + 1] = s[1:]
-        thrust[step + 1 : step + count + 1] = th[1:]
-        for j in sonars.due_steps(step + 1, step + count):  # the block's, before the next sample
-            sonars.ping(j, states)
+        # The controller adds the open-loop schedule; the supervisor and the interpreter (in
+        # the round of this IMU message) make it the thrusters' command from this step on.
+        out = path.forward(at * dt_ns * 1e-9, demand + scenario.body_wrench.at(t))
+        command = (out.thrust, out.angle)
+    count = n - step
+    if count > 0:
+        s, th = sim.advance(np.tile(command[0], (count, 1)), np.tile(command[1], (count, 1)))
+        states[step + 1 :] = s[1:]
+        thrust[step + 1 :] = th[1:]
     wall = time.perf_counter() - start
-    log = (
-        {name: np.array([row[name] for row in log_rows]) for name in log_rows[0]}
-        if log_rows
-        else {}
-    )
+    log = {name: np.array([r[name] for r in log_rows]) for name in log_rows[0]} if log_rows else {}
     return ClosedLoopResult(
         t=np.arange(n + 1, dtype=float) * scenario.dt,
         states=states,
         thrust=thrust,
-        sample_t=np.arange(samples, dtype=float) * spec.sample_time,
-        setpoints=setpoints,
-        demands=demands,
+        sample_t=np.array(sample_grid, dtype=float) * 1e-9,
+        setpoints=np.array(setpoints).reshape(len(setpoints), width),
+        demands=np.array(demands).reshape(len(demands), 6),
         status=controller.status(),
         wall_time=wall,
         log=log,
     )
 
 
-class _SonarBank:
-    """The vehicle's sonars in a batch run, pinging on the simulator node's schedule."""
+class _Sensors:
+    """The vehicle's sensors as the graph's simulator publishes them and the controller node
+    takes them (docs/sync.md): the IMU, the depth, the ship's fix and the sonars at their own
+    steps from t = 0, each through the same conversions as the messages."""
 
-    def __init__(self, specs: Any, terrain: Any, dt: float) -> None:
-        self.specs = tuple(specs)
-        self.terrain = terrain
-        self.dt = dt
-        self.every = [max(1, round(1.0 / (spec.rate * dt))) for spec in self.specs]
+    def __init__(self, scenario: Scenario, sim: Simulation) -> None:
+        g = scenario.graph
+        self.dt_ns = round(scenario.dt * 1e9)
+        self.every_imu = publish_every(g.imu_rate, scenario.dt)
+        self.every_depth = publish_every(g.depth_rate, scenario.dt)
+        self.fix = PositionFix.from_scenario(scenario)
+        self.sim = sim
+        self.specs = tuple(sim.vehicle.sonars)
+        self.every_sonar = [publish_every(spec.rate, scenario.dt) for spec in self.specs]
         self.angle = {spec.name: spec.pitch for spec in self.specs}
-        self.pending: dict[str, list[SonarEcho]] = {}
-        # Every due step is a multiple of some sonar's period, hence of their gcd: the runner
-        # visits only those steps (most vehicles have no sonar, then it visits none) instead of
-        # calling ping on each of the run's physics steps.
-        self.stride = math.gcd(*self.every) if self.every else 0
+        self.pings: dict[str, list[tuple[int, SonarEcho]]] = {s.name: [] for s in self.specs}
+        self.fixes: list[tuple[int, FloatArray]] = []
+        # The fix and the sonars are taken at their steps (the fix's noise is drawn in order);
+        # the IMU and the depth a sample needs are read from the states when it comes. Every
+        # due step is a multiple of some stream's period, hence of their gcd: the runner visits
+        # only those steps instead of every physics step.
+        self.stride = math.gcd(self.fix.every, *self.every_sonar)
 
-    def is_due(self, step: int) -> bool:
-        """True if some sonar may ping at ``step`` (``ping`` then decides which)."""
-        return self.stride > 0 and step % self.stride == 0
+    def sample_step(self, grid_ns: int) -> int:
+        """The step of the first IMU message stamped at or after the sample time."""
+        imu_ns = self.every_imu * self.dt_ns
+        return -(-grid_ns // imu_ns) * self.every_imu
 
     def due_steps(self, start: int, stop: int) -> range:
-        """The steps in ``[start, stop)`` at which some sonar may ping, in increasing order."""
-        if self.stride == 0:
-            return range(0)
-        first = -(-start // self.stride) * self.stride  # the first multiple >= start
+        """The steps in ``[start, stop)`` at which some sensor may publish, in order."""
+        first = -(-start // self.stride) * self.stride
         return range(first, stop, self.stride)
 
-    def ping(self, step: int, states: FloatArray) -> None:
-        """The pings due at ``step`` (``states[step]`` is the state then), kept for the next
-        sample."""
-        for spec, every in zip(self.specs, self.every, strict=True):
+    def publish(self, step: int, states: FloatArray) -> None:
+        """What the simulator publishes at ``step`` (``states[step]`` is the state then)."""
+        x = states[step]
+        t_ns = step * self.dt_ns
+        if self.fix.is_due(step):
+            self.fixes.append((t_ns, self.fix.measure(step, x)))
+        for spec, every in zip(self.specs, self.every_sonar, strict=True):
             if step % every:
                 continue
-            angle = self.angle[spec.name]
-            if self.terrain is None:
-                echo = SonarEcho(step * self.dt, spec.max_range, False, False, angle)
+            r = sonar_reading(self.sim.terrain, x, spec, self.angle[spec.name] if
+                              spec.steerable else None)  # fmt: skip
+            if spec.steerable:
+                echo = echo_from_ping(spec, t_ns, float(r.range), float(r.angle),
+                                      bool(r.valid), bool(r.trusted))  # fmt: skip
             else:
-                x = states[step]
-                r = measure(self.terrain, x[0:3], x[3:6], spec, angle=angle,
-                            resolution=spec.resolution)  # fmt: skip
-                echo = SonarEcho(step * self.dt, r.range, r.valid, r.trusted, r.angle)
-            self.pending.setdefault(spec.name, []).append(echo)
+                echo = echo_from_range(spec, t_ns, range_message_value(r.range, r.valid))
+            self.pings[spec.name].append((t_ns, echo))
 
-    def take(self) -> Mapping[str, tuple[SonarEcho, ...]]:
-        """The pings since the last call, per sonar, oldest first."""
-        out = {name: tuple(echoes) for name, echoes in self.pending.items()}
-        self.pending = {}
-        return out
+    def _imu(self, step: int, states: FloatArray) -> ImuSample:
+        """The IMU message of ``step``: its stamp, quaternion and rates as the node reads them."""
+        x = states[step]
+        q = np.array([float(v) for v in kinematics.euler_to_quaternion(x[3:6])])
+        return (step * self.dt_ns, q, np.array(x[9:12], dtype=np.float64))
+
+    def measurement(self, grid_ns: int, at: int, states: FloatArray) -> Measurement:
+        """What the controller node has when the IMU message of step ``at`` triggers the sample
+        at ``grid_ns``: the attitude interpolated to it from the IMU messages either side, the
+        newest depth (a depth message of the same step comes before the IMU's), the newest fix
+        at or before the sample, the pings strictly before it."""
+        before = self._imu(at - self.every_imu, states) if at >= self.every_imu else None
+        quaternion, rates = interpolate(before, self._imu(at, states), grid_ns)
+        depth = float(states[at - at % self.every_depth][2])
+        fix, self.fixes = take_fix(self.fixes, grid_ns)
+        taken: dict[str, tuple[SonarEcho, ...]] = {}
+        for name, pings in self.pings.items():
+            due = [echo for t_ns, echo in pings if t_ns < grid_ns]
+            if due:
+                taken[name] = tuple(due)
+                self.pings[name] = [p for p in pings if p[0] >= grid_ns]
+        t = grid_ns * 1e-9
+        euler = kinematics.quaternion_to_euler(quaternion)
+        return Measurement(t, euler, rates, depth, fix, taken)
 
     def point(self, commands: Mapping[str, float]) -> None:
         """Steer the steerable sonars (unknown or fixed names are ignored: the node shell

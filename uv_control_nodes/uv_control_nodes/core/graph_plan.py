@@ -101,7 +101,7 @@ def _number(value: float | None, default: float, name: str, *, zero_ok: bool) ->
         return default
     if not math.isfinite(value) or value < 0.0 or (value == 0.0 and not zero_ok):
         rule = ">= 0" if zero_ok else "> 0"
-        raise ConfigError(name, f"must be a finite number {rule}", value)
+        raise ConfigError(name, f"must be {rule}", value)
     return float(value)
 
 
@@ -130,12 +130,9 @@ def plan_graph(
     chosen = parse_pacing(pacing if pacing is not None else scenario.graph.pacing.value,
                           "--pacing")  # fmt: skip
     sync = chosen is Pacing.SYNC
-    rtf = _number(realtime_factor, scenario.graph.realtime_factor, "--realtime-factor",
+    rtf = _number(realtime_factor, scenario.graph.realtime_factor, "realtime_factor",
                   zero_ok=sync)  # fmt: skip
-    if rtf == 0.0 and not sync:
-        raise ConfigError("--realtime-factor", "must be > 0 in realtime pacing (0: sync only)",
-                          rtf)  # fmt: skip
-    run_for = _number(duration, scenario.duration, "--duration", zero_ok=True)
+    run_for = _number(duration, scenario.duration, "duration", zero_ok=True)
     mode = mode_of(scenario.control, scenario.source) if scenario.control else ""
     common = (("scenario", scenario.source), ("pacing", chosen.value))
     nodes = [

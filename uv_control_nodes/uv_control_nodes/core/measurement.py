@@ -3,19 +3,27 @@
 CONTRACT shared by the controller cores (orientation, position, later bottom following) and
 their shells (the ROS nodes, and the closed-loop batch runner): a node fills a
 :class:`Measurement` from the messages that came through the link; the batch runner fills it
-from the simulated sensors at the same rates.
+from the simulated sensors at the same rates, through the same functions below (the attitude's
+interpolation to the sample time, a sonar message's reading, the fix a sample takes), so that
+the two agree to the bit.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
 import numpy.typing as npt
 
+from uv_sim_node.core.vehicle import SonarSpec
+
 FloatArray = npt.NDArray[np.float64]
+
+ImuSample = tuple[int, FloatArray, FloatArray]
+"""(stamp ns of sim time, quaternion [x, y, z, w], body rates [p, q, r] rad/s)."""
 
 
 @dataclass(frozen=True)
@@ -119,3 +127,61 @@ class Logging(Protocol):
 
     def log(self) -> Mapping[str, float]:
         """Name -> value at the last update (the same names every sample)."""
+
+
+def interpolate(
+    before: ImuSample | None, after: ImuSample, t_ns: int
+) -> tuple[FloatArray, FloatArray]:
+    """Attitude (normalised linear quaternion interpolation) and rates at ``t_ns``.
+
+    ``t_ns`` lies in ``(before, after]``; without a usable ``before`` the ``after`` sample is
+    returned. Over one IMU period (20 ms) the nlerp's angle error is far below the sensor's.
+    """
+    t_after, q_after, w_after = after
+    if before is None or not before[0] < t_ns < t_after:
+        return q_after, w_after
+    t_before, q_before, w_before = before
+    s = (t_ns - t_before) / (t_after - t_before)
+    if float(np.dot(q_before, q_after)) < 0.0:
+        q_before = -q_before  # the same attitude: take the short way
+    q: FloatArray = (1.0 - s) * q_before + s * q_after
+    rates: FloatArray = (1.0 - s) * w_before + s * w_after
+    return q, rates
+
+
+def echo_from_range(spec: SonarSpec, t_ns: int, value: float) -> SonarEcho:
+    """A fixed beam's ``sensor_msgs/Range`` reading (``value``: its float32 ``range``, +Inf for
+    no echo) as the controller takes it: valid within [min_range, max_range]."""
+    valid = math.isfinite(value) and spec.min_range <= value <= spec.max_range
+    trusted = valid and (spec.trusted_range is None or value <= spec.trusted_range)
+    return SonarEcho(t_ns * 1e-9, value if valid else spec.max_range, valid, trusted, spec.pitch)
+
+
+def echo_from_ping(
+    spec: SonarSpec, t_ns: int, value: float, angle: float, valid: bool, trusted: bool
+) -> SonarEcho:
+    """A steered beam's ``uv_msgs/SonarPing`` as the controller takes it."""
+    ok = valid and math.isfinite(value) and math.isfinite(angle)
+    return SonarEcho(
+        t=t_ns * 1e-9,
+        range=value if ok else spec.max_range,
+        valid=ok,
+        trusted=ok and trusted,
+        angle=angle if math.isfinite(angle) else spec.pitch,
+    )
+
+
+def take_fix(
+    fixes: Sequence[tuple[int, FloatArray]], grid_ns: int
+) -> tuple[FloatArray | None, list[tuple[int, FloatArray]]]:
+    """The newest fix stamped at or before the sample (None: none new), and those left.
+
+    Args:
+        fixes: (stamp ns, NED m) not yet handed over.
+        grid_ns: the sample's time.
+    """
+    due = [f for f in fixes if f[0] <= grid_ns]
+    left = [f for f in fixes if f[0] > grid_ns]
+    if not due:
+        return None, left
+    return max(due, key=lambda f: f[0])[1], left

@@ -58,13 +58,14 @@ from geometry_msgs.msg import PointStamped, Vector3Stamped
 
 from uv_control_nodes.core.axis_model import FloatArray
 from uv_control_nodes.core.bottom_follow import MODE, BottomFollower, make_controller
-from uv_control_nodes.core.measurement import BodyController
-from uv_control_nodes.nodes.controller_shell import ControllerShell, stamp_ns
+from uv_control_nodes.core.measurement import BodyController, take_fix
+from uv_control_nodes.nodes.controller_shell import ControllerShell
 from uv_msgs.msg import BottomFollowStatus
 from uv_msgs.srv import SetSetpoint
 from uv_sim_node.core.allocation import Allocator
 from uv_sim_node.core.scenario import Scenario
 from uv_sim_node.nodes.common import RELIABLE, SENSOR, run_node
+from uv_sim_node.nodes.convert import stamp_ns
 
 TOPIC = "/surface/bottom_follow"
 
@@ -100,11 +101,8 @@ class BottomFollowerNode(ControllerShell):
 
     def extra_fix(self, grid_ns: int) -> FloatArray | None:
         """The newest fix stamped at or before ``grid_ns`` not yet handed over, else None."""
-        due = [f for f in self.fixes if f[0] <= grid_ns]
-        if not due:
-            return None
-        self.fixes = [f for f in self.fixes if f[0] > grid_ns]
-        return max(due, key=lambda f: f[0])[1]
+        fix, self.fixes = take_fix(self.fixes, grid_ns)
+        return fix
 
     def describe_tail(self) -> str:
         core: BottomFollower = self.core

@@ -48,7 +48,15 @@ from std_msgs.msg import Float64
 
 from uv_control_nodes.core.axis_model import DesignError, FloatArray
 from uv_control_nodes.core.closed_loop import ControlSpec, control_from_mapping
-from uv_control_nodes.core.measurement import BodyController, Measurement, SonarEcho
+from uv_control_nodes.core.measurement import (
+    BodyController,
+    ImuSample,
+    Measurement,
+    SonarEcho,
+    echo_from_ping,
+    echo_from_range,
+    interpolate,
+)
 from uv_control_nodes.core.supervisor import control_section
 from uv_control_nodes.nodes.supervised import Supervision
 from uv_msgs.msg import BodyCommand, ControllerStatus, Depth, SonarPing
@@ -59,37 +67,10 @@ from uv_sim_node.core.scenario import Scenario, publish_every
 from uv_sim_node.core.sync import NEVER, ceil_to_step
 from uv_sim_node.core.vehicle import SonarSpec, load_vehicle
 from uv_sim_node.nodes.common import RELIABLE, SENSOR, declare_float, declare_scenario
+from uv_sim_node.nodes.convert import stamp_ns
 from uv_sim_node.nodes.sync import Participant, declare_pacing, declare_timeout
 
 STATUS_PERIOD_NS = 200_000_000  # 5 Hz of sim time
-
-ImuSample = tuple[int, FloatArray, FloatArray]
-"""(stamp ns of sim time, quaternion [x, y, z, w], body rates [p, q, r] rad/s)."""
-
-
-def stamp_ns(stamp: Any) -> int:
-    """A message stamp in integer nanoseconds."""
-    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
-
-
-def interpolate(
-    before: ImuSample | None, after: ImuSample, t_ns: int
-) -> tuple[FloatArray, FloatArray]:
-    """Attitude (normalised linear quaternion interpolation) and rates at ``t_ns``.
-
-    ``t_ns`` lies in ``(before, after]``; without a usable ``before`` the ``after`` sample is
-    returned. Over one IMU period (20 ms) the nlerp's angle error is far below the sensor's.
-    """
-    t_after, q_after, w_after = after
-    if before is None or not before[0] < t_ns < t_after:
-        return q_after, w_after
-    t_before, q_before, w_before = before
-    s = (t_ns - t_before) / (t_after - t_before)
-    if float(np.dot(q_before, q_after)) < 0.0:
-        q_before = -q_before  # the same attitude: take the short way
-    q: FloatArray = (1.0 - s) * q_before + s * q_after
-    rates: FloatArray = (1.0 - s) * w_before + s * w_after
-    return q, rates
 
 
 class ControllerShell(Node):
@@ -230,23 +211,12 @@ class ControllerShell(Node):
 
     def _on_range(self, spec: SonarSpec, msg: Range) -> None:
         t_ns = stamp_ns(msg.header.stamp)
-        value = float(msg.range)
-        valid = math.isfinite(value) and spec.min_range <= value <= spec.max_range
-        trusted = valid and (spec.trusted_range is None or value <= spec.trusted_range)
-        echo = SonarEcho(t_ns * 1e-9, value if valid else spec.max_range, valid, trusted,
-                         spec.pitch)  # fmt: skip
-        self.pings[spec.name].append((t_ns, echo))
+        self.pings[spec.name].append((t_ns, echo_from_range(spec, t_ns, float(msg.range))))
 
     def _on_ping(self, spec: SonarSpec, msg: SonarPing) -> None:
         t_ns = stamp_ns(msg.header.stamp)
-        value, angle = float(msg.range), float(msg.angle)
-        valid = bool(msg.valid) and math.isfinite(value) and math.isfinite(angle)
-        echo = SonarEcho(
-            t=t_ns * 1e-9,
-            range=value if valid else spec.max_range,
-            valid=valid,
-            trusted=valid and bool(msg.trusted),
-            angle=angle if math.isfinite(angle) else spec.pitch,
+        echo = echo_from_ping(
+            spec, t_ns, float(msg.range), float(msg.angle), bool(msg.valid), bool(msg.trusted)
         )
         self.pings[spec.name].append((t_ns, echo))
 

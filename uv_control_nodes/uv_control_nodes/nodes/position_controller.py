@@ -49,12 +49,13 @@ from geometry_msgs.msg import PointStamped
 
 from uv_control_nodes.core.axis_model import FloatArray
 from uv_control_nodes.core.closed_loop import ControlSpec, position_controller
-from uv_control_nodes.core.measurement import BodyController
+from uv_control_nodes.core.measurement import BodyController, take_fix
 from uv_control_nodes.core.position import exclusive_with_orientation
-from uv_control_nodes.nodes.controller_shell import ControllerShell, stamp_ns
+from uv_control_nodes.nodes.controller_shell import ControllerShell
 from uv_sim_node.core.allocation import Allocator
 from uv_sim_node.core.scenario import Scenario
 from uv_sim_node.nodes.common import SENSOR, run_node
+from uv_sim_node.nodes.convert import stamp_ns
 
 
 class PositionControllerNode(ControllerShell):
@@ -87,11 +88,8 @@ class PositionControllerNode(ControllerShell):
 
     def extra_fix(self, grid_ns: int) -> FloatArray | None:
         """The newest fix stamped at or before ``grid_ns`` not yet handed over, else None."""
-        due = [f for f in self.fixes if f[0] <= grid_ns]
-        if not due:
-            return None
-        self.fixes = [f for f in self.fixes if f[0] > grid_ns]
-        return max(due, key=lambda f: f[0])[1]
+        fix, self.fixes = take_fix(self.fixes, grid_ns)
+        return fix
 
     def describe(self) -> str:
         return f", fix every {self.core.config.fix_period:g} s"

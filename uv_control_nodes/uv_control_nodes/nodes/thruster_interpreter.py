@@ -40,7 +40,8 @@ from uv_sim_node.nodes.common import (
     declare_scenario,
     run_node,
 )
-from uv_sim_node.nodes.sync import Participant, declare_pacing, declare_timeout, ns_to_stamp
+from uv_sim_node.nodes.convert import ns_to_stamp
+from uv_sim_node.nodes.sync import Participant, declare_pacing, declare_timeout
 
 STATUS_PERIOD = 0.2  # s of sim time: 5 Hz
 

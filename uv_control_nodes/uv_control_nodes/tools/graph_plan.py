@@ -15,20 +15,36 @@ import argparse
 import sys
 import time
 from pathlib import Path
+from typing import NoReturn
 
 from uv_control_nodes.core.graph_plan import plan_graph
 from uv_sim_node.core.errors import ConfigError
 from uv_sim_node.core.scenario import load_scenario
 
 
+def _number(text: str) -> float:
+    """A number as given (``-1`` stays ``-1`` in a message)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number (got {text!r})") from None
+    return int(value) if value.is_integer() and "." not in text else value
+
+
+class _OneLineParser(argparse.ArgumentParser):
+    def error(self, message: str) -> NoReturn:
+        print(f"error: {message}", file=sys.stderr)
+        sys.exit(2)
+
+
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="graph_plan", description=__doc__.splitlines()[0])
+    parser = _OneLineParser(prog="graph_plan", description=__doc__.splitlines()[0])
     parser.add_argument("scenario", help="a shipped scenario name or a scenario file")
     parser.add_argument("--pacing", help="realtime or sync (default: the scenario's)")
     parser.add_argument(
-        "--realtime-factor", type=float, help="sim s per wall s (sync: 0 = no ceiling)"
+        "--realtime-factor", type=_number, help="sim s per wall s (sync: 0 = no ceiling)"
     )
-    parser.add_argument("--duration", type=float, help="s of sim time")
+    parser.add_argument("--duration", type=_number, help="s of sim time")
     parser.add_argument("--bag", default="", help="record every topic into this bag")
     parser.add_argument("--record", action="store_true", help="record into OUT/bag")
     parser.add_argument("--out", default="", help="the run's directory")

@@ -319,25 +319,8 @@ class Simulation:
         rng: np.random.Generator | None = None,
         noise_std: float = 0.0,
     ) -> SonarReading:
-        """One ping of a body-mounted sonar against the terrain (invalid with no terrain),
-        quantised to the sonar's ``resolution``."""
-        if self.terrain is None:
-            return SonarReading(
-                range=spec.max_range,
-                valid=False,
-                trusted=False,
-                angle=spec.pitch if angle is None else angle,
-            )
-        return measure(
-            self.terrain,
-            self.state[0:3],
-            self.state[3:6],
-            spec,
-            angle=angle,
-            rng=rng,
-            noise_std=noise_std,
-            resolution=spec.resolution,
-        )
+        """One ping of a body-mounted sonar against the terrain now (see :func:`sonar_reading`)."""
+        return sonar_reading(self.terrain, self.state, spec, angle, rng, noise_std)
 
     def altitude(self) -> float:
         """m, distance from the body origin to the bottom straight below (NaN if none)."""
@@ -345,6 +328,36 @@ class Simulation:
             return float("nan")
         bottom = self.terrain.depth_below(float(self.state[0]))
         return float("nan") if bottom is None else float(bottom - self.state[2])
+
+
+def sonar_reading(
+    terrain: Terrain | None,
+    state: FloatArray,
+    spec: SonarSpec,
+    angle: float | None = None,
+    rng: np.random.Generator | None = None,
+    noise_std: float = 0.0,
+) -> SonarReading:
+    """One ping of a body-mounted sonar from the vehicle at ``state`` against the terrain
+    (invalid with no terrain), quantised to the sonar's ``resolution``: what the simulator
+    publishes and the batch runs hand the controller."""
+    if terrain is None:
+        return SonarReading(
+            range=spec.max_range,
+            valid=False,
+            trusted=False,
+            angle=spec.pitch if angle is None else angle,
+        )
+    return measure(
+        terrain,
+        state[0:3],
+        state[3:6],
+        spec,
+        angle=angle,
+        rng=rng,
+        noise_std=noise_std,
+        resolution=spec.resolution,
+    )
 
 
 def simulation_from_scenario(scenario: Scenario) -> Simulation:

@@ -211,3 +211,10 @@ def sweep_samples_per_period(period: float, sample_rate: float) -> int:
     if not (math.isfinite(sample_rate) and sample_rate > 0.0):
         raise ValueError(f"sample_rate must be finite and > 0 Hz, got {sample_rate!r}")
     return max(1, round(period * sample_rate))
+
+
+def range_message_value(reading_range: float, reading_valid: bool) -> float:
+    """What a fixed beam's ``sensor_msgs/Range`` carries for a reading: the range rounded to
+    the field's float32, +Inf for no echo (REP 117). The batch runs hand the controller this
+    value too, as the graph does."""
+    return float(np.float32(reading_range)) if reading_valid else math.inf

@@ -42,12 +42,12 @@ from uv_sim_node.core.link_model import LinkMode, LinkModel, LinkSpec
 from uv_sim_node.core.sync import NEVER, Pacing, ceil_to_step
 from uv_sim_node.core.vehicle import load_vehicle
 from uv_sim_node.nodes.common import LATEST, RELIABLE, declare_scenario, run_node
+from uv_sim_node.nodes.convert import ns_to_stamp
 from uv_sim_node.nodes.sync import (
     Participant,
     declare_pacing,
     declare_timeout,
     has_header,
-    ns_to_stamp,
     raw_stamp_ns,
 )
 

@@ -40,9 +40,11 @@ from std_msgs.msg import Float64
 from uv_msgs.msg import Depth, SonarPing, SupervisorStatus, ThrusterCommand, VehicleState
 from uv_sim_node.core.errors import ConfigError
 from uv_sim_node.core.kinematics import euler_to_quaternion
+from uv_sim_node.core.position_fix import PositionFix
 from uv_sim_node.core.progress import ProgressFile, Snapshot
 from uv_sim_node.core.scenario import publish_every
 from uv_sim_node.core.simulation import Simulation, simulation_from_scenario
+from uv_sim_node.core.sonar import range_message_value
 from uv_sim_node.core.sync import Pacing
 from uv_sim_node.core.vehicle import SonarSpec
 from uv_sim_node.nodes import common
@@ -102,14 +104,12 @@ class SimulatorNode(Node):
         self.scenario = scenario
         self.duration = duration
         self.rtf = rtf
-        self.rng = np.random.default_rng(scenario.seed + 7919)  # own stream for sensor noise
+        self.fix = PositionFix.from_scenario(scenario)  # the batch runs draw the same noise
         dt = scenario.dt
         g = scenario.graph
         self.every_imu = publish_every(g.imu_rate, dt)
         self.every_depth = publish_every(g.depth_rate, dt)
-        self.every_fix = publish_every(g.position_fix_rate, dt)
         self.every_state = publish_every(g.state_rate, dt)
-        self.fix_noise = g.position_fix_noise
         # Every node of the graph wakes on each /clock message; above real time, cap its wall
         # rate so that the clock does not eat the CPU the graph needs (2 cores here).
         max_clock_rate = declare_float(self, "max_clock_rate", 250.0, minimum=0.0, strict=True)
@@ -447,11 +447,11 @@ class SimulatorNode(Node):
             depth.header.frame_id = "map_ned"
             depth.depth = float(state[2])
             self.pub_depth.publish(depth)
-        if k % self.every_fix == 0:
+        if self.fix.is_due(k):
             fix = PointStamped()
             fix.header.stamp = stamp
             fix.header.frame_id = "map_ned"
-            noisy = state[0:3] + self.rng.normal(0.0, self.fix_noise, 3)
+            noisy = self.fix.measure(k, state)
             fix.point.x, fix.point.y, fix.point.z = (float(v) for v in noisy)
             self.pub_fix.publish(fix)
         for spec, every, pub in self.sonars:
@@ -484,7 +484,7 @@ class SimulatorNode(Node):
         msg.min_range = float(spec.min_range)
         msg.max_range = float(spec.max_range)
         # sensor_msgs/Range: +Inf means nothing detected within max_range.
-        msg.range = float(reading.range) if reading.valid else math.inf
+        msg.range = range_message_value(reading.range, reading.valid)
         pub.publish(msg)  # type: ignore[attr-defined]
 
     def _publish_state(self, stamp: object) -> None:

@@ -24,7 +24,6 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-from builtin_interfaces.msg import Time
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -44,6 +43,7 @@ from uv_sim_node.core.sync import (
     parse_pacing,
 )
 from uv_sim_node.nodes.common import declare_float
+from uv_sim_node.nodes.convert import ns_to_stamp, stamp_ns
 
 # Each writer keeps its newest done for a reader that matches late (a done is cumulative: the
 # newest is all a reader needs); a hello reader keeps many, since every participant's hello
@@ -113,17 +113,6 @@ def from_msg(msg: Any) -> Done:
         inputs=tuple(msg.inputs),
         matched=tuple(int(v) for v in msg.matched),
     )
-
-
-def stamp_ns(stamp: Any) -> int:
-    """A ``builtin_interfaces/Time`` in integer ns."""
-    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
-
-
-def ns_to_stamp(t_ns: int) -> Any:
-    """Integer ns as a ``builtin_interfaces/Time``."""
-    sec, nanosec = divmod(int(t_ns), 1_000_000_000)
-    return Time(sec=sec, nanosec=nanosec)
 
 
 def has_header(msg_type: Any) -> bool:
