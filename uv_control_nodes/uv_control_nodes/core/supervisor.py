@@ -295,6 +295,8 @@ class Supervisor:
         mode: the initial mode (the scenario's ``control.mode``, or manual).
         owner: who chose it (``scenario``).
         t0: s, sim time at start (the link's timeout counts from it).
+        deferred: the time-outs are judged only by :meth:`settle`, not on every input (sync
+            pacing: once per round, at its time, with every input of the round in).
     """
 
     caps: Capabilities
@@ -302,6 +304,7 @@ class Supervisor:
     mode: Mode = Mode.MANUAL
     owner: str = "scenario"
     t0: float = 0.0
+    deferred: bool = False
 
     def __post_init__(self) -> None:
         self._available = mode_availability(self.caps)
@@ -491,11 +494,42 @@ class Supervisor:
             self._walls.setdefault("mode", self._wall)  # the initial mode starts now
 
     def tick(self, t: float) -> None:
-        """Advance to sim time ``t`` (s) and apply the time-outs."""
+        """Advance to sim time ``t`` (s) and apply the time-outs (unless ``deferred``)."""
+        self._t = max(self._t, t)
+        if not self.deferred:
+            self.settle(t)
+
+    def settle(self, t: float) -> None:
+        """Advance to sim time ``t`` (s) and apply the time-outs now, deferred or not."""
         self._t = max(self._t, t)
         self._check()
         if self.link_ok() != self._published_link_ok:
             self._touch()
+
+    def next_deadline(self) -> float | None:
+        """s of sim time at which a time-out would trip if nothing more came (it trips at
+        the first check strictly after it), or None when none runs. A caller that checks only
+        now and then (sync pacing) checks again just after it, so a fallback happens at the
+        same sim time however the checks fall."""
+        if self.mode is Mode.MANUAL:
+            return None  # manual never falls back
+        c = self.config
+        out = [t + c.link_timeout for t in self._link.values()]
+        for r in self._routes:
+            if r.required:
+                d = self._demands.get(r.source)
+                since = max(d.t if d else self._mode_since, self._mode_since)
+                out.append(since + c.source_timeout)
+        for name in _NEEDS[self.mode]:
+            sensor = self._sensors.get(name)
+            if sensor is None:
+                out.append(self._mode_since + c.sensor_timeout)
+            elif sensor.invalid_since is not None:
+                out.append(sensor.invalid_since + c.sensor_timeout)
+            elif sensor.last_heard is not None:
+                out.append(max(sensor.last_heard, self._mode_since) + c.sensor_timeout)
+        later = [t for t in out if t >= self._t]
+        return min(later) if later else None
 
     def on_link(self, kind: str, t: float) -> None:
         """A message came up the link: ``imu`` or ``interpreter`` (status)."""

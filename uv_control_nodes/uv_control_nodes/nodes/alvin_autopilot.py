@@ -62,6 +62,8 @@ TOPIC = "/surface/alvin_autopilot"
 class AlvinAutopilotNode(ControllerShell):
     """Thin shell around :class:`~uv_control_nodes.core.alvin_autopilot.AlvinAutopilot`."""
 
+    hears_sonars = True
+
     def __init__(self) -> None:
         # The shell's generic ControllerStatus goes to .../controller/status; the mode's own
         # AutopilotStatus takes .../status (docs/supervision.md's status topic).

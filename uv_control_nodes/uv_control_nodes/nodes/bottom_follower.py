@@ -73,6 +73,8 @@ TOPIC = "/surface/bottom_follow"
 class BottomFollowerNode(ControllerShell):
     """Thin shell around :class:`~uv_control_nodes.core.bottom_follow.BottomFollower`."""
 
+    hears_sonars = True
+
     def __init__(self) -> None:
         self.fixes: list[tuple[int, FloatArray]] = []  # (stamp ns, NED m), not yet handed over
         self.published_trouble: bool | None = None

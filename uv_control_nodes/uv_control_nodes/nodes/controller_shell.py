@@ -26,7 +26,8 @@ are handed over in order of their stamps, and an IMU message after the others of
 so a sample sees the depth, fix and pings of its own time whichever came first; it asks the
 world to stop at the IMU sample that will trigger its next sample.
 
-**Sonars.** Every sonar of the vehicle is heard through the link: fixed beams on
+**Sonars.** A controller that reads them (``hears_sonars``: bottom following, the ALVIN
+autopilot) hears every sonar of the vehicle through the link: fixed beams on
 ``/surface/sonar/<name>`` (sensor_msgs/Range, +Inf: no echo), steerable ones on
 ``/surface/sonar_ping/<name>`` (uv_msgs/SonarPing). A sample hands the core the pings stamped
 strictly before it (``Measurement.sonars``), as the batch run does. A core with
@@ -137,7 +138,9 @@ class ControllerShell(Node):
         self.create_subscription(setpoint_type, f"{topic}/setpoint", self._on_setpoint, RELIABLE)
         self.pings: dict[str, list[tuple[int, SonarEcho]]] = {}
         self.pub_sonar_angle: dict[str, Any] = {}
-        for sonar in self.vehicle.sonars:
+        # Only a mode that follows the bottom hears the sonars: for the others the link would
+        # carry (and in sync count) four pings a sample for nobody.
+        for sonar in self.vehicle.sonars if self.hears_sonars else ():
             self._listen_to_sonar(sonar)
         # Active while the supervisor forwards this mode (always, without a supervisor).
         self.supervision = Supervision(
@@ -158,6 +161,9 @@ class ControllerShell(Node):
         )
 
     # -- what a subclass says -----------------------------------------------------------------
+
+    hears_sonars = False
+    """Whether the core reads ``Measurement.sonars`` (bottom following, the autopilot)."""
 
     def configure(self, spec: ControlSpec, sample_time: float, redesign: bool) -> ControlSpec:
         """The control spec with the node's ``sample_time`` and ``redesign`` parameters."""

@@ -22,7 +22,8 @@ by a loaded machine is 1.5 s of sim time at 5x, which is not a lost link (measur
 handed over in one order once all have come; the time-outs are judged at the round's time (no
 ``stall_tolerance``: in sync a stream is quiet only in sim time); it forwards at most once per
 round, the last wrench the round asked for; in manual it asks the world to stop at every IMU
-sample, where the keep-alive goes out. Which sources are in the graph is read from the
+sample, where the keep-alive goes out, and it asks for a round just after each time-out's
+deadline, so that a fallback comes at the same sim time however the machine runs. Which sources are in the graph is read from the
 participants' declared topics (and the graph), not from discovery alone.
 
 Parameters:
@@ -162,7 +163,7 @@ class SupervisorNode(Node):
         self.imu_period_ns = publish_every(scenario.graph.imu_rate, scenario.dt) * dt_ns
         self.wanted: tuple[np.ndarray, Any] | None = None  # sync: the round's forward
         caps = Capabilities.from_vehicle(load_vehicle(scenario.vehicle))
-        self.core = Supervisor(caps, config, mode=mode, owner=owner)
+        self.core = Supervisor(caps, config, mode=mode, owner=owner, deferred=self.sync)
         # The numba kinematics kernels now, not at the first fallback's hold: that first call
         # froze the supervisor for ~4.7 s of wall time in a 3x run (the watchdog fired).
         warm_up()
@@ -231,15 +232,19 @@ class SupervisorNode(Node):
         """Sync: the round's messages are in; judge the time-outs at its time, forward the
         round's wrench once, publish the status if due. In manual the keep-alive needs the
         world at every IMU sample."""
-        self.core.tick(t_ns * 1e-9)
+        self.core.settle(t_ns * 1e-9)
         if self.wanted is not None:
             wrench, stamp = self.wanted
             self.wanted = None
             self._send(wrench, stamp)
         self._publish_status_if_due(round_end=True)
+        wants = []
         if self.core.mode is Mode.MANUAL:
-            return ceil_to_step(t_ns + 1, self.imu_period_ns)
-        return NEVER
+            wants.append(ceil_to_step(t_ns + 1, self.imu_period_ns))
+        deadline = self.core.next_deadline()
+        if deadline is not None:
+            wants.append(max(t_ns + 1, math.floor(deadline * 1e9) + 1))
+        return min(wants) if wants else NEVER
 
     def _on_clock(self, msg: Clock) -> None:
         self._wall()

@@ -112,9 +112,13 @@ class ThrusterInterpreterNode(Node):
         if result.accepted:
             # Published here with its seq; the next tick must not see WAITING/WATCHDOG ->
             # ACTIVE as a change and send the same output again labelled body_seq 0.
+            changed = self.core.status().state != self.last_state
             self.last_state = self.core.status().state
             self._publish_output(int(msg.seq))
-            self._publish_status()
+            # The status on a change of state and at 5 Hz, not for every command: each one
+            # goes up the link to the surface.
+            if changed or self._now() >= self.next_status:
+                self._publish_status()
             return
         self.get_logger().warning(
             f"rejected body_command {msg.seq} from '{msg.source}': {result.reason}",
