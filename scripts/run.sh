@@ -174,8 +174,8 @@ for i in "${!pids[@]}"; do
   code=0; wait "${pids[$i]}" 2>/dev/null || code=$?
   if [ "$code" -eq 142 ]; then
     # 128 + SIGALRM: the node had stopped cleanly and the middleware's teardown hung past its
-    # 3 s alarm (nodes/common.run_node, TEARDOWN_HUNG); its work, a bag too, was done.
-    uv_log "warning: ${names[$i]} stopped, but its DDS teardown hung and was cut off after 3 s"
+    # 1 s alarm (nodes/common.run_node, TEARDOWN_HUNG); its work, a bag too, was done.
+    uv_log "warning: ${names[$i]} stopped, but its DDS teardown hung and was cut off after 1 s"
     code=0
   fi
   if [ "$code" -ne 0 ]; then

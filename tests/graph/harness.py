@@ -91,6 +91,15 @@ def _kill_leftovers() -> None:
         lock.unlink(missing_ok=True)
 
 
+def isolated_env() -> dict[str, str]:
+    """This process's environment on a domain of its own, discovery on this host only (for a
+    run.sh or any process the test starts outside a :class:`Graph`)."""
+    env = dict(os.environ)
+    env["ROS_DOMAIN_ID"] = str(next_domain())
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    return env
+
+
 def executable(pkg: str, exe: str) -> Path:
     """The installed executable, what `ros2 run PKG EXE` runs."""
     path = INSTALL / pkg / "lib" / pkg / exe
@@ -137,20 +146,32 @@ class Graph:
         *,
         rtf: float = 1.0,
         duration: float | None = None,
+        pacing: str = "sync",
     ) -> None:
-        """The vehicle graph with a surface controller, the world held until all listen.
+        """The vehicle graph with a surface controller (no supervisor), the world held until
+        all listen.
 
-        Starts link, thruster_interpreter and ``controller``, then the simulator, which waits
-        for their /clock subscriptions, this observer's /sim/state and the first command.
+        Starts link, thruster_interpreter and ``controller``, then the simulator. In ``sync``
+        pacing (the default: the answer does not depend on the machine's load) the world waits
+        for every participant and for this observer's /sim/state subscription, and ``rtf`` is
+        a ceiling (0: none); in ``realtime`` it waits for their /clock subscriptions, the
+        observer's and the first command.
         """
-        params = (f"scenario:={scenario}",)
+        params = (f"scenario:={scenario}", f"pacing:={pacing}")
         self.start("uv_sim_node", "link", *params)
         self.start("uv_control_nodes", "thruster_interpreter", *params)
         self.start("uv_control_nodes", controller, *params)
         extra = () if duration is None else (f"duration:={duration}",)
+        if pacing == "sync":
+            who = ["link/up", "link/down", "thruster_interpreter", controller]
+            waits = (
+                "wait_for_subscribers:=['/sim/state=1']",
+                "sync_participants:=[" + ", ".join(f"'{w}'" for w in who) + "]",
+            )
+        else:
+            waits = ("wait_for_subscribers:=['/clock=3', '/sim/state=1']", "wait_for_command:=true")
         self.start(
-            "uv_sim_node", "simulator", *params, f"realtime_factor:={rtf}", *extra,
-            "wait_for_subscribers:=['/clock=3', '/sim/state=1']", "wait_for_command:=true",
+            "uv_sim_node", "simulator", *params, f"realtime_factor:={rtf}", *extra, *waits,
             sim_time=False,
         )  # fmt: skip
 
@@ -226,7 +247,7 @@ def graph_fixture(tmp_path: Path) -> Iterator[Graph]:
         yield graph
     finally:
         codes = graph.stop()
-    # -SIGALRM: stopped cleanly, and the middleware's teardown hung past the node's 3 s alarm
+    # -SIGALRM: stopped cleanly, and the middleware's teardown hung past the node's 1 s alarm
     # (uv_sim_node.nodes.common.run_node); a Fast DDS fault, not the node's.
     hung = [n for n, c in codes.items() if c == -signal.SIGALRM]
     if hung:

@@ -11,19 +11,12 @@ from pathlib import Path
 
 import pytest
 
-from tests.graph.harness import ROOT, next_domain
+from tests.graph.harness import ROOT, isolated_env
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 RUN = ROOT / "scripts" / "run.sh"
 SHIPPED = ROOT / "uv_sim_node" / "uv_sim_node" / "data" / "scenarios"
 NODES = ("link", "thruster_interpreter", "supervisor", "command_player", "simulator")
-
-
-def _env() -> dict[str, str]:
-    env = dict(os.environ)
-    env["ROS_DOMAIN_ID"] = str(next_domain())
-    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    return env
 
 
 def _start(*args: str) -> subprocess.Popen[str]:
@@ -32,7 +25,7 @@ def _start(*args: str) -> subprocess.Popen[str]:
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
-        env=_env(),
+        env=isolated_env(),
     )
 
 

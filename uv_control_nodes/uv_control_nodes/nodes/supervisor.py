@@ -23,8 +23,9 @@ handed over in one order once all have come; the time-outs are judged at the rou
 ``stall_tolerance``: in sync a stream is quiet only in sim time); it forwards at most once per
 round, the last wrench the round asked for; in manual it asks the world to stop at every IMU
 sample, where the keep-alive goes out, and it asks for a round just after each time-out's
-deadline, so that a fallback comes at the same sim time however the machine runs. Which sources are in the graph is read from the
-participants' declared topics (and the graph), not from discovery alone.
+deadline, so that a fallback comes at the same sim time however the machine runs. Which
+sources are in the graph is read from the participants' declared topics (and the graph), not
+from discovery alone.
 
 Parameters:
     scenario: the scenario (its vehicle says which modes are allowed; its ``control.mode`` is

@@ -139,7 +139,7 @@ def spin(
 
 NodeT = TypeVar("NodeT", bound=Node)
 
-TEARDOWN_TIMEOUT = 3  # s of wall time the middleware's teardown may take after a clean stop
+TEARDOWN_TIMEOUT = 1.0  # s of wall time the middleware's teardown may take after a clean stop
 TEARDOWN_HUNG = 128 + signal.SIGALRM  # the exit status (shell) when it took longer
 
 # SIGINT and SIGTERM only set this flag; the spin loop sees it within one wait (<= 0.1 s) and the
@@ -156,6 +156,12 @@ def stop_requested() -> bool:
 def _request_stop(signum: int, frame: object) -> None:
     global _stop_requested  # noqa: PLW0603  (the one process-wide stop flag)
     _stop_requested = True
+
+
+def _interrupt(signum: int, frame: object) -> None:
+    # While the node is being made (imports, files, numba's cache: seconds on a loaded
+    # machine) nothing is running that a stop could corrupt: stop at once.
+    raise KeyboardInterrupt
 
 
 def _run_profiled(name: str, node: NodeT, run: Callable[[NodeT], None]) -> None:
@@ -192,17 +198,22 @@ def run_node(
         0 after a clean stop (end, Ctrl-C, SIGTERM); 2 for a bad file or parameter (including
         a ``-p`` value of the wrong type); 3 when the model cannot go on (e.g. pitch at 90 deg).
     """
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    signal.signal(signal.SIGINT, _request_stop)
-    signal.signal(signal.SIGTERM, _request_stop)
+    signal.signal(signal.SIGINT, _interrupt)
+    signal.signal(signal.SIGTERM, _interrupt)
     # A node that does not stop: run.sh sends SIGUSR1 before SIGKILL, and the stacks of all its
     # threads go to its log (a teleop hung once in 3 fresh-clone CI runs; where, unknown).
     faulthandler.register(signal.SIGUSR1, all_threads=True)
     node: NodeT | None = None
     code = 0
     try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
         node = make()
-        _run_profiled(name, node, run)
+        # From here a stop only sets a flag: the spin loop sees it within one wait and the node
+        # stops in order (its bag closed, its last messages out).
+        signal.signal(signal.SIGINT, _request_stop)
+        signal.signal(signal.SIGTERM, _request_stop)
+        if not _stop_requested:
+            _run_profiled(name, node, run)
     except (ConfigError, InvalidParameterTypeException) as exc:
         print(f"{name}: error: {exc}", file=sys.stderr)
         code = 2
@@ -224,9 +235,10 @@ def run_node(
         # middleware, holding the GIL). Bound it: SIGALRM's default action ends the process,
         # with exit code 128 + 14, which run.sh and the test harness read as "stopped cleanly,
         # the middleware's teardown hung" (TEARDOWN_HUNG).
-        signal.alarm(TEARDOWN_TIMEOUT)
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C: the alarm still ends it
+        signal.setitimer(signal.ITIMER_REAL, TEARDOWN_TIMEOUT)
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
-        signal.alarm(0)
+        signal.setitimer(signal.ITIMER_REAL, 0.0)
     return code
