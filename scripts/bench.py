@@ -242,7 +242,9 @@ def main() -> int:
     print("batch (in-process, no DDS):")
     for name in shipped_vehicles():
         bench_batch(name)
-    print("closed loop (in-process, no DDS):")
+    # The target (tests/uv_control_nodes/core/test_closed_loop.py keeps only a compiled-or-not
+    # floor): orientation_step at >= 500x real time on the project's 2-core VM.
+    print("closed loop (in-process, no DDS; target >= 500x real time):")
     bench_closed_loop()
     print("graph latency (tether, 3 processes over Fast DDS on loopback):")
     bench_graph(200 if args.quick else 1000)

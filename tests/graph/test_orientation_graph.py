@@ -31,7 +31,7 @@ from geometry_msgs.msg import Vector3Stamped
 
 from tests.graph.harness import QOS, ROOT, Graph, executable, next_domain
 from uv_control_nodes.core.closed_loop import run_closed_loop
-from uv_control_nodes.core.design import step_metrics
+from uv_control_nodes.core.step_response import step_metrics
 from uv_msgs.msg import ControllerStatus, VehicleState
 from uv_sim_node.core.scenario import load_scenario
 
@@ -65,7 +65,7 @@ def test_orientation_step_through_the_graph(graph: Graph) -> None:
     setpoint = graph.observer().create_publisher(
         Vector3Stamped, "/surface/orientation/setpoint", QOS
     )
-    graph.start_closed_loop(SCENARIO, "orientation_controller", rtf=1.0, duration=DURATION)
+    graph.start_closed_loop(SCENARIO, "orientation_controller", rtf=3.0, duration=DURATION)
     sim = graph.procs["simulator"]
     now = lambda: _t(states[-1].header.stamp) if states else 0.0  # noqa: E731
     assert graph.spin_until(lambda: now() >= NAN_AT, NAN_AT + 25.0), "the run did not get going"

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from functools import partial
 from pathlib import Path
 from typing import Any
@@ -27,6 +28,21 @@ SCENARIOS = Path(__file__).parent / "scenarios"
 
 def _t(stamp: Any) -> float:
     return float(stamp.sec) + float(stamp.nanosec) * 1e-9
+
+
+def _assert_watchdog_reason(status: InterpreterStatus, timeout: float, last_seq: int) -> None:
+    """The stop's reason (interpreter.tick) names the silence, the timeout and the last command:
+    "no command for 1.040 s (watchdog_timeout 1 s), last seq 30"."""
+    found = re.fullmatch(
+        r"no command for (\d+\.\d{3}) s \(watchdog_timeout (\S+) s\), last seq (\d+)",
+        status.reason,
+    )
+    assert found, f"watchdog reason {status.reason!r}"
+    # Judged at the first /clock tick past the deadline; the same allowance as the stop's
+    # delay in test_watchdog_stops_thrusters_after_timeout (ticks a few steps late).
+    assert timeout <= float(found[1]) <= timeout + 0.10, status.reason
+    assert float(found[2]) == timeout, status.reason
+    assert int(found[3]) == last_seq == status.last_seq, status.reason
 
 
 def _start_vehicle_graph(graph: Graph, scenario: Path, *extra: str) -> None:
@@ -177,8 +193,8 @@ def test_watchdog_stops_thrusters_after_timeout(graph: Graph) -> None:
     assert after, "no thruster command after the watchdog fired"
     for c in after:
         np.testing.assert_allclose(c.thrust, 0.0, atol=0.0)
-    fired = fired_after(t_last)[0]
-    assert "1" in fired.reason or "timeout" in fired.reason.lower()
+    timeout = load_scenario(SCENARIOS / "hold_tether.yaml").graph.watchdog_timeout
+    _assert_watchdog_reason(fired_after(t_last)[0], timeout, arrived[-1][1].seq)
 
 
 def test_watchdog_counts_from_the_first_clock_for_a_command_before_it(graph: Graph) -> None:

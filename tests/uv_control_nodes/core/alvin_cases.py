@@ -22,6 +22,9 @@ from uv_sim_node.core.vehicle import load_vehicle
 HALF_LENGTH = 7.0104 / 2.0
 HALF_HEIGHT = 2.5908 / 2.0
 BEAM_REACH = 16.0  # m ahead of the body origin that the track and sweep beams see (3.2 + ~12)
+# m, "away from every corner": no vertex within BEAM_REACH + CORNER_MARGIN of the middle of the
+# beams' reach, a 2 (BEAM_REACH + CORNER_MARGIN) = 48 m stretch of one segment.
+CORNER_MARGIN = 8.0
 
 
 def hull_outline() -> np.ndarray:
@@ -90,7 +93,8 @@ def measure_run(scenario: Scenario, result: ClosedLoopResult) -> AlvinMetrics:
     err = log["track_range"] - log["wanted_range"]
     trusted = log["track_trusted"] > 0.5
     xv = terrain.points[:, 0]
-    near = np.array([np.any(np.abs(xv - xi - 0.5 * BEAM_REACH) < BEAM_REACH + 8.0) for xi in x])
+    reach = BEAM_REACH + CORNER_MARGIN
+    near = np.array([np.any(np.abs(xv - xi - 0.5 * BEAM_REACH) < reach) for xi in x])
     straight = trusted & ~near
     period = float(scenario.control.get("sweep", {}).get("period", 6.0))
     fit_k = np.nonzero(np.diff(log["fits"]) > 0)[0] + 1

@@ -135,8 +135,12 @@ def test_sweep_follows_motor7_and_tang_fits_at_the_bottom() -> None:
         assert ap.sonar_commands()["sweep"] == pytest.approx(sweep_angle(j + 1, 12, amp, off))
         assert ap.fits == (1 if j == 6 else 0)
     assert ap.fit is not None
-    assert math.degrees(ap.fit.slope) == pytest.approx(10.0, abs=1.0)  # 0.1 m quantised
-    assert ap.fit.offset == pytest.approx(-7.0, abs=0.1)
+    # The six trusted echoes (13.8 m at -20 deg is beyond 40 ft) are quantised to 0.1 m: the fit
+    # is off by 0.033 deg and 0.0054 m (measured). Bounds: 3x and 4x that, 0.1 deg and 0.02 m;
+    # a fit short of one echo (the window's oldest ping dropped) is 0.27 deg off.
+    assert math.degrees(ap.fit.slope) == pytest.approx(10.0, abs=0.1)
+    assert ap.fit.offset == pytest.approx(-7.0, abs=0.02)
+    assert ap.fit.points == 6
     assert ap.sonar_commands()["track"] == pytest.approx(ap.fit.slope - math.radians(45.0))
 
 

@@ -8,7 +8,8 @@ autopilot's estimates. The criteria and their reasons (docs/alvin_autopilot.md):
   relay acts on every 2 Hz track ping and its rest rule stops the motion inside the dead zone
   D, so ``|range - wanted| <= D_smooth + q + T_ping w_max / sin(grazing)``: D on a smooth
   bottom (0.55 m), the 0.1 m quantum, and what the range moves between two pings at ALVIN's
-  top vertical speed (0.49 m/s up, 0.5 s, seen along a 45 deg beam): 1.0 m.
+  top vertical speed (0.49 m/s up, 0.5 s, seen along a 45 deg beam): 1.0 m. The rough bottom
+  (1.2 m segments) has no such stretch: there the test asserts that no sample is judged.
 * **Band over the whole run**: at a corner where the slope rises by d_alpha the beam keeps its
   old aim until the next fit, and meets the new slope at grazing+d_alpha: at the wanted
   clearance it reads ``L sin(g) / sin(g + d_alpha)``; with the widest dead zone (the cap,
@@ -29,7 +30,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from alvin_cases import AlvinMetrics, measure_run
+from alvin_cases import BEAM_REACH, CORNER_MARGIN, AlvinMetrics, measure_run
 
 from uv_control_nodes.core.closed_loop import ClosedLoopResult, run_closed_loop
 from uv_sim_node.core.scenario import Scenario, load_scenario
@@ -40,6 +41,8 @@ WANTED = 10.5  # m, the scenarios' wanted track range
 STRAIGHT_BAND = 0.55 + 0.1 + 0.5 * 0.49 / math.sin(GRAZING)  # m, see the module docstring
 D_CAP = 1.5  # m, BandSettings.max_dead_zone
 MAX_SWITCHINGS_PER_MINUTE = 8.0
+# m, the shortest segment on which a sample can be away from every corner (alvin_cases)
+STRAIGHT_STRETCH = 2.0 * (BEAM_REACH + CORNER_MARGIN)
 
 # Shortened where the criterion allows: (initial x, depth of the body origin, duration s).
 CUTS: dict[str, tuple[float, float, float] | None] = {
@@ -85,6 +88,12 @@ def _max_concave_change(name: str) -> float:
     return math.radians(max(0.0, float(np.max(ahead - slopes)), float(np.max(np.diff(slopes)))))
 
 
+def _longest_segment(name: str) -> float:
+    """m, the longest straight segment of the scenario's terrain (along x)."""
+    points = load_terrain(load_scenario(name).terrain).points
+    return float(np.max(np.diff(points[:, 0])))
+
+
 def _report(name: str, m: AlvinMetrics) -> str:
     se = m.slope_errors
     worst = float(np.abs(se).max()) if se.size else math.nan
@@ -110,8 +119,16 @@ def test_track_range_band(name: str) -> None:
     """Range along the track sonar: within the straight and whole-run bands of the docstring."""
     _, result, m = _run(name)
     report = _report(name, m)
-    if not math.isnan(m.band_straight[0]):
+    longest = _longest_segment(name)
+    if longest >= STRAIGHT_STRETCH:
+        # flat, ramps, ridge: the run crosses stretches away from every corner; judge them.
+        assert not math.isnan(m.band_straight[0]), f"{report}; no straight sample"
         assert -STRAIGHT_BAND <= m.band_straight[0] <= m.band_straight[1] <= STRAIGHT_BAND, report
+    else:
+        # alvin_rough: 1000 segments of 1.2 m; every sample is near a corner, so the straight
+        # band's premise (one straight bottom under the beams) never holds and it judges no
+        # sample. The whole-run band below is the criterion there.
+        assert math.isnan(m.band_straight[0]), f"{report}; longest segment {longest:.1f} m"
     d_alpha = _max_concave_change(name)
     low = -(WANTED * (1.0 - math.sin(GRAZING) / math.sin(GRAZING + d_alpha)) + D_CAP)
     assert m.band_all[0] >= low, (
@@ -119,6 +136,14 @@ def test_track_range_band(name: str) -> None:
     )
     untrusted = float(np.mean(result.log["track_trusted"] < 0.5))
     assert untrusted <= 0.05, f"{report}; untrusted {untrusted:.1%}"
+
+
+def test_only_the_rough_bottom_has_no_straight_stretch() -> None:
+    """The straight-segment criteria apply on every terrain but the rough one, whose longest
+    segment (1.2 m) is far shorter than the 48 m a sample away from every corner needs."""
+    short = {name: _longest_segment(name) for name in CUTS}
+    assert [n for n, length in short.items() if length < STRAIGHT_STRETCH] == ["alvin_rough"]
+    assert short["alvin_rough"] == pytest.approx(1.2, abs=1e-9)
 
 
 @pytest.mark.parametrize("name", ["alvin_flat", "alvin_ramps", "alvin_ridge"])

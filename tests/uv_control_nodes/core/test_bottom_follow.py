@@ -10,15 +10,12 @@ import pytest
 from numpy.testing import assert_allclose
 
 from uv_control_nodes.core.axis_model import DesignError
-from uv_control_nodes.core.bottom_follow import (
-    BottomFollowConfig,
-    BottomFollower,
-    BottomMap,
-    TrackObserver,
-    parse_control,
-)
+from uv_control_nodes.core.bottom_follow import BottomFollower, parse_control
+from uv_control_nodes.core.bottom_follow_section import BottomFollowConfig
+from uv_control_nodes.core.bottom_map import BottomMap
 from uv_control_nodes.core.measurement import Measurement, SonarEcho
 from uv_control_nodes.core.position import axis_plants
+from uv_control_nodes.core.track_observer import TrackObserver
 from uv_sim_node.core.errors import ConfigError
 from uv_sim_node.core.vehicle import load_vehicle
 

@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import math
+import time
+import types
 from typing import Any
 
 import numpy as np
 import pytest
+from numba.extending import is_jitted
 
 from uv_control_nodes.core.axis_model import AxisModel
 from uv_control_nodes.core.closed_loop import (
@@ -16,7 +19,7 @@ from uv_control_nodes.core.closed_loop import (
     position_controller,
     run_closed_loop,
 )
-from uv_control_nodes.core.design import StepMetrics, design_axis, predicted_step, step_metrics
+from uv_control_nodes.core.design import design_axis
 from uv_control_nodes.core.measurement import ControllerStatus, Measurement
 from uv_control_nodes.core.position import PositionConfig
 from uv_control_nodes.core.redesign_study import (
@@ -25,8 +28,11 @@ from uv_control_nodes.core.redesign_study import (
     format_table,
     study_point,
 )
+from uv_control_nodes.core.step_response import StepMetrics, predicted_step, step_metrics
+from uv_sim_node.core import dynamics
 from uv_sim_node.core.allocation import Allocator
 from uv_sim_node.core.config import FloatArray
+from uv_sim_node.core.dynamics import RigidBodyModel
 from uv_sim_node.core.errors import ConfigError
 from uv_sim_node.core.scenario import Scenario, load_scenario, scenario_from_mapping
 from uv_sim_node.core.vehicle import load_vehicle
@@ -187,8 +193,24 @@ def test_sample_time_must_be_a_multiple_of_dt() -> None:
         run_closed_loop(scenario)
 
 
-def test_runner_records_and_is_fast() -> None:
-    """Records per sample; prints the closed-loop batch speed (target >= 500x real time)."""
+def _pure_python(kernel: Any, done: dict[Any, Any] | None = None) -> Any:
+    """A numba kernel as plain Python: its source, with every kernel it calls also in Python."""
+    done = {} if done is None else done
+    if not is_jitted(kernel):
+        return kernel
+    if kernel not in done:
+        py = kernel.py_func
+        scope = dict(py.__globals__)
+        done[kernel] = types.FunctionType(py.__code__, scope, py.__name__, py.__defaults__)
+        for name, value in scope.items():
+            if is_jitted(value):
+                scope[name] = _pure_python(value, done)
+    return done[kernel]
+
+
+def test_runner_records_and_runs_compiled(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Records per sample; a physics step of the closed loop, controller included, costs less
+    than half of one RK4 step of the same model in pure Python: the kernels run compiled."""
     scenario = load_scenario("orientation_step")
     run_closed_loop(scenario)  # warm the compiled kernels
     result = run_closed_loop(scenario)
@@ -198,8 +220,25 @@ def test_runner_records_and_is_fast() -> None:
     np.testing.assert_allclose(result.setpoints[0], np.radians([18.0, 30.0, 10.0]))
     assert result.states.shape == (scenario.steps + 1, 12)
     assert np.all(result.demands[:, :3] == 0.0)
-    print(f"closed-loop orientation_step: {result.realtime_factor:.0f}x real time")
-    assert result.realtime_factor > 50.0
+    # Speed (x real time, target >= 500x) is scripts/bench.py's. Here only a floor that does not
+    # depend on the machine or its load: a per-step Python loop pays at least one Python RK4
+    # step per physics step; the compiled loop, controller included, costs 5-6x less than that
+    # (measured on the 2-core VM, idle and loaded). Interleaved, best of three: the same load.
+    model = RigidBodyModel(load_vehicle(scenario.vehicle))
+    state = np.array([0.0, 0.0, 10.0, 0.3, 0.5, 0.2, 0.3, 0.0, 0.0, 0.1, 0.1, 0.1])
+    tau, current = np.array([10.0, 0.0, 0.0, 1.0, 1.0, 1.0]), np.array([0.1, 0.0, 0.0])
+    loop, python = [], []
+    for _ in range(3):
+        loop.append(run_closed_loop(scenario).wall_time / scenario.steps)
+        with monkeypatch.context() as patch:
+            patch.setattr(dynamics, "_rk4", _pure_python(dynamics._rk4))
+            start = time.perf_counter()
+            for _ in range(50):
+                model.step(state, tau, current, scenario.dt)
+            python.append((time.perf_counter() - start) / 50)
+    per_step, python_step = min(loop) * 1e6, min(python) * 1e6
+    print(f"closed loop {per_step:.0f} us per physics step, Python RK4 step {python_step:.0f} us")
+    assert min(loop) < 0.5 * min(python)
 
 
 # --------------------------------------------------------------------------------------------

@@ -13,6 +13,7 @@ import pytest
 from axis_cases import CASES, MDL6, MDL6_SPEC, RCV_SPEC
 from axis_cases import rcv_yaw as _rcv
 from numpy.testing import assert_allclose
+from scipy import signal
 from scipy.linalg import expm
 
 from uv_control_nodes.core.axis_model import AxisModel, DesignError
@@ -25,12 +26,10 @@ from uv_control_nodes.core.design import (
     discretise_axis,
     discretise_zoh,
     observer_gain,
-    predicted_step,
     reference_gain,
-    step_metrics,
-    step_response,
     z_plane,
 )
+from uv_control_nodes.core.step_response import predicted_step, step_metrics, step_response
 
 SAMPLE_TIMES = [0.03, 0.05, 0.1]
 
@@ -428,16 +427,51 @@ def test_online_redesign_keeps_the_poles_a_fixed_design_loses(rate: float) -> No
         assert drift > 1e-3  # C = 41 N m s/rad already moves them visibly
 
 
+def _scipy_step(
+    model: AxisModel, h: float, spec: tuple[float, float, float], samples: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """Reference step of the closed loop, built without the design module: scipy's ZOH and
+    place_poles in the states [thrust, rate, angle], the poles exp(s h) of the spec by hand,
+    unit DC gain, scipy's dstep. Returns (t, y) at k h for k = 0..samples-1."""
+    wn, zeta, p3 = spec
+    # T f' = K1 u - f, J w' = K2 f - C w, theta' = w (report ch. 4.7: G1 G2 = K1 K2 / (s (Ts
+    # + 1) (Js + C))).
+    a = np.array(
+        [[-1.0 / model.T, 0.0, 0.0], [model.K2 / model.J, -model.C / model.J, 0.0],
+         [0.0, 1.0, 0.0]]
+    )  # fmt: skip
+    b = np.array([[model.K1 / model.T], [0.0], [0.0]])
+    c = np.array([[0.0, 0.0, 1.0]])
+    d0 = np.zeros((1, 1))
+    ad, bd, cd, _, _ = signal.cont2discrete((a, b, c, d0), h, method="zoh")
+    wd = wn * math.sqrt(1.0 - zeta * zeta)
+    s_poles = np.array([complex(-zeta * wn, wd), complex(-zeta * wn, -wd), complex(-p3, 0.0)])
+    k = signal.place_poles(ad, bd, np.exp(s_poles * h)).gain_matrix
+    acl = ad - bd @ k
+    n_ref = 1.0 / (cd @ np.linalg.solve(np.eye(3) - acl, bd)).item()
+    t, (y,) = signal.dstep((acl, bd * n_ref, cd, d0, h), n=samples)
+    return np.asarray(t), np.asarray(y)[:, 0]
+
+
 @pytest.mark.parametrize(("model", "spec"), CASES.values(), ids=CASES.keys())
-def test_predicted_step_is_the_metrics_of_the_simulated_loop(
+def test_predicted_step_is_that_of_an_independent_closed_loop(
     model: AxisModel, spec: tuple[float, float, float]
 ) -> None:
-    """predicted_step equals step_metrics of step_response; the response settles at 1."""
-    d = design_axis(model, 0.05, *spec)
-    t, y, u = step_response(d, 30.0)
+    """predicted_step gives the overshoot, 2 % settling time, peak time and final value of the
+    same closed loop built with scipy (ZOH, place_poles, dstep); the response settles at 1."""
+    h = 0.05
+    d = design_axis(model, h, *spec)
     metrics = predicted_step(d, duration=30.0)
-    assert metrics == step_metrics(t, y, 1.0)
+    t, y = _scipy_step(model, h, spec, 601)  # 0..30 s, the samples of a 30 s record
+    # The metrics by hand: the nearest sample to the band's edge is 8e-5 away (mdl6), far
+    # beyond the 1e-12 the two responses differ by, so the settling sample is the same.
+    outside = np.flatnonzero(np.abs(y - 1.0) > 0.02)
+    assert_allclose(metrics.overshoot, max(0.0, float(y.max()) - 1.0), rtol=1e-9, atol=1e-12)
+    assert_allclose(metrics.settling_time, t[outside[-1] + 1], rtol=0.0, atol=1e-12)
+    assert_allclose(metrics.peak_time, t[int(np.argmax(y))], rtol=0.0, atol=1e-12)
+    assert_allclose(metrics.final_value, y[-1], rtol=0.0, atol=1e-9)
     assert_allclose(y[-1], 1.0, atol=1e-6)
+    _, _, u = step_response(d, 30.0)
     assert_allclose(u[-1], 0.0, atol=1e-4 * abs(d.N))
     assert 0.0 <= metrics.overshoot < 0.05  # zeta 0.7-0.8 with a third pole: a few percent
     assert metrics.settling_time < 10.0

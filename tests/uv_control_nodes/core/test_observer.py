@@ -12,14 +12,9 @@ from numpy.testing import assert_allclose
 from scipy.integrate import solve_ivp
 
 from uv_control_nodes.core.axis_model import AxisModel, DesignError
-from uv_control_nodes.core.design import (
-    AxisDesign,
-    design_axis,
-    predicted_step,
-    step_metrics,
-    step_response,
-)
+from uv_control_nodes.core.design import AxisDesign, design_axis
 from uv_control_nodes.core.observer import AxisController, Observer
+from uv_control_nodes.core.step_response import predicted_step, step_metrics, step_response
 
 
 def _design(name: str, h: float = 0.05) -> AxisDesign:

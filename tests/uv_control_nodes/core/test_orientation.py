@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 from collections.abc import Iterator
@@ -217,14 +218,22 @@ def test_non_finite_measurement_refused() -> None:
         c.update(_m(euler=(0.0, math.nan, 0.0)))
 
 
-def test_decoupling_inverts_the_euler_rate_map() -> None:
-    """Nm(Theta) times the decoupled moments gives back the per-axis commands (no rate term)."""
-    c = _controller(rate_compensation=False)
-    phi, theta = 0.3, 0.5
-    u = [1.0, -2.0, 3.0]
-    tau = c._decoupled(u, phi, theta)
-    nm = np.array(c._decoupling(phi, theta))
-    assert_allclose(nm @ np.array(tau), u, rtol=1e-12)
+@pytest.mark.parametrize(("phi", "theta"), [(0.3, 0.5), (-0.7, 0.2), (1.2, -1.0)])
+def test_decoupled_moments_drive_each_euler_angle_alone(phi: float, theta: float) -> None:
+    """The body moments for per-axis commands u give Euler accelerations T(Theta) J^-1 tau =
+    diag(T) u / J (no rate term): each angle sees its own command through its design gain K2."""
+    vehicle = dataclasses.replace(load_vehicle("mdl6"), inertia=np.diag([3.0, 4.0, 6.0]))
+    c = OrientationController(
+        Allocator(vehicle), OrientationSettings(poles=MDL6_POLES, rate_compensation=False)
+    )
+    u = np.array([1.0, -2.0, 3.0])
+    tau = np.array(c._decoupled(list(u), phi, theta))
+    # DESIGN §3: Theta_dot = T(Theta) nu2; with nu2_dot = J^-1 tau the Euler accelerations are
+    # T J^-1 tau. The axis models' K2 are T's diagonal (1, cos phi, cos phi / cos theta).
+    sf, cf, tt, ct = math.sin(phi), math.cos(phi), math.tan(theta), math.cos(theta)
+    t_mat = np.array([[1.0, sf * tt, cf * tt], [0.0, cf, -sf], [0.0, sf / ct, cf / ct]])
+    j = np.array([3.0, 4.0, 6.0]) + vehicle.added_mass[3:]
+    assert_allclose(t_mat @ (tau / j), np.diag(t_mat) * u / j, rtol=1e-12, atol=1e-15)
 
 
 def test_bad_settings_refused() -> None:

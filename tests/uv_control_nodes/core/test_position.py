@@ -106,10 +106,13 @@ def _tail_error(run: Run, target: np.ndarray) -> np.ndarray:
     ("noise", "bound"),
     [
         # A 0.3 m fix at 1 Hz does NOT hold 0.1 m: measured 0.166 / 0.178 / 0.265 m (seeds 1-3;
-        # 0.17-0.27 m over seeds 1-6), the noise the slow fix observer lets through.
+        # 0.17-0.27 m over seeds 1-6), the noise the slow fix observer lets through. Bound:
+        # the fix's own standard deviation per axis, 0.3 m: the loop must filter the fixes (one
+        # that followed them would sit up to ~3 sigma = 0.9 m off per axis within 60 fixes).
         (0.3, 0.3),
         # A 0.05 m fix at 1 Hz does: measured 0.072 / 0.085 / 0.087 m (0.07-0.093 over 1-6).
-        # (0.1 m is the borderline: 0.077-0.117 m over seeds 1-6.)
+        # (0.1 m is the borderline: 0.077-0.117 m over seeds 1-6.) Bound: the scenario's own
+        # criterion, within 0.1 m over the last 20 % (position_step.yaml ships this 0.05 m fix).
         (0.05, 0.1),
     ],
 )
@@ -121,22 +124,30 @@ def test_position_step_rcv150(rcv150: VehicleParams, noise: float, bound: float,
     err = _tail_error(run, target)
     assert float(np.linalg.norm(err)) < bound, err
     # The move: sway is slow (tilt-limited to 109 N, against the current), it arrives within
-    # 0.5 m before the last 20 % (measured 184-191 s, seed 1).
+    # 0.5 m before the last 20 % (measured 171-193 s over seeds 1-6 and both fixes, against
+    # 240 s). Why: the tail window above must judge holding, not the approach. 0.5 m is above
+    # the worst tail error (0.27 m) and far below the 22 m move, so it marks the arrival.
     near = np.flatnonzero(np.linalg.norm(run.state[:, :3] - target, axis=1) < 0.5)
     assert near.size
     assert run.t[near[0]] < 0.8 * run.t[-1]
     # Roll and pitch stay small: the sway force is limited so the side roll cannot capsize it.
-    assert float(np.abs(run.state[:, 3:5]).max()) < math.radians(25.0)  # measured 21.9 deg
+    # force_limits holds the steady tilt to max_tilt = 15 deg; the transient adds 6.9 deg
+    # (measured 21.88-21.92 deg over seeds 1-6 and both fixes). Bound: 25 deg, a stated margin
+    # of 3 deg (14 %) over that; unlimited, the 764 N sway would roll it over (its side moment
+    # 0.85 * 764 = 649 N m exceeds the 359 N m of z_g W at 90 deg).
+    assert float(np.abs(run.state[:, 3:5]).max()) < math.radians(25.0)
 
 
 def test_position_step_noise_free_fix_rcv150(rcv150: VehicleParams) -> None:
-    """With an exact 1 Hz fix the same move settles within 0.1 m of the target by 250 s."""
+    """With an exact 1 Hz fix the same move settles within 0.1 m of the target by 240 s."""
     target = START + FIG_5_3
     run = _loop(rcv150, target, 300.0, noise=0.0, current=CURRENT)
     err = np.linalg.norm(run.state[:, :3] - target, axis=1)
     outside = np.flatnonzero(err > 0.1)
     assert outside.size
-    assert run.t[outside[-1]] < 250.0  # measured: within 0.1 m from 217 s on
+    # Bound: the scenario's criterion, within 0.1 m over the last 20 % of the run (from 240 s
+    # on); measured: within 0.1 m from 216.9 s on.
+    assert run.t[outside[-1]] < 0.8 * 300.0
 
 
 # ------------------------------------------------------------------------------------------
@@ -218,9 +229,15 @@ def test_redesign_online_tracks_speed_and_is_switchable(rcv150: VehicleParams) -
     plant = axis_plants(rcv150)[0]
     on = _moving_controller(rcv150, 0.5, redesign=True)
     speed_hat = float(on.estimate[0, 1])
-    assert speed_hat > 0.25  # it sees itself moving (the model's drag is then >= 5x the floor)
+    # It sees itself moving: at 0.25 m/s the linearised drag 2 c v is 5x the floor's (2 c 0.05),
+    # so the redesigned model is far from the at-rest one (measured 0.32 m/s against the fixes'
+    # 0.5 m/s: this fake vehicle does not answer the demands the observer predicts with).
+    assert speed_hat > 0.25
     c_now = plant.damping(speed_hat, 0.05)
-    assert pytest.approx(c_now, rel=0.2) == on.design("x").model.C  # the redesign threshold
+    # The design's C is within the redesign threshold (20 %) of the C at the estimate: a larger
+    # change redesigns (measured 1.1 % off; the last check read the estimate one step earlier).
+    threshold = PositionConfig().redesign_threshold
+    assert pytest.approx(c_now, rel=threshold) == on.design("x").model.C
     assert on.status().redesigns >= 1
     off = _moving_controller(rcv150, 0.5, redesign=False)
     assert off.status().redesigns == 0
@@ -232,18 +249,35 @@ def test_redesign_online_tracks_speed_and_is_switchable(rcv150: VehicleParams) -
 
 
 def test_fix_observer_error_decays_at_its_poles(rcv150: VehicleParams) -> None:
-    """Corrected at each fix, the error over a fix interval has the placed eigenvalues."""
+    """Corrected at each fix, the error over a fix interval has hand-derived eigenvalues: the
+    integrator moved to exp(-rate * 1 s), the faster drag and lag modes left where they are."""
+    mass = float(rcv150.mass + rcv150.added_mass[0])  # 480.808 kg: the report has no added mass
+    c_quad = float(rcv150.drag_quadratic[0])  # 2633.414 N/(m/s)^2
+    lag = max(t.time_constant for t in rcv150.thrusters)  # 0.3 s, all four thrusters
+    rate, interval = 0.2, 1.0  # 1/s and s: the fix every 10 samples of 0.1 s
     for speed in (0.0, 0.2, 0.5):
+        # C linearised at the speed, 2 c |v|, and at rest the floor 2 c v_floor (0.05 m/s); the
+        # RCV-150 has no linear drag.
+        c_lin = 2.0 * c_quad * max(speed, 0.05) + float(rcv150.drag_linear[0])
+        # Ad^10 has modes 1 (integrator), exp(-C/J 1 s) (0.58 at rest, 0.11 at 0.2 m/s) and
+        # exp(-1 s / T) (0.036): only the integrator is slower than exp(-0.2) = 0.82 and moves.
+        expected = np.sort(
+            [math.exp(-rate * interval), math.exp(-c_lin / mass * interval),
+             math.exp(-interval / lag)]
+        )  # fmt: skip
         design = design_axis(axis_plants(rcv150)[0].model(speed, 0.05), 0.1, 0.4, 0.9, 0.8)
-        lc = fix_correction_gain(design, 10, 0.2)
+        lc = fix_correction_gain(design, 10, rate)
         phi = np.linalg.matrix_power(design.Ad, 10)
         err_map = phi @ (np.eye(3) - np.outer(lc, design.Cd))
-        assert_allclose(
-            np.sort(np.linalg.eigvals(err_map).real),
-            np.sort(fix_observer_poles(design, 10, 0.2)),
-            atol=1e-9,
-        )
-        assert np.abs(lc).max() < 10.0  # moderate: the fast modes are left alone
+        eig = np.linalg.eigvals(err_map)
+        assert_allclose(eig.imag, 0.0, atol=1e-9)
+        assert_allclose(np.sort(eig.real), expected, rtol=1e-9, atol=1e-12)
+        assert_allclose(np.sort(fix_observer_poles(design, 10, rate)), expected, rtol=1e-9)
+        # By hand: Ad's first column is e1 (the integrator), so Phi (I - Lc Cd) with Lc = [l, 0,
+        # 0] has the eigenvalues 1 - l and those of Phi's lower 2x2 block (drag, lag). The
+        # placement is unique (one output), so Lc = [1 - exp(-rate 1 s), 0, 0]: the fast modes
+        # are left alone, and the gain stays moderate.
+        assert_allclose(lc, [1.0 - math.exp(-rate * interval), 0.0, 0.0], rtol=1e-12, atol=1e-12)
 
 
 # ------------------------------------------------------------------------------------------

@@ -4,16 +4,20 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from pathlib import Path
 
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from uv_sim_node.core import vehicle as vehicle_module
 from uv_sim_node.core.allocation import AXIS_NAMES, Allocation, AllocationError, Allocator
 from uv_sim_node.core.errors import ConfigError
-from uv_sim_node.core.vehicle import SteeringSpec, ThrusterSpec, VehicleParams
+from uv_sim_node.core.vehicle import (
+    SteeringSpec,
+    ThrusterSpec,
+    VehicleParams,
+    load_vehicle,
+    shipped_vehicles,
+)
 
 FloatArray = np.ndarray
 X, Y, Z, K, M, N = range(6)
@@ -127,16 +131,16 @@ BUILDERS: dict[str, Callable[[], VehicleParams]] = {
 }
 
 SHIPPED = ("mdl6", "rcv150", "alvin")
-VEHICLE_DIR = Path(vehicle_module.__file__).resolve().parent.parent / "data" / "vehicles"
 
 
 def _shipped(name: str) -> VehicleParams:
-    loader = getattr(vehicle_module, "load_vehicle", None)
-    if loader is None or not (VEHICLE_DIR / f"{name}.yaml").exists():
-        pytest.skip(f"shipped vehicle {name} not available yet")
-    params = loader(name)
-    assert isinstance(params, VehicleParams)
-    return params
+    """The shipped vehicle; a missing or renamed file is a ConfigError, a failure, not a skip."""
+    return load_vehicle(name)
+
+
+def test_the_shipped_vehicles_are_the_ones_tested() -> None:
+    """Every vehicle file that ships is among SHIPPED and every one of SHIPPED ships."""
+    assert sorted(SHIPPED) == shipped_vehicles()
 
 
 def _params(source: str) -> VehicleParams:

@@ -210,21 +210,25 @@ def test_clearance_matches_brute_force() -> None:
 
 
 def _brute_range(ter: ProfileTerrain, o: np.ndarray, d: np.ndarray, r: float) -> float | None:
-    """Reference: the numpy scan over every segment (no window, no early exit)."""
-    return ter._scan_numpy(
-        0,
-        ter.segment_count,
-        ox=float(o[0]),
-        oz=float(o[2]),
-        dx=float(d[0]),
-        dz=float(d[2]),
-        max_range=r,
-    )
+    """Reference, written here: every segment against the ray, each a 2x2 solve of o + t d =
+    P + s e for (t, s); the least t in [0, r] with s in [0, 1]. Rays parallel to a segment are
+    left out (random beams are never exactly parallel)."""
+    pts = ter.points
+    p0, e = pts[:-1], np.diff(pts, axis=0)  # segment starts and edges, [x, z]
+    m = np.empty((len(e), 2, 2))
+    m[:, :, 0] = [d[0], d[2]]  # columns: d and -e
+    m[:, :, 1] = -e
+    ok = np.abs(np.linalg.det(m)) > 1e-12 * np.hypot(e[:, 0], e[:, 1])
+    ts = np.linalg.solve(m[ok], (p0[ok] - o[[0, 2]])[:, :, None])[:, :, 0]
+    eps = 1e-12  # s and t at the ends, as the vertices shared by two segments
+    hit = (ts[:, 0] >= -eps) & (ts[:, 0] <= r) & (ts[:, 1] >= -eps) & (ts[:, 1] <= 1.0 + eps)
+    return float(max(0.0, ts[hit, 0].min())) if hit.any() else None
 
 
 @pytest.mark.parametrize("name", ["alvin_rough", "mixed", "step_up", "drop"])
 def test_fast_scan_matches_brute_force(name: str) -> None:
-    """Windowed early-exit ranges equal the all-segment scan for 2000 random beams (1e-9 m)."""
+    """Windowed early-exit ranges equal a brute force over every segment for 2000 random beams
+    (1e-9 m)."""
     ter = load_terrain(name)
     x0, x1 = ter.x_range
     rng = np.random.default_rng(11)
@@ -244,7 +248,8 @@ def test_fast_scan_matches_brute_force(name: str) -> None:
 
 
 def test_long_beam_uses_numpy_scan_and_agrees() -> None:
-    """A 300 m level beam over alvin_rough (250 candidate segments) agrees with the loop."""
+    """A 300 m level beam over alvin_rough (250 candidate segments) agrees with the loop and
+    with the brute force."""
     ter = load_terrain("alvin_rough")
     o, d = _ray(100.0, 45.0, -5.0)
     via_numpy = ter.ray_range(o, d, 300.0)
@@ -254,6 +259,7 @@ def test_long_beam_uses_numpy_scan_and_agrees() -> None:
     assert via_numpy is not None
     assert via_loop is not None
     assert_allclose(via_numpy, via_loop, atol=1e-9)
+    assert_allclose(via_numpy, _must(_brute_range(ter, o, d, 300.0)), atol=1e-9)
 
 
 @pytest.mark.parametrize(

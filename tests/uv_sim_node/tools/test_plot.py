@@ -1,19 +1,25 @@
-"""plot: the report's figures as PNG files from a batch CSV and from a bag, and non-trivial."""
+"""plot: the report's figures as PNG files from a batch CSV and from a bag, showing the run."""
 
 from __future__ import annotations
 
+import io
 from pathlib import Path
 
 import numpy as np
 import pytest
+from matplotlib.colors import to_rgb
+from matplotlib.figure import Figure
+from numpy.testing import assert_array_equal
 from PIL import Image
 
 from tests.uv_sim_node.pictures_data import ALVIN_SCENARIO, alvin_csv, graph_bag
+from uv_sim_node.core.batch import run_open_loop
 from uv_sim_node.core.run_data import load_run
+from uv_sim_node.core.scenario import load_scenario
 from uv_sim_node.tools import plot
 
 
-def _pixels(path: Path) -> np.ndarray:
+def _pixels(path: Path | io.BytesIO) -> np.ndarray:
     with Image.open(path) as im:
         return np.asarray(im.convert("RGB"), dtype=np.int16)
 
@@ -30,6 +36,30 @@ def assert_drawn(path: Path, size: tuple[int, int]) -> np.ndarray:
     return px
 
 
+def assert_curves_at(path: Path, fig: Figure, t: np.ndarray, values: np.ndarray) -> None:
+    """The PNG is ``fig`` as drawn, and axes i shows (t, values[:, i]) as its first curve: at 25
+    times across the run that curve's colour is within 2 px of where the axes put them."""
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=plot.DPI)
+    buf.seek(0)
+    px = _pixels(path)
+    assert_array_equal(_pixels(buf), px)  # the same picture: fig's transforms place the file's
+    height = px.shape[0]
+    ks = np.linspace(0, len(t) - 1, 25).round().astype(int)
+    for i, ax in enumerate(fig.axes):
+        colour = 255.0 * np.array(to_rgb(ax.get_lines()[0].get_color()))
+        legend = ax.get_legend().get_window_extent()
+        for x, y in ax.transData.transform(np.column_stack([t[ks], values[ks, i]])):
+            assert ax.bbox.contains(x, y), f"{ax.get_ylabel()}: ({x:.0f}, {y:.0f}) px off the axes"
+            if legend.contains(x, y):
+                continue
+            col, row = round(x), round(height - y)
+            window = px[row - 2 : row + 3, col - 2 : col + 3].reshape(-1, 3)
+            # anti-aliased: the nearest pixel within 40 of the colour (measured 0 on every point)
+            nearest = float(np.min(np.linalg.norm(window - colour, axis=1)))
+            assert nearest < 40.0, f"{ax.get_ylabel()}: no curve at ({x:.0f}, {y:.0f}) px"
+
+
 @pytest.fixture(scope="module")
 def csv_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """The ALVIN open-loop scenario run in batch: a real CSV."""
@@ -40,7 +70,8 @@ def test_plots_of_a_batch_csv(
     csv_run: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     """From a batch CSV with its scenario: every figure the data allows, 1000 x 750 px, drawn,
-    printed one per line; no demand (open loop); the mode bar says open_loop."""
+    printed one per line; no demand (open loop); position and attitude show the simulated
+    states where their axes put them."""
     out = tmp_path / "plots"
     code = plot.main([str(csv_run), "--scenario", str(ALVIN_SCENARIO), "--out", str(out)])
     assert code == 0
@@ -57,6 +88,15 @@ def test_plots_of_a_batch_csv(
         pictures[path.stem] = assert_drawn(path, (int(width), int(plot.FIG_SIZE[1] * plot.DPI)))
     # Different figures are different pictures (not one image written many times).
     assert np.any(pictures["attitude"] != pictures["position"])
+    # What they must show: the simulated states (the batch's own, not read back from the CSV),
+    # the attitude in degrees.
+    result = run_open_loop(load_scenario(ALVIN_SCENARIO))
+    run, ctx = load_run(csv_run), plot.context_for(str(ALVIN_SCENARIO))
+    position = plot.position_figure(run, ctx)
+    assert_curves_at(out / "position.png", position, result.t, result.states[:, :3])
+    attitude = plot.attitude_figure(run, ctx)
+    degrees = np.degrees(result.states[:, 3:6])
+    assert_curves_at(out / "attitude.png", attitude, result.t, degrees)
 
 
 def test_clearance_is_the_distance_to_the_terrain(csv_run: Path) -> None:
@@ -78,7 +118,7 @@ def test_clearance_is_the_distance_to_the_terrain(csv_run: Path) -> None:
 
 def test_plots_of_a_bag(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """From a graph bag without a scenario: set points, thrust (actual and commanded), demand
-    and the supervisor's modes; no profile terrain needed."""
+    and the supervisor's modes; no profile terrain needed; the position curves are the bag's."""
     bag = graph_bag(tmp_path / "bag")
     out = tmp_path / "plots"
     assert plot.main([str(bag), "--out", str(out)]) == 0
@@ -88,6 +128,11 @@ def test_plots_of_a_bag(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> N
     ]  # fmt: skip
     assert_drawn(out / "modes.png", (1000, int((1.2 + 0.6 * 2) * plot.DPI)))
     assert_drawn(out / "thrusters.png", (1000, 750))
+    # The bag's states are [2 t, 1, 20 + t] m at t = 0, 0.5, 1, 1.5 s: straight lines by hand.
+    t = np.linspace(0.0, 1.5, 31)
+    by_hand = np.column_stack([2.0 * t, np.ones_like(t), 20.0 + t])
+    position = plot.position_figure(load_run(bag), plot.Context())
+    assert_curves_at(out / "position.png", position, t, by_hand)
 
 
 def test_modes_follow_the_supervisor(tmp_path: Path) -> None:

@@ -12,9 +12,10 @@ The structure is the report's: a supervisor over servos (ch. 6.2). Each sample:
    (``s``: the integral of the estimated speed; ``z``: depth). Points are kept for ``memory``
    seconds within ``window`` metres. Each beam's points, joined in the order they were seen
    and broken where the beam jumped more than ``gap``, outline the bottom as seen
-   (:class:`BottomMap`); the newest end is extended ``extend`` m where the bottom surely goes
-   on (a down beam over a rising bottom: just ahead of C is not yet sampled, and on a 30 deg
-   slope it is what is nearest; a level beam going down a wall).
+   (:class:`~uv_control_nodes.core.bottom_map.BottomMap`); the newest end is extended
+   ``extend`` m where the bottom surely goes on (a down beam over a rising bottom: just ahead
+   of C is not yet sampled, and on a 30 deg slope it is what is nearest; a level beam going
+   down a wall).
 2. **Clearance.** The shortest distance from the hull (a level rectangle, ``hull``) to that
    outline, and the unit normal ``n`` from the bottom's nearest point to the hull's. This is
    what is held at the set distance: the raw slant range of the sonar of the type would
@@ -53,19 +54,25 @@ The structure is the report's: a supervisor over servos (ch. 6.2). Each sample:
 (depth is measured every sample). The along-track speed comes from a three-state observer
 ``[s, u, c]`` on the thrust model (``m u' = F - D(u - c)``, ``F`` the commanded force through a
 replica of the thrusters' lag, ``c`` the current along the track, which the model does not
-know; :class:`TrackObserver`) corrected at the ship's ~1 Hz fix with a gain placed for the fix
-interval
-(``eig(Phi^M - L_M C)`` at ``exp(-observer_rates M h)``, the position controller's current
-estimator). Sonar range rates were the other candidate: A's rate is ``-u`` only against a
-vertical wall and C/D's mix ``u`` with the slope, and over a flat bottom no beam sees ``u`` at
-all; the fix and the thrust model work everywhere, and the current state keeps a steady
-current from biasing the speed (the fix noise, 0.3 m at 1 Hz, is filtered by the observer's
-slow poles). Measured: within 0.02 m/s RMS on every shipped scenario. The map's odometry
-integrates this estimate: its drift over the ``memory`` is what limits the memory.
+know; :class:`~uv_control_nodes.core.track_observer.TrackObserver`) corrected at the ship's
+~1 Hz fix with a gain placed for the fix interval (``eig(Phi^M - L_M C)`` at
+``exp(-observer_rates M h)``, the position controller's current estimator). Sonar range rates
+were the other candidate: A's rate is ``-u`` only against a vertical wall and C/D's mix ``u``
+with the slope, and over a flat bottom no beam sees ``u`` at all; the fix and the thrust model
+work everywhere, and the current state keeps a steady current from biasing the speed (the fix
+noise, 0.3 m at 1 Hz, is filtered by the observer's slow poles). Measured: within 0.02 m/s RMS
+on every shipped scenario. The map's odometry integrates this estimate: its drift over the
+``memory`` is what limits the memory.
 
 **Trouble** (the supervisor then falls back to manual, quoting the reason): no valid echo from
 any sonar for ``sonar_timeout`` s; the clearance below ``clearance_margin`` times the set
 distance.
+
+**Modules.** This one is the follower (:class:`BottomFollower`, the mode's factory
+:func:`make_controller`) and the mode's entry points (:data:`MODE`, :func:`parse_control`); the
+``control`` section, its reading and its limits: :mod:`~uv_control_nodes.core.
+bottom_follow_section`; the along-track observer: :mod:`~uv_control_nodes.core.track_observer`;
+the bottom as seen and the clearance: :mod:`~uv_control_nodes.core.bottom_map`.
 
 References:
     Kazerooni and Sheridan, MITSG 82-19 (1982), ch. 6 (Figs. 6.1-6.4), ch. 5 (the position
@@ -79,51 +86,35 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 
-from uv_control_nodes.core import control_section as section
-from uv_control_nodes.core.axis_model import DesignError, FloatArray, check_real
-from uv_control_nodes.core.design import (
-    MIN_SAMPLE_TIME,
-    AxisDesign,
-    PoleSpec,
-    design_axis,
-    discretise_zoh,
-    observer_gain,
-)
+from uv_control_nodes.core.axis_model import DesignError, FloatArray
+from uv_control_nodes.core.bottom_follow_section import BottomFollowConfig, parse_control
+from uv_control_nodes.core.bottom_map import BottomMap
+from uv_control_nodes.core.design import AxisDesign, PoleSpec, design_axis
 from uv_control_nodes.core.measurement import ControllerStatus, Measurement, SonarEcho
 from uv_control_nodes.core.observer import AxisController
 from uv_control_nodes.core.orientation import OrientationController, OrientationSettings
 from uv_control_nodes.core.position import AxisPlant, axis_plants, force_limits
 from uv_control_nodes.core.terrain_class import (
     Assignment,
-    ClassifierConfig,
     SonarRoles,
     TerrainClassifier,
     TerrainType,
     assignment_for,
 )
+from uv_control_nodes.core.track_observer import TrackObserver, drag
 from uv_sim_node.core.allocation import Allocator
-from uv_sim_node.core.config import (
-    get_float,
-    get_int,
-    get_mapping,
-    reject_unknown,
-    to_float,
-)
-from uv_sim_node.core.errors import ConfigError
 from uv_sim_node.core.scenario import Scenario
 from uv_sim_node.core.vehicle import VehicleParams, load_vehicle
 
 __all__ = [
-    "BottomFollowConfig",
+    "MODE",
     "BottomFollowReport",
     "BottomFollower",
-    "BottomMap",
-    "TrackObserver",
     "make_controller",
     "parse_control",
 ]
@@ -131,570 +122,15 @@ __all__ = [
 MODE = "bottom_follow"
 _SMALL_LIMIT = 1e-9  # N: the feedback part's limit when the feedforward uses the whole axis
 _N_MIN = 0.5  # the smallest |normal component| a distance servo divides by
-_RISE = math.tan(math.radians(5.0))  # a down sonars' front rising more than this is extended
-_MAX_MOVE = 2.0
+_MAX_MOVE = 2.0  # m: the largest set-point offset a distance servo asks for in one sample
 _MIN_HOLD = 0.5  # m: a clearance held at entry is at least this
 _SLOW_GAIN = 1.6  # the along-path speed falls by this times the relative clearance deficit
 _SLOW_MIN = 0.2  # ... to at least this fraction of the set speed
-_EXTEND_BASE = 0.5  # m: a track's direction at its newest end is taken over this length
 # rad: in type 2 the speed splits by the slope clipped to +-60 deg, not +-45: rounding an edge
 # (a crest, the lip of a drop) the bottom as seen is steeper than the type says until A or B
 # sees the wall, and a 45 deg split leaves the vehicle 1.5 m too far out by then (drop: 4.4 m
 # for 3 m); at 60 deg the horizontal speed stays at half the set speed (no stall at a crest).
-_LEVEL_MAX = math.radians(
-    60.0
-)  # m: the largest set-point offset a distance servo asks for in one sample
-
-
-# ------------------------------------------------------------------------------------------
-# Configuration
-
-
-@dataclass(frozen=True)
-class BottomFollowConfig:
-    """The validated ``control`` section of mode ``bottom_follow`` (see :func:`parse_control`).
-
-    Args:
-        sample_time: s, >= 0.030 (the report's rule); the sonars ping at 10 Hz, so 0.1.
-        distance: m, the clearance to keep (hull to bottom) until a set point says otherwise;
-            NaN: the clearance seen at the first echo (a mode change never jumps,
-            docs/supervision.md), within (0, ``max_distance``].
-        speed: m/s, >= 0, the speed along the path.
-        depth: m, the depth held while no bottom is in sight (NaN: the depth at the start).
-        yaw: rad, the heading held (NaN: the heading at the start).
-        poles_x, poles_z: the servos' pole specifications (horizontal, vertical).
-        redesign: redesign the servos online as the linearised drag changes.
-        redesign_threshold: relative change of the drag's slope that triggers a redesign.
-        observer_rates: 1/s, three decay rates of the along-track observer's error over a fix
-            interval (position, speed, current).
-        fix_period: s, the nominal interval of the ship's fix.
-        lead: m, > 0: the speed servo's moving reference stays within this of the axis.
-        memory: s, how long bottom points are kept.
-        window: m, bottom points farther than this from the vehicle are dropped.
-        gap: m, consecutive points of one beam farther apart than this are not joined.
-        extend: m, a beam's newest bottom is extended this far where it surely goes on
-            (:meth:`BottomMap._extended`).
-        slope_time: s, time constant of the low-pass on the bottom's normal.
-        hull_half_length, hull_half_height: m, the hull rectangle (0: from the sonar mounts).
-        classifier: hysteresis and validity of the terrain classification.
-        sonar_timeout: s: no valid echo at all this long is trouble.
-        clearance_margin: fraction of the set distance below which the clearance is trouble.
-        speed_floor: m/s, the drag is linearised at this speed at rest.
-        max_tilt: rad, the side tilt a force may cause (``position.force_limits``).
-        max_distance: m, the largest distance set point accepted.
-        max_speed: m/s, the largest speed set point accepted.
-        euler_noise, rates_noise: rad, rad/s: the attitude sensor's noise in batch runs.
-        setpoint_times: s, (k,) increasing.
-        setpoints: (k, 4) rows [distance m, speed m/s, depth m, yaw rad] (NaN: keep).
-    """
-
-    sample_time: float = 0.1
-    distance: float = 3.0
-    speed: float = 0.3
-    depth: float = math.nan
-    yaw: float = math.nan
-    poles_x: PoleSpec = field(default_factory=lambda: PoleSpec(0.6, 0.9, 0.8))
-    poles_z: PoleSpec = field(default_factory=lambda: PoleSpec(0.8, 0.9, 1.0))
-    redesign: bool = True
-    redesign_threshold: float = 0.2
-    observer_rates: tuple[float, float, float] = (0.5, 0.4, 0.15)
-    fix_period: float = 1.0
-    lead: float = 1.0
-    memory: float = 30.0
-    window: float = 12.0
-    gap: float = 1.5
-    extend: float = 1.0
-    slope_time: float = 0.5
-    hull_half_length: float = 0.0
-    hull_half_height: float = 0.0
-    classifier: ClassifierConfig = field(default_factory=ClassifierConfig)
-    sonar_timeout: float = 5.0
-    clearance_margin: float = 0.4
-    speed_floor: float = 0.05
-    max_tilt: float = math.radians(15.0)
-    max_distance: float = 20.0
-    max_speed: float = 1.0
-    euler_noise: float = 0.0
-    rates_noise: float = 0.0
-    setpoint_times: FloatArray = field(default_factory=lambda: np.zeros(0))
-    setpoints: FloatArray = field(default_factory=lambda: np.zeros((0, 4)))
-
-    def __post_init__(self) -> None:
-        h = check_real("sample_time", self.sample_time, minimum=0.0, strict=True)
-        if h < MIN_SAMPLE_TIME:
-            raise DesignError(
-                f"sample_time {h!r} s is below {MIN_SAMPLE_TIME} s: SMALL SAMPLE TIME"
-            )
-        check_real("max_distance", self.max_distance, minimum=0.0, strict=True)
-        check_real("max_speed", self.max_speed, minimum=0.0, strict=True)
-        if not (isinstance(self.distance, float) and math.isnan(self.distance)):
-            d = check_real("distance", self.distance, minimum=0.0, strict=True)
-            if d > self.max_distance:
-                raise DesignError(f"distance must be <= {self.max_distance:g} m (got {d!r})")
-        v = check_real("speed", self.speed, minimum=0.0)
-        if v > self.max_speed:
-            raise DesignError(f"speed must be <= {self.max_speed:g} m/s (got {v!r})")
-        for name in ("lead", "memory", "window", "gap", "slope_time", "sonar_timeout",
-                     "redesign_threshold", "speed_floor", "fix_period"):  # fmt: skip
-            check_real(name, getattr(self, name), minimum=0.0, strict=True)
-        for name in ("extend", "hull_half_length", "hull_half_height", "clearance_margin"):
-            check_real(name, getattr(self, name), minimum=0.0)
-        if len(self.observer_rates) != 3:
-            raise DesignError(f"observer_rates must be 3 numbers (got {self.observer_rates!r})")
-        for i, rate in enumerate(self.observer_rates):
-            check_real(f"observer_rates[{i}]", rate, minimum=0.0, strict=True)
-        tilt = check_real("max_tilt", self.max_tilt, minimum=0.0, strict=True)
-        if tilt >= math.pi / 2:
-            raise DesignError(f"max_tilt must be < pi/2 rad (got {tilt!r})")
-
-
-_KEYS = (
-    "mode", "sample_time", "distance", "speed", "depth", "yaw_deg", "poles", "redesign",
-    "redesign_threshold", "observer_rates", "lead", "memory", "window", "gap", "extend",
-    "slope_time", "hull", "hysteresis", "trouble", "noise", "setpoints",
-)  # fmt: skip
-
-
-def parse_control(data: Mapping[str, Any], source: str) -> BottomFollowConfig:
-    """Validate a scenario's ``control`` section of mode ``bottom_follow``.
-
-    ::
-
-        control:
-          mode: bottom_follow
-          sample_time: 0.1        # s, >= 0.030, a multiple of dt
-          distance: 3.0           # m, hull to bottom (absent: the clearance at the start)
-          speed: 0.3              # m/s along the path, >= 0 (absent: 0, hover)
-          depth: 26.0             # m, held while no bottom is in sight (default: the start's)
-          yaw_deg: 0.0            # deg, the heading held (default: the start's)
-          poles:                  # rad/s, -, 1/s, - per servo axis
-            x: {wn: 0.6, zeta: 0.9, p3: 0.8, observer_speedup: 5.0}
-            z: {wn: 0.8, zeta: 0.9, p3: 1.0, observer_speedup: 5.0}
-          redesign: true
-          redesign_threshold: 0.2
-          observer_rates: [0.5, 0.4, 0.15]   # 1/s, the along-track observer over a fix interval
-          lead: 1.0               # m
-          memory: 30.0            # s
-          window: 12.0            # m
-          gap: 1.5                # m
-          extend: 1.0             # m
-          slope_time: 0.5         # s
-          hull: {half_length: 0.743, half_height: 0.565}   # m (default: the sonar mounts)
-          hysteresis: {margin_fraction: 0.1, margin: 0.1, confirm: 3, stale_after: 0.5}
-          trouble: {sonar_timeout: 5.0, clearance_margin: 0.4}   # s, fraction of distance
-          noise: {euler_deg: 0.0, rates_deg_s: 0.0}
-          setpoints:              # [t, distance m, speed m/s] or [t, distance, speed, depth m,
-            - [0.0, 3.0, 0.3]     #  yaw_deg]; held from t to the next row
-
-    Raises:
-        ConfigError: the first bad field, named ``control.<field>``, with its value.
-    """
-    f = "control"
-    reject_unknown(data, _KEYS, f, source)
-    d = BottomFollowConfig()
-
-    def num(key: str, default: float, *, strict: bool = True, minimum: float = 0.0) -> float:
-        return get_float(data, key, f, source, default=default, minimum=minimum,
-                         strict_minimum=strict)  # fmt: skip
-
-    sample_time = section.sample_time(data, d.sample_time, source, positive=True)
-    distance = math.nan  # absent: hold the clearance seen at the first echo
-    if "distance" in data:
-        distance = get_float(data, "distance", f, source, minimum=0.0, strict_minimum=True,
-                             maximum=d.max_distance)  # fmt: skip
-    # Absent: 0, hover at the distance until a set point (a mode change never jumps).
-    speed = get_float(data, "speed", f, source, default=0.0, minimum=0.0,
-                      maximum=d.max_speed)  # fmt: skip
-    depth = num("depth", math.nan, strict=False) if "depth" in data else math.nan
-    yaw = math.radians(get_float(data, "yaw_deg", f, source)) if "yaw_deg" in data else math.nan
-    poles = get_mapping(data, "poles", f, source, default={})
-    reject_unknown(poles, ("x", "z"), "control.poles", source)
-    poles_x = section.pole_spec(poles, "x", d.poles_x, source)
-    poles_z = section.pole_spec(poles, "z", d.poles_z, source)
-    redesign = section.flag(data, "redesign", d.redesign, source)
-    rates_raw = data.get("observer_rates", list(d.observer_rates))
-    listed = not isinstance(rates_raw, (str, bytes)) and isinstance(rates_raw, (list, tuple))
-    if not listed or len(rates_raw) != 3:
-        raise ConfigError("control.observer_rates", "must be 3 numbers", rates_raw,
-                          source=source)  # fmt: skip
-    rates = tuple(
-        to_float(v, f"control.observer_rates[{i}]", source, minimum=0.0, strict_minimum=True)
-        for i, v in enumerate(rates_raw)
-    )
-    hull = get_mapping(data, "hull", f, source, default={})
-    reject_unknown(hull, ("half_length", "half_height"), "control.hull", source)
-    hull_l = get_float(hull, "half_length", "control.hull", source, default=0.0, minimum=0.0)
-    hull_h = get_float(hull, "half_height", "control.hull", source, default=0.0, minimum=0.0)
-    hyst = get_mapping(data, "hysteresis", f, source, default={})
-    reject_unknown(hyst, ("margin_fraction", "margin", "confirm", "stale_after"),
-                   "control.hysteresis", source)  # fmt: skip
-    c = ClassifierConfig()
-    h_field = "control.hysteresis"
-    classifier = ClassifierConfig(
-        margin_fraction=get_float(hyst, "margin_fraction", h_field, source,
-                                  default=c.margin_fraction, minimum=0.0, maximum=0.9),
-        margin=get_float(hyst, "margin", h_field, source, default=c.margin, minimum=0.0),
-        confirm=get_int(hyst, "confirm", h_field, source, default=c.confirm, minimum=1),
-        stale_after=get_float(hyst, "stale_after", h_field, source, default=c.stale_after,
-                              minimum=0.0, strict_minimum=True),
-    )  # fmt: skip
-    trouble = get_mapping(data, "trouble", f, source, default={})
-    reject_unknown(trouble, ("sonar_timeout", "clearance_margin"), "control.trouble", source)
-    sonar_timeout = get_float(
-        trouble,
-        "sonar_timeout",
-        "control.trouble",
-        source,
-        default=d.sonar_timeout,
-        minimum=0.0,
-        strict_minimum=True,
-    )
-    margin = get_float(trouble, "clearance_margin", "control.trouble", source,
-                       default=d.clearance_margin, minimum=0.0, maximum=1.0)  # fmt: skip
-    euler_noise, rates_noise = section.sensor_noise(data, source)
-    times, values = _setpoints(data.get("setpoints", []), d, source)
-    return BottomFollowConfig(
-        sample_time=sample_time,
-        distance=distance,
-        speed=speed,
-        depth=depth,
-        yaw=yaw,
-        poles_x=poles_x,
-        poles_z=poles_z,
-        redesign=redesign,
-        redesign_threshold=num("redesign_threshold", d.redesign_threshold),
-        observer_rates=(rates[0], rates[1], rates[2]),
-        lead=num("lead", d.lead),
-        memory=num("memory", d.memory),
-        window=num("window", d.window),
-        gap=num("gap", d.gap),
-        extend=num("extend", d.extend, strict=False),
-        slope_time=num("slope_time", d.slope_time),
-        hull_half_length=hull_l,
-        hull_half_height=hull_h,
-        classifier=classifier,
-        sonar_timeout=sonar_timeout,
-        clearance_margin=margin,
-        euler_noise=euler_noise,
-        rates_noise=rates_noise,
-        setpoint_times=times,
-        setpoints=values,
-    )
-
-
-def _setpoints(rows: Any, d: BottomFollowConfig, source: str) -> tuple[FloatArray, FloatArray]:
-    """``control.setpoints``: [t, distance, speed] or [t, distance, speed, depth, yaw_deg] rows,
-    as [distance m, speed m/s, depth m, yaw rad] (NaN depth and yaw for a short row)."""
-
-    def values(row: Sequence[Any], f: str) -> list[float]:
-        dist = to_float(row[1], f"{f}[1]", source, minimum=0.0, strict_minimum=True,
-                        maximum=d.max_distance)  # fmt: skip
-        speed = to_float(row[2], f"{f}[2]", source, minimum=0.0, maximum=d.max_speed)
-        depth, yaw = math.nan, math.nan
-        if len(row) == 5:
-            depth = to_float(row[3], f"{f}[3]", source, minimum=0.0)
-            yaw = math.radians(to_float(row[4], f"{f}[4]", source))
-        return [dist, speed, depth, yaw]
-
-    return section.setpoint_rows(
-        rows, (3, 5), 4, values, source, list_words="t, distance, speed",
-        row_words="[t, distance, speed] or [t, distance, speed, depth, yaw_deg]",
-    )  # fmt: skip
-
-
-# ------------------------------------------------------------------------------------------
-# The along-track speed observer
-
-
-def _drag(plant: AxisPlant, v: float) -> float:
-    """N, the axis's drag at the speed through the water ``v`` (m/s): c |v| v + c_lin v."""
-    return plant.drag_quadratic * abs(v) * v + plant.drag_linear * v
-
-
-class TrackObserver:
-    """Along-track position, speed and water current ``[s, u, c]`` from the thrust model and fix.
-
-    Model (one axis, level vehicle): ``s' = u``, ``m u' = F - D(u - c)``, ``c' = 0``: the drag
-    ``D`` acts on the speed through the water (DESIGN §3), ``c`` the current along the track,
-    ``F`` the thrust (the caller's replica of the thrusters' lag). ``D`` is linearised at the
-    estimated relative speed (its slope ``C`` and affine term, so the prediction is exact to
-    first order there), ZOH at the sample time ``h``. Between fixes the estimate is only
-    predicted; at a fix it is corrected with ``Lc = Phi_M^+ L_M``, ``L_M`` placing
-    ``eig(Phi_M - L_M C)`` over the M-sample transition ``Phi_M`` (:attr:`fix_poles`): the
-    error then decays at those poles from fix to fix (the defining property, tested).
-
-    Why a current and not a constant force: the current's force is ``D(u - c) - D(u)``, which
-    changes with the speed; a force state estimated while cruising is wrong by ~300 N when a
-    wall stops the vehicle (0.15 m/s against at 0.4 m/s), and the servo drifts off the wall.
-
-    Args:
-        plant: the axis's mass and drag (``position.AxisPlant``).
-        sample_time: s.
-        fix_samples: M, samples between fixes, >= 1.
-        rates: 1/s, the error decay rates over a fix interval of the position, speed and
-            current modes (a faster drag mode is left where it is).
-        speed_floor: m/s, the drag is linearised at least at this speed.
-        redesign_threshold: relative change of ``C`` that recomputes the gains.
-
-    References:
-        Franklin, Powell and Workman, sec. 8.2.3 (current estimator), 8.5.2 (an unknown
-        constant as an extra state).
-    """
-
-    def __init__(
-        self,
-        plant: AxisPlant,
-        sample_time: float,
-        fix_samples: int,
-        rates: tuple[float, float, float],
-        speed_floor: float,
-        redesign_threshold: float = 0.2,
-    ) -> None:
-        if fix_samples < 1:
-            raise DesignError(f"fix_samples must be >= 1 (got {fix_samples!r})")
-        self._plant = plant
-        self._h = float(sample_time)
-        self._m = int(fix_samples)
-        self._rates = rates
-        self._floor = speed_floor
-        self._threshold = redesign_threshold
-        self._x = np.zeros(3)
-        self._started = False
-        self._design(self._plant.damping(0.0, speed_floor))
-
-    @property
-    def x_hat(self) -> FloatArray:
-        """[s m, u m/s, c m/s] (a copy)."""
-        return self._x.copy()
-
-    @property
-    def started(self) -> bool:
-        """A fix has been taken."""
-        return self._started
-
-    @property
-    def correction_gain(self) -> FloatArray:
-        """(3,) ``Lc``, applied at a fix."""
-        return self._lc.copy()
-
-    @property
-    def fix_poles(self) -> FloatArray:
-        """The z-poles (over one fix interval) the estimate error is placed at."""
-        poles: FloatArray = self._poles.copy()
-        return poles
-
-    @property
-    def transition(self) -> tuple[FloatArray, FloatArray]:
-        """The one-sample ``(Phi, Gamma)`` in force."""
-        return self._phi.copy(), self._gamma.copy()
-
-    def _design(self, c: float) -> None:
-        mass = self._plant.mass
-        a = np.array([[0.0, 1.0, 0.0], [0.0, -c / mass, c / mass], [0.0, 0.0, 0.0]])
-        b = np.array([0.0, 1.0 / mass, 0.0])
-        phi, gamma = discretise_zoh(a, b, self._h)
-        phi_m = np.linalg.matrix_power(phi, self._m)
-        # The integrators (position, current) are placed at the rates; the drag mode
-        # exp(-C/m M h) is left where it is when faster (forcing it slower would need gains of
-        # exp(C/m M h): 1e2 at 0.4 m/s, which amplify the fix noise), as position.py does.
-        targets = np.sort(np.exp(-np.array(self._rates) * self._m * self._h))[::-1]
-        modes = np.sort(np.linalg.eigvals(phi_m).real)[::-1]
-        poles = np.minimum(modes, targets)
-        l_m = observer_gain(phi_m, np.array([1.0, 0.0, 0.0]), poles)
-        self._phi, self._gamma, self._c = phi, gamma, c
-        self._phi_m = phi_m
-        self._poles = poles
-        self._lc = np.linalg.pinv(phi_m) @ l_m
-
-    def fix_error_matrix(self) -> FloatArray:
-        """``Phi_M (I - Lc C)``: the estimate error from one fix to the next (placed)."""
-        c_row = np.array([[1.0, 0.0, 0.0]])
-        out: FloatArray = self._phi_m @ (np.eye(3) - np.outer(self._lc, c_row))
-        return out
-
-    def reset(self, x0: Sequence[float]) -> None:
-        """Restart at ``[s, u, c]``."""
-        self._x = np.array(x0, dtype=float).reshape(3)
-        self._started = True
-
-    def correct(self, s_fix: float) -> None:
-        """A fix (m, along track): the first starts the estimate, later ones correct it."""
-        if not self._started:
-            self.reset([s_fix, float(self._x[1]), float(self._x[2])])
-            return
-        self._x = self._x + self._lc * (s_fix - float(self._x[0]))
-
-    def predict(self, thrust: float) -> None:
-        """Advance one sample under the thrust ``thrust`` (N), held over it."""
-        rel = float(self._x[1] - self._x[2])
-        c_new = self._plant.damping(rel, self._floor)
-        if abs(c_new - self._c) > self._threshold * self._c:
-            self._design(c_new)
-        # D(v) = c|v|v + c_lin v ~ C v + (D(v0) - C v0) at v = u - c: the affine term is an input.
-        offset = _drag(self._plant, rel) - self._c * rel
-        self._x = self._phi @ self._x + self._gamma * (thrust - offset)
-
-
-# ------------------------------------------------------------------------------------------
-# The bottom as seen
-
-
-class BottomMap:
-    """Bottom points from the echoes, in the along-track odometry frame (s, z), and the hull's
-    clearance to the bottom they outline.
-
-    Each sonar's points are kept in the order they were seen: consecutive echoes of one beam
-    lie next to each other on the bottom while the vehicle moves (a track), so joining them in
-    time order outlines the bottom without mixing two beams whose points the odometry's drift
-    has shifted against each other (sorting every point by ``s`` zigzags on a steep slope seen
-    from above: 0.1 m of drift is 0.27 m of depth on a 70 deg face). A track is broken where
-    two consecutive points are more than ``gap`` apart (the beam jumped: an edge, a drop).
-
-    Args:
-        memory: s, points older than this are dropped.
-        window: m, points farther than this (in s) from the vehicle are dropped.
-        gap: m, consecutive points of a track farther apart than this are not joined.
-        extend: m, the newest end of a track is extended this far where the bottom surely
-            goes on (:meth:`_extended`).
-        spacing: m, a point closer than this to its sonar's previous one is not stored.
-    """
-
-    def __init__(
-        self, memory: float, window: float, gap: float, extend: float, spacing: float = 0.1
-    ) -> None:
-        self.memory = memory
-        self.window = window
-        self.gap = gap
-        self.extend = extend
-        self.spacing = spacing
-        self._tracks: dict[str, list[tuple[float, float, float]]] = {}  # sonar -> [(s, z, t)]
-        self._down: dict[str, bool] = {}
-
-    def __len__(self) -> int:
-        return sum(len(v) for v in self._tracks.values())
-
-    def clear(self) -> None:
-        """Forget every point."""
-        self._tracks.clear()
-
-    def add(self, sonar: str, s: float, z: float, t: float, down: bool) -> None:
-        """A bottom point seen by ``sonar`` at sim time ``t`` (m, m, s); ``down``: the sonar
-        looks down (C, D), else it looks level (A, B)."""
-        track = self._tracks.setdefault(sonar, [])
-        self._down[sonar] = down
-        if track and math.hypot(s - track[-1][0], z - track[-1][1]) < self.spacing:
-            return
-        track.append((s, z, t))
-
-    def prune(self, t: float, s_now: float) -> None:
-        """Drop points older than ``memory`` or farther than ``window`` from ``s_now``."""
-        for name, track in self._tracks.items():
-            self._tracks[name] = [
-                p for p in track if t - p[2] <= self.memory and abs(p[0] - s_now) <= self.window
-            ]
-
-    def polylines(self) -> list[FloatArray]:
-        """The pieces of the bottom as seen: (k, 2) arrays of [s, z] in time order."""
-        pieces: list[FloatArray] = []
-        for name, track in self._tracks.items():
-            if not track:
-                continue
-            arr = np.array([(p[0], p[1]) for p in track])
-            steps = np.hypot(np.diff(arr[:, 0]), np.diff(arr[:, 1]))
-            cuts = np.flatnonzero(steps > self.gap) + 1
-            split = np.split(arr, cuts)
-            if self.extend > 0.0:
-                split[-1] = self._extended(split[-1], self._down[name])
-            pieces.extend(split)
-        return pieces
-
-    def _extended(self, xy: FloatArray, down: bool) -> FloatArray:
-        """The newest piece of a track with its unseen continuation, where the bottom surely
-        goes on; the direction is the track's over its last ~0.5 m.
-
-        * A down sonar (C, D) moving forward over a bottom that rises ahead: the slope just
-          ahead of the beam is not yet sampled, and on an up-slope it is what is nearest; a
-          level or falling bottom is not extended (past a drop's edge the bottom is not
-          where it was).
-        * A level sonar (A, B) whose track goes down a wall: the face below the beam's height
-          is not sampled, and going down a drop it is what is nearest to the hull's lower
-          corner; a track going up is not extended (past a crest there is no wall above).
-        """
-        if len(xy) < 2:
-            return xy
-        end = xy[-1]
-        back = np.hypot(xy[:, 0] - end[0], xy[:, 1] - end[1])
-        far = np.flatnonzero(back >= _EXTEND_BASE)
-        ref = xy[far[-1]] if far.size else xy[0]
-        d = end - ref
-        norm = math.hypot(float(d[0]), float(d[1]))
-        if norm < 1e-6:
-            return xy
-        ds, dz = float(d[0]), float(d[1])
-        ok = ds > 0.0 and -dz > _RISE * ds if down else dz > 0.0
-        if not ok:
-            return xy
-        return np.vstack([xy, end + d / norm * self.extend])
-
-    def clearance(
-        self, s: float, z: float, half_length: float, half_height: float
-    ) -> tuple[float, float, float]:
-        """The level hull rectangle's shortest distance to the bottom as seen.
-
-        Args:
-            s, z: m, the hull's centre (odometry s, depth).
-            half_length, half_height: m, the rectangle's half sizes.
-
-        Returns:
-            ``(clearance m, n_s, n_z)``: ``n`` the unit vector from the bottom's nearest point
-            to the hull's (NED: ``n_z < 0`` when the bottom is below); clearance 0 when the
-            bottom as seen touches or enters the hull; NaN and zeros with no points.
-        """
-        pieces = self.polylines()
-        if not pieces:
-            return math.nan, 0.0, 0.0
-        # Every vertex and every segment at once (vectorised over the pieces).
-        verts = np.concatenate(pieces)
-        segs = [p for p in pieces if len(p) >= 2]
-        lo_s, hi_s = s - half_length, s + half_length
-        lo_z, hi_z = z - half_height, z + half_height
-        cs = np.clip(verts[:, 0], lo_s, hi_s)
-        cz = np.clip(verts[:, 1], lo_z, hi_z)
-        dv = np.hypot(cs - verts[:, 0], cz - verts[:, 1])
-        i = int(np.argmin(dv))
-        best = (float(dv[i]), float(cs[i] - verts[i, 0]), float(cz[i] - verts[i, 1]))
-        seg_e: FloatArray | None = None
-        j_best = -1
-        if segs:
-            a = np.concatenate([p[:-1] for p in segs])
-            seg_e = np.concatenate([np.diff(p, axis=0) for p in segs])
-            ee = np.maximum(np.einsum("ij,ij->i", seg_e, seg_e), 1e-18)
-            corners = np.array([[lo_s, lo_z], [hi_s, lo_z], [hi_s, hi_z], [lo_s, hi_z]])
-            w = corners[:, None, :] - a[None, :, :]  # (4, n, 2)
-            u = np.clip(np.einsum("cij,ij->ci", w, seg_e) / ee, 0.0, 1.0)
-            diff = w - seg_e[None, :, :] * u[:, :, None]
-            dist = np.hypot(diff[..., 0], diff[..., 1])
-            k = int(np.argmin(dist))
-            ci, j = divmod(k, dist.shape[1])
-            if dist[ci, j] < best[0]:
-                best = (float(dist[ci, j]), float(diff[ci, j, 0]), float(diff[ci, j, 1]))
-                j_best = j
-        dist0, ds, dz = best
-        if dist0 > 1e-9:
-            return dist0, ds / dist0, dz / dist0
-        if seg_e is not None and j_best >= 0:
-            return (0.0, *_segment_normal(seg_e[j_best]))
-        return 0.0, 0.0, -1.0
-
-
-def _segment_normal(e: FloatArray) -> tuple[float, float]:
-    """The unit normal of a bottom segment pointing into the water (up for a level one)."""
-    es, ez = float(e[0]), float(e[1])
-    n = math.hypot(es, ez)
-    if n < 1e-12:
-        return 0.0, -1.0
-    # Rotate the direction (es, ez) by -90 deg in (s, z-down): (ez, -es) points up for es > 0.
-    return ez / n, -es / n
+_LEVEL_MAX = math.radians(60.0)
 
 
 # ------------------------------------------------------------------------------------------
@@ -997,7 +433,7 @@ class BottomFollower:
             # F = u_fb + D(v - c) - C v makes the plant J v' = F - D(v - c) the design
             # model J v' = u_fb - C v: the drag through the water (x: the estimated current)
             # beyond what the model has.
-            ff = _drag(plant, v - current) - mo.C * v
+            ff = drag(plant, v - current) - mo.C * v
             if axis == "x":
                 limit = float(self._limits[0])
             else:

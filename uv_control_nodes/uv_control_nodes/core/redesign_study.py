@@ -4,9 +4,10 @@ The same attitude step is taken from several operating points (at rest, while tu
 45 deg/s, at pitch 0 and 25 deg) by the orientation controller with online redesign and with
 the fixed design made at rest. Each step's overshoot and 2 % settling time are measured on the
 full nonlinear 6-DOF simulation and compared with what the placed poles predict for the linear
-design model (:func:`~uv_control_nodes.core.design.predicted_step`). Online redesign should keep
-both within 15 % of the design everywhere; the fixed design drifts as the drag linearisation
-(C = 2 c |omega|) and the orientation-dependent gain move away from the rest point.
+design model (:func:`~uv_control_nodes.core.step_response.predicted_step`). Online redesign
+should keep both within 15 % of the design everywhere; the fixed design drifts as the drag
+linearisation (C = 2 c |omega|) and the orientation-dependent gain move away from the rest
+point.
 
 The step is measured relative to the motion before it: the turn's steady yaw ramp (and its
 offset) is removed, so the figures are those of the step alone.
@@ -23,15 +24,10 @@ import numpy as np
 
 from uv_control_nodes.core.axis_model import AxisModel, FloatArray
 from uv_control_nodes.core.closed_loop import ClosedLoopResult, run_closed_loop
-from uv_control_nodes.core.design import (
-    PoleSpec,
-    StepMetrics,
-    design_axis,
-    predicted_step,
-    step_metrics,
-)
+from uv_control_nodes.core.design import PoleSpec, design_axis
 from uv_control_nodes.core.measurement import ControllerStatus, Measurement
 from uv_control_nodes.core.orientation import OrientationController, OrientationSettings
+from uv_control_nodes.core.step_response import StepMetrics, predicted_step, step_metrics
 from uv_sim_node.core.allocation import Allocator
 from uv_sim_node.core.scenario import Scenario, scenario_from_mapping
 

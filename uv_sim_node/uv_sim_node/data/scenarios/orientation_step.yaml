@@ -1,7 +1,7 @@
 # Fig. 4.6 of the report: the orientation controller on MDL6 takes the body from level to
 # theta = 30, phi = 18, psi = 10 deg. Criteria (tests/uv_control_nodes/core/test_closed_loop.py):
 # every axis settles within 2 % of its step, with overshoot and 2 % settling time within 15 % of
-# design.predicted_step for the designed poles.
+# step_response.predicted_step for the designed poles.
 name: orientation_step
 description: MDL6 attitude step to phi 18, theta 30, psi 10 deg from level (report Fig. 4.6).
 vehicle: mdl6
