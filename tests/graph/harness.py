@@ -23,6 +23,7 @@ from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import Empty
 
 ROOT = Path(__file__).resolve().parents[2]
 INSTALL = ROOT / "ros_ws" / "install"
@@ -32,6 +33,8 @@ QOS = QoSProfile(
 LATEST = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE
 )
+GATE = "/test/gate"
+"""A topic the test subscribes to when it is ready to hear the run (see Graph.open_gate)."""
 # Domain ids are reserved across processes with lock files, so that two test runs on one
 # machine (a developer's and a helper's, say) never share a graph; a lock whose process is gone
 # is taken over.
@@ -118,6 +121,7 @@ class Graph:
     context: Context | None = None
     node: Node | None = None
     executor: SingleThreadedExecutor | None = None
+    subs: list[Any] = field(default_factory=list)
 
     def env(self) -> dict[str, str]:
         env = dict(os.environ)
@@ -153,9 +157,9 @@ class Graph:
 
         Starts link, thruster_interpreter and ``controller``, then the simulator. In ``sync``
         pacing (the default: the answer does not depend on the machine's load) the world waits
-        for every participant and for this observer's /sim/state subscription, and ``rtf`` is
-        a ceiling (0: none); in ``realtime`` it waits for their /clock subscriptions, the
-        observer's and the first command.
+        for every participant, and ``rtf`` is a ceiling (0: none); in ``realtime`` it waits
+        for their /clock subscriptions and the first command. Either way it waits for the
+        observer's gate (:meth:`open_gate`): every topic the test collects is heard from t = 0.
         """
         params = (f"scenario:={scenario}", f"pacing:={pacing}")
         self.start("uv_sim_node", "link", *params)
@@ -165,15 +169,29 @@ class Graph:
         if pacing == "sync":
             who = ["link/up", "link/down", "thruster_interpreter", controller]
             waits = (
-                "wait_for_subscribers:=['/sim/state=1']",
+                f"wait_for_subscribers:=['{GATE}=1']",
                 "sync_participants:=[" + ", ".join(f"'{w}'" for w in who) + "]",
             )
         else:
-            waits = ("wait_for_subscribers:=['/clock=3', '/sim/state=1']", "wait_for_command:=true")
+            waits = (f"wait_for_subscribers:=['/clock=3', '{GATE}=1']", "wait_for_command:=true")
         self.start(
             "uv_sim_node", "simulator", *params, f"realtime_factor:={rtf}", *extra, *waits,
             sim_time=False,
         )  # fmt: skip
+        self.open_gate()
+
+    def open_gate(self, timeout: float = 60.0) -> None:
+        """Let the world start (it waits for a subscriber on :data:`GATE`) once every
+        subscription the test has collected is matched to its publisher: a topic heard only
+        after the world started would miss its first messages, more of them the faster the
+        world runs (seen: a status count short at 3x)."""
+        node = self.observer()
+        subs = self.subs
+        matched = lambda: all(s.get_publisher_count() > 0 for s in subs)  # noqa: E731
+        if not self.spin_until(matched, timeout):
+            missing = [s.topic_name for s in subs if s.get_publisher_count() == 0]
+            raise AssertionError(f"no publisher matched the test's subscriptions {missing}")
+        node.create_subscription(Empty, GATE, lambda _msg: None, 1)
 
     def observer(self) -> Node:
         """The in-test node (created once)."""
@@ -188,7 +206,7 @@ class Graph:
     def collect(self, msg_type: Any, topic: str) -> list[Any]:
         """Subscribe and return the list the messages are appended to."""
         got: list[Any] = []
-        self.observer().create_subscription(msg_type, topic, got.append, QOS)
+        self.subs.append(self.observer().create_subscription(msg_type, topic, got.append, QOS))
         return got
 
     def spin_until(
