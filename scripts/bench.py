@@ -152,7 +152,7 @@ def _percentiles(values: list[float]) -> str:
 def bench_graph(samples: int) -> None:
     """Body command on the surface side -> thruster command arriving at the simulator."""
     import rclpy  # noqa: PLC0415  (only this part needs ROS)
-    from rclpy.executors import SingleThreadedExecutor  # noqa: PLC0415
+    from rclpy.experimental import EventsExecutor  # noqa: PLC0415
     from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: PLC0415
 
     from uv_msgs.msg import BodyCommand, ThrusterCommand  # noqa: PLC0415
@@ -193,7 +193,7 @@ def bench_graph(samples: int) -> None:
         qos,
     )
     pub = node.create_publisher(BodyCommand, "/surface/body_command", qos)
-    ex = SingleThreadedExecutor()
+    ex = EventsExecutor()  # as the graph's nodes: the hop measured is the middleware's
     ex.add_node(node)
     try:
         end = time.monotonic() + 5.0
@@ -230,6 +230,89 @@ def bench_graph(samples: int) -> None:
             p.wait(timeout=10)
 
 
+RESPONDER = """
+import sys, rclpy
+from rclpy.experimental import EventsExecutor
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from std_msgs.msg import UInt64
+rclpy.init()
+node = rclpy.create_node("bench_responder")
+qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+pub = node.create_publisher(UInt64, "/bench/pong", qos)
+node.create_subscription(UInt64, "/bench/ping", pub.publish, qos)
+ex = EventsExecutor()
+ex.add_node(node)
+try:
+    while rclpy.ok():
+        ex.spin_once(timeout_sec=0.1)
+except KeyboardInterrupt:
+    pass
+"""
+
+
+def lockstep_floor(round_trips: int) -> float:
+    """Empty round trips per second over DDS between two processes (the simulator-controller
+    lockstep with nothing to compute): a floor on any synchronous graph's cost."""
+    import rclpy  # noqa: PLC0415
+    from rclpy.experimental import EventsExecutor  # noqa: PLC0415
+    from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: PLC0415
+    from std_msgs.msg import UInt64  # noqa: PLC0415
+
+    responder = subprocess.Popen([sys.executable, "-c", RESPONDER])
+    rclpy.init()
+    node = rclpy.create_node("bench_lockstep")
+    qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+    got: list[int] = []
+    node.create_subscription(UInt64, "/bench/pong", lambda m: got.append(m.data), qos)
+    pub = node.create_publisher(UInt64, "/bench/ping", qos)
+    ex = EventsExecutor()
+    ex.add_node(node)
+    try:
+        end = time.monotonic() + 20.0
+        while time.monotonic() < end and not got:  # discovery, then one answer
+            pub.publish(UInt64(data=0))
+            ex.spin_once(timeout_sec=0.1)
+        start = time.perf_counter()
+        for k in range(1, round_trips + 1):
+            pub.publish(UInt64(data=k))
+            while got[-1] != k:
+                ex.spin_once(timeout_sec=0.1)
+        return round_trips / (time.perf_counter() - start)
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+        responder.send_signal(signal.SIGINT)
+        responder.wait(timeout=10)
+
+
+def bench_sync_graph(duration: float, floor: float) -> None:
+    """``position_step`` through run.sh's whole graph in sync pacing, the bag recorder on, as
+    fast as it goes; next to the lockstep floor of the same run."""
+    out = Path(tempfile.mkdtemp(prefix="uv-bench-sync-"))
+    args = ["bash", str(ROOT / "scripts" / "run.sh"), "position_step", "--pacing", "sync",
+            "--realtime-factor", "0", "--duration", str(duration), "--record", "--out",
+            str(out / "run")]  # fmt: skip
+    start = time.perf_counter()
+    proc = subprocess.run(args, capture_output=True, text=True, check=False)
+    wall = time.perf_counter() - start
+    log = (out / "run" / "logs" / "simulator.log").read_text(errors="replace")
+    line = next((x for x in log.splitlines() if "sync rounds" in x), "")
+    if proc.returncode != 0 or not line:
+        print(f"  sync run failed (exit {proc.returncode}): {proc.stderr[-500:]}")
+        return
+    words = line.split("; ")[-1].split()
+    rounds, speed = int(words[0]), float(words[3].rstrip("x"))
+    per_s = rounds / (duration / speed)
+    print(
+        f"  position_step, {duration:g} s, sync, recorder on: {speed:5.1f}x real time "
+        f"({rounds} rounds, {per_s:.0f} rounds/s; run.sh from start to end {wall:.1f} s)"
+    )
+    print(
+        f"  lockstep floor (same run): {floor:.0f} empty round trips/s; a round of this graph "
+        f"costs {floor / per_s:.1f} of them"
+    )
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--quick", action="store_true", help="shorter runs")
@@ -248,6 +331,9 @@ def main() -> int:
     bench_closed_loop()
     print("graph latency (tether, 3 processes over Fast DDS on loopback):")
     bench_graph(200 if args.quick else 1000)
+    print("synchronous graph (docs/sync.md):")
+    floor = lockstep_floor(1000 if args.quick else 3000)
+    bench_sync_graph(60.0 if args.quick else 300.0, floor)
     return 0
 
 

@@ -19,11 +19,11 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            "simulator = uv_sim_node.nodes.simulator:main",
-            "link = uv_sim_node.nodes.link:main",
+            "simulator = uv_sim_node.nodes.entry:simulator",
+            "link = uv_sim_node.nodes.entry:link",
             "batch = uv_sim_node.tools.batch:main",
-            "bag_record = uv_sim_node.nodes.bag_recorder:main",
-            "bag_play = uv_sim_node.nodes.bag_player:main",
+            "bag_record = uv_sim_node.nodes.entry:bag_record",
+            "bag_play = uv_sim_node.nodes.entry:bag_play",
             "bag_info = uv_sim_node.tools.bag_info:main",
             "plot = uv_sim_node.tools.plot:main",
             "two_view = uv_sim_node.tools.two_view:main",

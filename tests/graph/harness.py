@@ -25,6 +25,8 @@ from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Empty
 
+from uv_control_nodes.core.graph_plan import GraphPlan
+
 ROOT = Path(__file__).resolve().parents[2]
 INSTALL = ROOT / "ros_ws" / "install"
 QOS = QoSProfile(
@@ -130,13 +132,17 @@ class Graph:
         env["PYTHONUNBUFFERED"] = "1"
         return env
 
-    def start(self, pkg: str, exe: str, *params: str, sim_time: bool = True) -> None:
-        """Start ``exe`` with ``-p`` parameters (``name:=value``)."""
+    def start(
+        self, pkg: str, exe: str, *params: str, sim_time: bool = True, remaps: tuple[str, ...] = ()
+    ) -> None:
+        """Start ``exe`` with ``-p`` parameters (``name:=value``) and ``-r`` remappings."""
         args = [str(executable(pkg, exe)), "--ros-args"]
         for p in params:
             args += ["-p", p]
         if sim_time:
             args += ["-p", "use_sim_time:=true"]
+        for r in remaps:
+            args += ["-r", r]
         with (self.logdir / f"{exe}.log").open("wb") as log:
             self.procs[exe] = subprocess.Popen(
                 args, stdout=log, stderr=subprocess.STDOUT, env=self.env()
@@ -192,6 +198,16 @@ class Graph:
             missing = [s.topic_name for s in subs if s.get_publisher_count() == 0]
             raise AssertionError(f"no publisher matched the test's subscriptions {missing}")
         node.create_subscription(Empty, GATE, lambda _msg: None, 1)
+
+    def start_plan(self, plan: GraphPlan, extra: dict[str, tuple[str, ...]] | None = None) -> None:
+        """Start run.sh's graph for a scenario (uv_control_nodes.core.graph_plan), in order;
+        ``extra``: more ``name:=value`` parameters per executable."""
+        for n in plan.nodes:
+            more = (extra or {}).get(n.executable, ())
+            self.start(
+                n.package, n.executable, *(f"{k}:={v}" for k, v in n.params), *more,
+                sim_time=n.sim_time, remaps=tuple(f"{a}:={b}" for a, b in n.remaps),
+            )  # fmt: skip
 
     def observer(self) -> Node:
         """The in-test node (created once)."""

@@ -182,3 +182,19 @@ def test_a_vehicle_above_the_surface_is_said_once(tmp_path: Path) -> None:
     t = float(lines[0].split("at t=")[1].split(" s")[0])
     assert 2.4 < t < 3.0, lines[0]
     assert "no free surface" in lines[0]
+
+
+def test_progress_in_a_pipe_every_tenth(tmp_path: Path) -> None:
+    """Not on a terminal, run.sh prints the progress line at every tenth of the run: sim time
+    of the duration, speed, pacing, mode and the sync's slowest participant, the last at 100 %."""
+    out = tmp_path / "out"
+    args = ("orientation_step", "--pacing", "sync", "--realtime-factor", "4", "--duration", "12")
+    code, err = _finish(_start(*args, "--out", str(out)), 90.0)
+    assert code == 0, err
+    lines = [line for line in err.splitlines() if line.startswith("[run.sh] t=")]
+    percents = [int(line.split("(")[1].split("%")[0]) for line in lines]
+    assert percents == sorted(percents), lines
+    assert len(set(percents)) >= 5, f"one line per tenth expected: {lines}"
+    assert percents[-1] == 100, lines
+    assert all("sync  mode orientation" in line for line in lines), lines
+    assert "waited last for" in lines[-1]

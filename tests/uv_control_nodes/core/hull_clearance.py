@@ -12,11 +12,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import numpy.typing as npt
 
 from uv_sim_node.core.terrain import ProfileTerrain
-
-FloatArray = npt.NDArray[np.float64]
+from uv_sim_node.core.types import FloatArray
 
 HALF_LENGTH = 0.743  # m, half of 58.5 in
 HALF_HEIGHT = 0.565  # m, half of 44.5 in

@@ -31,10 +31,10 @@ from uv_control_nodes.core.redesign_study import (
 from uv_control_nodes.core.step_response import StepMetrics, predicted_step, step_metrics
 from uv_sim_node.core import dynamics
 from uv_sim_node.core.allocation import Allocator
-from uv_sim_node.core.config import FloatArray
 from uv_sim_node.core.dynamics import RigidBodyModel
 from uv_sim_node.core.errors import ConfigError
 from uv_sim_node.core.scenario import Scenario, load_scenario, scenario_from_mapping
+from uv_sim_node.core.types import FloatArray
 from uv_sim_node.core.vehicle import load_vehicle
 
 TOL = 0.15  # the issue's: measured overshoot and settling time within 15 % of the design

@@ -13,10 +13,10 @@ import pytest
 from uv_control_nodes.core.closed_loop import control_from_mapping, run_closed_loop
 from uv_control_nodes.core.measurement import ControllerStatus, Measurement, SonarEcho
 from uv_sim_node.core.allocation import Allocator
-from uv_sim_node.core.config import FloatArray
 from uv_sim_node.core.errors import ConfigError
 from uv_sim_node.core.scenario import Scenario, scenario_from_mapping
 from uv_sim_node.core.terrain import load_terrain
+from uv_sim_node.core.types import FloatArray
 
 
 class Recorder:

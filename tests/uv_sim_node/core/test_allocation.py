@@ -11,6 +11,7 @@ from numpy.testing import assert_allclose
 
 from uv_sim_node.core.allocation import AXIS_NAMES, Allocation, AllocationError, Allocator
 from uv_sim_node.core.errors import ConfigError
+from uv_sim_node.core.types import FloatArray
 from uv_sim_node.core.vehicle import (
     SteeringSpec,
     ThrusterSpec,
@@ -19,7 +20,6 @@ from uv_sim_node.core.vehicle import (
     shipped_vehicles,
 )
 
-FloatArray = np.ndarray
 X, Y, Z, K, M, N = range(6)
 
 # Tolerances: wrenches are O(1e3) N, so 1e-9 relative is round-off of a few products.

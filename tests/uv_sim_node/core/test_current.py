@@ -67,9 +67,9 @@ def test_starts_stationary() -> None:
 def test_bad_dt_and_n() -> None:
     """Non-positive dt and negative n are refused."""
     model = CurrentModel(TURB)
-    with pytest.raises(ValueError, match="dt"):
+    with pytest.raises(ConfigError, match=r"^dt: must be finite and > 0 s \(got 0\.0\)$"):
         model.step(0.0)
-    with pytest.raises(ValueError, match="n must be"):
+    with pytest.raises(ConfigError, match=r"^n: must be >= 0 \(got -1\)$"):
         model.series(-1, 0.1)
 
 

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
+from uv_sim_node.core.errors import ConfigError
 from uv_sim_node.core.sonar import measure
 from uv_sim_node.core.terrain import ProfileTerrain, load_terrain
 from uv_sim_node.core.two_view import (
@@ -206,7 +207,7 @@ def test_frame_times() -> None:
     assert_allclose(frame_times(0.0, 10.0, 1.0), np.arange(11.0))
     assert_allclose(frame_times(0.0, 10.0, 3.0), [0.0, 3.0, 6.0, 9.0])
     assert_allclose(frame_times(0.0, 0.5, 3.0), [0.0])
-    with pytest.raises(ValueError, match=r"every must be > 0 s"):
+    with pytest.raises(ConfigError, match=r"^every: must be finite and > 0 s \(got 0\.0\)$"):
         frame_times(0.0, 1.0, 0.0)
 
 

@@ -77,7 +77,6 @@ import numpy as np
 
 from uv_control_nodes.core import control_section as section
 from uv_control_nodes.core.alvin_servo import BangBangServo
-from uv_control_nodes.core.axis_model import FloatArray
 from uv_control_nodes.core.design import MIN_SAMPLE_TIME
 from uv_control_nodes.core.measurement import ControllerStatus, Measurement, SonarEcho
 from uv_control_nodes.core.tang import (
@@ -93,6 +92,7 @@ from uv_sim_node.core.config import get_float, get_mapping, get_str, reject_unkn
 from uv_sim_node.core.errors import ConfigError
 from uv_sim_node.core.scenario import Scenario
 from uv_sim_node.core.sonar import sweep_angle, sweep_samples_per_period
+from uv_sim_node.core.types import FloatArray
 from uv_sim_node.core.vehicle import SonarSpec, VehicleParams
 
 MODE = "alvin_autopilot"
@@ -189,46 +189,106 @@ def parse_control(data: Mapping[str, Any], source: str) -> AlvinConfig:
     reject_unknown(data, _KEYS, f, source)
     d = AlvinConfig()
     sample_time = section.sample_time(data, d.sample_time, source)
-    grazing = get_float(data, "grazing_deg", f, source, default=math.degrees(d.grazing),
-                        minimum=0.0, strict_minimum=True, maximum=90.0)  # fmt: skip
+    grazing = get_float(
+        data,
+        "grazing_deg",
+        f,
+        source,
+        default=math.degrees(d.grazing),
+        minimum=0.0,
+        strict_minimum=True,
+        maximum=90.0,
+    )
     sw = get_mapping(data, "sweep", f, source, default={})
     reject_unknown(sw, ("period", "amplitude_deg", "offset_deg"), "control.sweep", source)
     sweep = SweepSettings(
-        period=get_float(sw, "period", "control.sweep", source, default=d.sweep.period,
-                         minimum=0.0, strict_minimum=True),
-        amplitude=math.radians(get_float(sw, "amplitude_deg", "control.sweep", source,
-                               default=math.degrees(d.sweep.amplitude), minimum=0.0,
-                               strict_minimum=True, maximum=360.0)),
-        offset=math.radians(get_float(sw, "offset_deg", "control.sweep", source,
-                            default=math.degrees(d.sweep.offset), minimum=-360.0,
-                            maximum=360.0)),
-    )  # fmt: skip
+        period=get_float(
+            sw,
+            "period",
+            "control.sweep",
+            source,
+            default=d.sweep.period,
+            minimum=0.0,
+            strict_minimum=True,
+        ),
+        amplitude=math.radians(
+            get_float(
+                sw,
+                "amplitude_deg",
+                "control.sweep",
+                source,
+                default=math.degrees(d.sweep.amplitude),
+                minimum=0.0,
+                strict_minimum=True,
+                maximum=360.0,
+            )
+        ),
+        offset=math.radians(
+            get_float(
+                sw,
+                "offset_deg",
+                "control.sweep",
+                source,
+                default=math.degrees(d.sweep.offset),
+                minimum=-360.0,
+                maximum=360.0,
+            )
+        ),
+    )
     bd = get_mapping(data, "band", f, source, default={})
-    band_keys = ("min_dead_zone", "min_hysteresis", "dead_zone_per_noise",
-                 "hysteresis_per_noise", "max_dead_zone")  # fmt: skip
+    band_keys = (
+        "min_dead_zone",
+        "min_hysteresis",
+        "dead_zone_per_noise",
+        "hysteresis_per_noise",
+        "max_dead_zone",
+    )
     reject_unknown(bd, band_keys, "control.band", source)
     band = BandSettings(
-        **{k: get_float(bd, k, "control.band", source, default=getattr(d.band, k), minimum=0.0)
-           for k in band_keys}
-    )  # fmt: skip
+        **{
+            k: get_float(bd, k, "control.band", source, default=getattr(d.band, k), minimum=0.0)
+            for k in band_keys
+        }
+    )
     if band.max_dead_zone < band.min_dead_zone:
-        raise ConfigError("control.band.max_dead_zone", "must be >= min_dead_zone",
-                          band.max_dead_zone, source=source)  # fmt: skip
-    vertical = get_float(data, "vertical_thrust", f, source, default=d.vertical_thrust,
-                         minimum=0.0, strict_minimum=True, maximum=1.0)  # fmt: skip
-    margin = get_float(data, "range_margin", f, source, default=d.range_margin,
-                       minimum=0.0, strict_minimum=True, maximum=0.99)  # fmt: skip
-    clearance = get_float(data, "clearance_margin", f, source, default=d.clearance_margin,
-                          minimum=0.0)  # fmt: skip
-    timeout = get_float(data, "sonar_timeout", f, source, default=d.sonar_timeout,
-                        minimum=0.0, strict_minimum=True)  # fmt: skip
+        raise ConfigError(
+            "control.band.max_dead_zone",
+            "must be >= min_dead_zone",
+            band.max_dead_zone,
+            source=source,
+        )
+    vertical = get_float(
+        data,
+        "vertical_thrust",
+        f,
+        source,
+        default=d.vertical_thrust,
+        minimum=0.0,
+        strict_minimum=True,
+        maximum=1.0,
+    )
+    margin = get_float(
+        data,
+        "range_margin",
+        f,
+        source,
+        default=d.range_margin,
+        minimum=0.0,
+        strict_minimum=True,
+        maximum=0.99,
+    )
+    clearance = get_float(
+        data, "clearance_margin", f, source, default=d.clearance_margin, minimum=0.0
+    )
+    timeout = get_float(
+        data, "sonar_timeout", f, source, default=d.sonar_timeout, minimum=0.0, strict_minimum=True
+    )
     yaw = get_mapping(data, "yaw", f, source, default={})
     reject_unknown(yaw, ("kp", "kd"), "control.yaw", source)
     kp = get_float(yaw, "kp", "control.yaw", source, default=d.yaw_kp, minimum=0.0)
     kd = get_float(yaw, "kd", "control.yaw", source, default=d.yaw_kd, minimum=0.0)
     predict = section.flag(data, "predict_stop", d.predict_stop, source)
-    aim = get_str(data, "aim_offset", f, source, default=d.aim_offset,
-                  choices=("wanted", "fitted"))  # fmt: skip
+    aim = get_str(data, "aim_offset", f, source, default=d.aim_offset, choices=("wanted", "fitted"))
     euler_noise, rates_noise = section.sensor_noise(data, source)
     times, values = _setpoints(data.get("setpoints", []), source)
     return AlvinConfig(
@@ -260,20 +320,33 @@ def _setpoints(rows: Any, source: str) -> tuple[FloatArray, FloatArray]:
         return [rng, speed]
 
     return section.setpoint_rows(
-        rows, (3,), 2, values, source, list_words="t, range, speed",
+        rows,
+        (3,),
+        2,
+        values,
+        source,
+        list_words="t, range, speed",
         row_words="[t, range_m, speed_m_s]",
-    )  # fmt: skip
+    )
 
 
 def _sonar(vehicle: VehicleParams, name: str) -> SonarSpec:
     for spec in vehicle.sonars:
         if spec.name == name:
             if not spec.steerable:
-                raise ConfigError(f"sonars[{name}]", "must be steerable for the ALVIN autopilot",
-                                  False, source=vehicle.source)  # fmt: skip
+                raise ConfigError(
+                    f"sonars[{name}]",
+                    "must be steerable for the ALVIN autopilot",
+                    False,
+                    source=vehicle.source,
+                )
             return spec
-    raise ConfigError("sonars", f"needs a steerable sonar named {name!r} for the ALVIN autopilot",
-                      [s.name for s in vehicle.sonars], source=vehicle.source)  # fmt: skip
+    raise ConfigError(
+        "sonars",
+        f"needs a steerable sonar named {name!r} for the ALVIN autopilot",
+        [s.name for s in vehicle.sonars],
+        source=vehicle.source,
+    )
 
 
 def make_controller(
@@ -289,8 +362,9 @@ def make_controller(
     for i, row in enumerate(config.setpoints):
         reason = autopilot.check_setpoint(row)
         if reason:
-            raise ConfigError(f"control.setpoints[{i}]", reason, [float(v) for v in row],
-                              source=scenario.source)  # fmt: skip
+            raise ConfigError(
+                f"control.setpoints[{i}]", reason, [float(v) for v in row], source=scenario.source
+            )
     return autopilot
 
 
@@ -361,8 +435,9 @@ class AlvinAutopilot:
         self.reason = ""
         self.trouble = False
         self.trouble_reason = ""
-        self.servo = BangBangServo(*choose_band(None, config.grazing, self.track_spec.resolution,
-                                                config.band))  # fmt: skip
+        self.servo = BangBangServo(
+            *choose_band(None, config.grazing, self.track_spec.resolution, config.band)
+        )
         self.fit: LineFit | None = None
         self.fits = 0
         self.aim = -config.grazing  # level bottom until the first fit
@@ -613,8 +688,9 @@ class AlvinAutopilot:
         aim = track_angle(fit.slope, offset, wanted)
         self.aim = min(max(aim.angle, -math.pi), math.pi / 2.0)
         grazing = max(self.config.grazing, 1e-3)
-        self.servo.set_band(*choose_band(fit, grazing, self.track_spec.resolution,
-                                         self.config.band))  # fmt: skip
+        self.servo.set_band(
+            *choose_band(fit, grazing, self.track_spec.resolution, self.config.band)
+        )
 
     def _on_track_ping(self, echo: SonarEcho) -> None:
         self._last_track = echo
@@ -681,13 +757,15 @@ class AlvinAutopilot:
         if self._last_valid_track_t is not None and t - self._last_valid_track_t > c.sonar_timeout:
             self._set_trouble(f"track sonar invalid for more than {c.sonar_timeout:g} s")
         if self._last_fit_t is not None and t - self._last_fit_t > c.sonar_timeout:
-            self._set_trouble(f"no slope fit (trusted sweep echoes) for more than "
-                              f"{c.sonar_timeout:g} s")  # fmt: skip
+            self._set_trouble(
+                f"no slope fit (trusted sweep echoes) for more than {c.sonar_timeout:g} s"
+            )
         echo = self._last_track
         if echo is not None and echo.trusted and self.wanted_range is not None:
             limit = c.range_margin * self.wanted_range
             if echo.range < limit:
                 self._set_trouble(f"track range {echo.range:.2f} m below the margin {limit:.2f} m")
         if self.fit is not None and self.fit.clearance < c.clearance_margin:
-            self._set_trouble(f"clearance {self.fit.clearance:.2f} m below the margin "
-                              f"{c.clearance_margin:g} m")  # fmt: skip
+            self._set_trouble(
+                f"clearance {self.fit.clearance:.2f} m below the margin {c.clearance_margin:g} m"
+            )

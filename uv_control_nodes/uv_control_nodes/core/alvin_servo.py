@@ -23,8 +23,10 @@ from __future__ import annotations
 
 import math
 
+from uv_sim_node.core.errors import UvError
 
-class ServoError(ValueError):
+
+class ServoError(UvError, ValueError):
     """A bad dead zone, hysteresis or error value."""
 
 

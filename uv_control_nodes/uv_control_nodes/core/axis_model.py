@@ -31,11 +31,9 @@ from enum import Enum
 from typing import Any
 
 import numpy as np
-import numpy.typing as npt
 
 from uv_sim_node.core.errors import UvError
-
-FloatArray = npt.NDArray[np.float64]
+from uv_sim_node.core.types import FloatArray
 
 GIMBAL_COS_MIN = 1e-6
 """|cos(pitch)| below this is treated as gimbal lock: the yaw gain cos(phi)/cos(theta) blows up."""

@@ -91,7 +91,7 @@ from typing import Any
 
 import numpy as np
 
-from uv_control_nodes.core.axis_model import DesignError, FloatArray
+from uv_control_nodes.core.axis_model import DesignError
 from uv_control_nodes.core.bottom_follow_section import BottomFollowConfig, parse_control
 from uv_control_nodes.core.bottom_map import BottomMap
 from uv_control_nodes.core.design import AxisDesign, PoleSpec, design_axis
@@ -109,6 +109,7 @@ from uv_control_nodes.core.terrain_class import (
 from uv_control_nodes.core.track_observer import TrackObserver, drag
 from uv_sim_node.core.allocation import Allocator
 from uv_sim_node.core.scenario import Scenario
+from uv_sim_node.core.types import FloatArray
 from uv_sim_node.core.vehicle import VehicleParams, load_vehicle
 
 __all__ = [
@@ -218,10 +219,11 @@ class BottomFollower:
                 f"(has {sorted(specs)}; report Fig. 6.1: A ahead, B astern, C and D down)"
             )
         self._mounts = {
-            n: _Mount(float(specs[n].position[0]), float(specs[n].position[2]),
-                      float(specs[n].pitch))
+            n: _Mount(
+                float(specs[n].position[0]), float(specs[n].position[2]), float(specs[n].pitch)
+            )
             for n in self._roles.names
-        }  # fmt: skip
+        }
         self._down = set(self._roles.down)
         half_l = cfg.hull_half_length or max(abs(m.x) for m in self._mounts.values())
         half_h = cfg.hull_half_height or max(abs(self._mounts[n].z) for n in self._roles.down)
@@ -234,9 +236,13 @@ class BottomFollower:
         self._ctrl_x = AxisController(self._design(self._plant_x, cfg.poles_x, 0.0))
         self._ctrl_z = AxisController(self._design(self._plant_z, cfg.poles_z, 0.0))
         self._track = TrackObserver(
-            self._plant_x, h, max(1, round(cfg.fix_period / h)), cfg.observer_rates,
-            cfg.speed_floor, cfg.redesign_threshold,
-        )  # fmt: skip
+            self._plant_x,
+            h,
+            max(1, round(cfg.fix_period / h)),
+            cfg.observer_rates,
+            cfg.speed_floor,
+            cfg.redesign_threshold,
+        )
         self._lag = self._plant_x.lag
         self._lag_step = -math.expm1(-h / self._lag)
         self._thrust_x = 0.0  # N, replica of the surge thrusters' lag
@@ -271,8 +277,9 @@ class BottomFollower:
     def _design(self, plant: AxisPlant, spec: PoleSpec, speed: float) -> AxisDesign:
         cfg = self._config
         model = plant.model(speed, cfg.speed_floor)
-        return design_axis(model, cfg.sample_time, spec.wn, spec.zeta, spec.p3,
-                           spec.observer_speedup)  # fmt: skip
+        return design_axis(
+            model, cfg.sample_time, spec.wn, spec.zeta, spec.p3, spec.observer_speedup
+        )
 
     def _maybe_redesign(self, ctrl: AxisController, plant: AxisPlant, speed: float) -> None:
         cfg = self._config
@@ -328,8 +335,10 @@ class BottomFollower:
         return self._hull
 
     def set_setpoint(self, values: Sequence[float] | Any) -> str:
-        """``[distance m, speed m/s]`` or ``[distance, speed, depth m, yaw rad]`` (NaN depth or
-        yaw: keep the one in force). A refused set point keeps the last good one.
+        """Take a set point ``[distance, speed]`` or ``[distance, speed, depth, yaw]``.
+
+        Units: distance m, speed m/s, depth m (NED z), yaw rad; a NaN depth or yaw keeps the one in
+        force. A refused set point keeps the last good one.
 
         Returns:
             "" when accepted, else the reason (also in :meth:`status`).
@@ -338,8 +347,9 @@ class BottomFollower:
         try:
             v = [float(x) for x in values]
         except (TypeError, ValueError):
-            return self._refuse(f"set point must be [distance, speed(, depth, yaw)] (got "
-                                f"{values!r})")  # fmt: skip
+            return self._refuse(
+                f"set point must be [distance, speed(, depth, yaw)] (got {values!r})"
+            )
         if len(v) not in (2, 4):
             return self._refuse(f"set point must have 2 or 4 numbers (got {len(v)})")
         dist, speed = v[0], v[1]
@@ -566,8 +576,13 @@ class BottomFollower:
                 ds = ct * bx + st * bz
                 dz = -st * bx + ct * bz
                 lag = t - float(e.t)  # the ping was before the sample: where the vehicle was
-                self._map.add(name, self._s - u_hat * lag + ds, depth - w_hat * lag + dz,
-                              float(e.t), name in self._down)  # fmt: skip
+                self._map.add(
+                    name,
+                    self._s - u_hat * lag + ds,
+                    depth - w_hat * lag + dz,
+                    float(e.t),
+                    name in self._down,
+                )
 
     def _slope(self) -> float:
         """rad, the bottom's slope from the low-passed normal (positive rising ahead)."""
@@ -601,8 +616,11 @@ class BottomFollower:
             w_ref = -u_ref * math.tan(a)  # NED: a rising bottom makes the depth fall
         elif kind in (TerrainType.CLIMB, TerrainType.DROP) and math.isfinite(c):
             role = {"x": "distance", "z": "speed"}
-            lo, hi = (math.pi / 4, math.pi / 2) if kind is TerrainType.CLIMB else (
-                -math.pi / 2, -math.pi / 4)  # fmt: skip
+            lo, hi = (
+                (math.pi / 4, math.pi / 2)
+                if kind is TerrainType.CLIMB
+                else (-math.pi / 2, -math.pi / 4)
+            )
             a = min(max(alpha, lo), hi)
             climb = v * abs(math.sin(a))
             w_ref = -climb if kind is TerrainType.CLIMB else climb

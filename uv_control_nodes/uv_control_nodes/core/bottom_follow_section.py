@@ -34,11 +34,11 @@ from typing import Any
 import numpy as np
 
 from uv_control_nodes.core import control_section as section
-from uv_control_nodes.core.axis_model import FloatArray
 from uv_control_nodes.core.design import PoleSpec
 from uv_control_nodes.core.terrain_class import ClassifierConfig
 from uv_sim_node.core.config import get_float, get_int, get_mapping, reject_unknown, to_float
 from uv_sim_node.core.errors import ConfigError
+from uv_sim_node.core.types import FloatArray
 
 __all__ = ["BottomFollowConfig", "check_limits", "parse_control"]
 
@@ -164,8 +164,14 @@ def check_limits(config: BottomFollowConfig) -> None:
     h = to_float(c.sample_time, "control.sample_time", "", minimum=0.0, strict_minimum=True)
     section.check_sample_time(h)
     if not _is_nan(c.distance):
-        to_float(c.distance, "control.distance", "", minimum=0.0, strict_minimum=True,
-                 maximum=c.max_distance)  # fmt: skip
+        to_float(
+            c.distance,
+            "control.distance",
+            "",
+            minimum=0.0,
+            strict_minimum=True,
+            maximum=c.max_distance,
+        )
     to_float(c.speed, "control.speed", "", minimum=0.0, maximum=c.max_speed)
     if not _is_nan(c.depth):
         to_float(c.depth, "control.depth", "", minimum=0.0)
@@ -189,8 +195,7 @@ def _check_setpoints(c: BottomFollowConfig) -> None:
         raise ConfigError("setpoints", "must be (k, 4) rows for k setpoint_times", rows.shape)
     for i, (dist, speed, depth, yaw) in enumerate(rows.tolist()):
         row = f"control.setpoints[{i}]"
-        to_float(dist, f"{row}[1]", "", minimum=0.0, strict_minimum=True,
-                 maximum=c.max_distance)  # fmt: skip
+        to_float(dist, f"{row}[1]", "", minimum=0.0, strict_minimum=True, maximum=c.max_distance)
         to_float(speed, f"{row}[2]", "", minimum=0.0, maximum=c.max_speed)
         if not _is_nan(depth):
             to_float(depth, f"{row}[3]", "", minimum=0.0)
@@ -207,10 +212,28 @@ def _is_nan(value: Any) -> bool:
 
 
 _KEYS = (
-    "mode", "sample_time", "distance", "speed", "depth", "yaw_deg", "poles", "redesign",
-    "redesign_threshold", "observer_rates", "lead", "memory", "window", "gap", "extend",
-    "slope_time", "hull", "hysteresis", "trouble", "noise", "setpoints",
-)  # fmt: skip
+    "mode",
+    "sample_time",
+    "distance",
+    "speed",
+    "depth",
+    "yaw_deg",
+    "poles",
+    "redesign",
+    "redesign_threshold",
+    "observer_rates",
+    "lead",
+    "memory",
+    "window",
+    "gap",
+    "extend",
+    "slope_time",
+    "hull",
+    "hysteresis",
+    "trouble",
+    "noise",
+    "setpoints",
+)
 
 
 def parse_control(data: Mapping[str, Any], source: str) -> BottomFollowConfig:
@@ -270,8 +293,7 @@ def parse_control(data: Mapping[str, Any], source: str) -> BottomFollowConfig:
     rates_raw = data.get("observer_rates", list(d.observer_rates))
     listed = not isinstance(rates_raw, (str, bytes)) and isinstance(rates_raw, (list, tuple))
     if not listed or len(rates_raw) != 3:
-        raise ConfigError("control.observer_rates", "must be 3 numbers", rates_raw,
-                          source=source)  # fmt: skip
+        raise ConfigError("control.observer_rates", "must be 3 numbers", rates_raw, source=source)
     rates = [to_float(v, f"control.observer_rates[{i}]", source) for i, v in enumerate(rates_raw)]
     hull = get_mapping(data, "hull", f, source, default={})
     reject_unknown(hull, ("half_length", "half_height"), "control.hull", source)
@@ -280,10 +302,12 @@ def parse_control(data: Mapping[str, Any], source: str) -> BottomFollowConfig:
     classifier = _classifier(data, source)
     trouble = get_mapping(data, "trouble", f, source, default={})
     reject_unknown(trouble, ("sonar_timeout", "clearance_margin"), "control.trouble", source)
-    sonar_timeout = get_float(trouble, "sonar_timeout", "control.trouble", source,
-                              default=d.sonar_timeout)  # fmt: skip
-    margin = get_float(trouble, "clearance_margin", "control.trouble", source,
-                       default=d.clearance_margin)  # fmt: skip
+    sonar_timeout = get_float(
+        trouble, "sonar_timeout", "control.trouble", source, default=d.sonar_timeout
+    )
+    margin = get_float(
+        trouble, "clearance_margin", "control.trouble", source, default=d.clearance_margin
+    )
     euler_noise, rates_noise = section.sensor_noise(data, source)
     times, values = _setpoints(data.get("setpoints", []), source)
     try:
@@ -325,19 +349,36 @@ def _classifier(data: Mapping[str, Any], source: str) -> ClassifierConfig:
     reject_unknown(hyst, ("margin_fraction", "margin", "confirm", "stale_after"), h_field, source)
     c = ClassifierConfig()
     return ClassifierConfig(
-        margin_fraction=get_float(hyst, "margin_fraction", h_field, source,
-                                  default=c.margin_fraction, minimum=0.0, maximum=0.9),
+        margin_fraction=get_float(
+            hyst,
+            "margin_fraction",
+            h_field,
+            source,
+            default=c.margin_fraction,
+            minimum=0.0,
+            maximum=0.9,
+        ),
         margin=get_float(hyst, "margin", h_field, source, default=c.margin, minimum=0.0),
         confirm=get_int(hyst, "confirm", h_field, source, default=c.confirm, minimum=1),
-        stale_after=get_float(hyst, "stale_after", h_field, source, default=c.stale_after,
-                              minimum=0.0, strict_minimum=True),
-    )  # fmt: skip
+        stale_after=get_float(
+            hyst,
+            "stale_after",
+            h_field,
+            source,
+            default=c.stale_after,
+            minimum=0.0,
+            strict_minimum=True,
+        ),
+    )
 
 
 def _setpoints(rows: Any, source: str) -> tuple[FloatArray, FloatArray]:
-    """``control.setpoints``: [t, distance, speed] or [t, distance, speed, depth, yaw_deg] rows,
-    as [distance m, speed m/s, depth m, yaw rad] (NaN depth and yaw for a short row); their
-    limits: :func:`check_limits`."""
+    """Read ``control.setpoints``: the times (s) and the set points, one row each.
+
+    The rows are [t, distance, speed] or [t, distance, speed, depth, yaw_deg]; the set points are
+    [distance m, speed m/s, depth m, yaw rad] (NaN depth and yaw for a short row). Their limits:
+    :func:`check_limits`.
+    """
 
     def values(row: Sequence[Any], f: str) -> list[float]:
         dist = to_float(row[1], f"{f}[1]", source)
@@ -349,6 +390,11 @@ def _setpoints(rows: Any, source: str) -> tuple[FloatArray, FloatArray]:
         return [dist, speed, depth, yaw]
 
     return section.setpoint_rows(
-        rows, (3, 5), 4, values, source, list_words="t, distance, speed",
+        rows,
+        (3, 5),
+        4,
+        values,
+        source,
+        list_words="t, distance, speed",
         row_words="[t, distance, speed] or [t, distance, speed, depth, yaw_deg]",
-    )  # fmt: skip
+    )

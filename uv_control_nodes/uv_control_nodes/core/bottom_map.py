@@ -23,7 +23,7 @@ import math
 
 import numpy as np
 
-from uv_control_nodes.core.axis_model import FloatArray
+from uv_sim_node.core.types import FloatArray
 
 __all__ = ["BottomMap"]
 
@@ -32,8 +32,9 @@ _EXTEND_BASE = 0.5  # m: a track's direction at its newest end is taken over thi
 
 
 class BottomMap:
-    """Bottom points from the echoes, in the along-track odometry frame (s, z), and the hull's
-    clearance to the bottom they outline.
+    """Bottom points from the echoes, in the along-track odometry frame (s, z), m.
+
+    The map also gives the hull's clearance to the bottom they outline (:meth:`clearance`).
 
     Each sonar's points are kept in the order they were seen: consecutive echoes of one beam
     lie next to each other on the bottom while the vehicle moves (a track), so joining them in
@@ -70,8 +71,11 @@ class BottomMap:
         self._tracks.clear()
 
     def add(self, sonar: str, s: float, z: float, t: float, down: bool) -> None:
-        """A bottom point seen by ``sonar`` at sim time ``t`` (m, m, s); ``down``: the sonar
-        looks down (C, D), else it looks level (A, B)."""
+        """Add a bottom point seen by ``sonar`` at sim time ``t`` (s).
+
+        ``s``, ``z``: m, the point's along-track distance and depth; ``down``: the sonar looks down
+        (C, D), else it looks level (A, B).
+        """
         track = self._tracks.setdefault(sonar, [])
         self._down[sonar] = down
         if track and math.hypot(s - track[-1][0], z - track[-1][1]) < self.spacing:
@@ -101,8 +105,9 @@ class BottomMap:
         return pieces
 
     def _extended(self, xy: FloatArray, down: bool) -> FloatArray:
-        """The newest piece of a track with its unseen continuation, where the bottom surely
-        goes on; the direction is the track's over its last ~0.5 m.
+        """The newest piece of a track, extended where the bottom surely goes on.
+
+        The extension continues the track's direction over its last ~0.5 m.
 
         * A down sonar (C, D) moving forward over a bottom that rises ahead: the slope just
           ahead of the beam is not yet sampled, and on an up-slope it is what is nearest; a
@@ -134,8 +139,10 @@ class BottomMap:
         """The level hull rectangle's shortest distance to the bottom as seen.
 
         Args:
-            s, z: m, the hull's centre (odometry s, depth).
-            half_length, half_height: m, the rectangle's half sizes.
+            s: m, the hull centre's along-track (odometry) distance.
+            z: m, the hull centre's depth (NED z).
+            half_length: m, half the rectangle's length (along s).
+            half_height: m, half the rectangle's height (along z).
 
         Returns:
             ``(clearance m, n_s, n_z)``: ``n`` the unit vector from the bottom's nearest point

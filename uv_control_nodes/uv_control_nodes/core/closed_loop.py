@@ -78,7 +78,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from uv_control_nodes.core import control_section as section
-from uv_control_nodes.core.axis_model import DesignError, FloatArray
+from uv_control_nodes.core.axis_model import DesignError
 from uv_control_nodes.core.command_path import CommandPath
 from uv_control_nodes.core.design import PoleSpec
 from uv_control_nodes.core.measurement import (
@@ -109,6 +109,7 @@ from uv_sim_node.core.position_fix import PositionFix
 from uv_sim_node.core.scenario import Scenario, publish_every
 from uv_sim_node.core.simulation import Simulation, simulation_from_scenario, sonar_reading
 from uv_sim_node.core.sonar import range_message_value
+from uv_sim_node.core.types import FloatArray
 from uv_sim_node.core.vehicle import load_vehicle
 
 __all__ = [
@@ -353,8 +354,10 @@ def _position_spec(data: Mapping[str, Any], source: str) -> ControlSpec:
 
 
 def _setpoints(rows: Any, mode: str, source: str) -> tuple[FloatArray, FloatArray]:
-    """``control.setpoints`` of the built-in modes: [t, phi_deg, theta_deg, psi_deg] rows
-    (converted to rad) or [t, x, y, z] (m)."""
+    """Read ``control.setpoints`` of the built-in modes: the times (s) and the set points.
+
+    The rows are [t, phi_deg, theta_deg, psi_deg] (converted to rad) or [t, x, y, z] (m, NED).
+    """
     degrees = mode == "orientation"
 
     def values(row: Sequence[Any], name: str) -> list[float]:
@@ -563,9 +566,11 @@ def run_closed_loop(
 
 
 class _Sensors:
-    """The vehicle's sensors as the graph's simulator publishes them and the controller node
-    takes them (docs/sync.md): the IMU, the depth, the ship's fix and the sonars at their own
-    steps from t = 0, each through the same conversions as the messages."""
+    """The vehicle's sensors as the graph's simulator publishes them (docs/sync.md).
+
+    The controller node takes them as they come: the IMU, the depth, the ship's fix and the
+    sonars at their own steps from t = 0, each through the same conversions as the messages.
+    """
 
     def __init__(self, scenario: Scenario, sim: Simulation) -> None:
         g = scenario.graph
@@ -620,10 +625,12 @@ class _Sensors:
         return (step * self.dt_ns, q, np.array(x[9:12], dtype=np.float64))
 
     def measurement(self, grid_ns: int, at: int, states: FloatArray) -> Measurement:
-        """What the controller node has when the IMU message of step ``at`` triggers the sample
-        at ``grid_ns``: the attitude interpolated to it from the IMU messages either side, the
-        newest depth (a depth message of the same step comes before the IMU's), the newest fix
-        at or before the sample, the pings strictly before it."""
+        """What the controller node has when the IMU message of step ``at`` triggers a sample.
+
+        The sample is at ``grid_ns`` (ns of sim time): the attitude interpolated to it from the IMU
+        messages either side, the newest depth (a depth message of the same step comes before the
+        IMU's), the newest fix at or before the sample, the pings strictly before it.
+        """
         before = self._imu(at - self.every_imu, states) if at >= self.every_imu else None
         quaternion, rates = interpolate(before, self._imu(at, states), grid_ns)
         depth = float(states[at - at % self.every_depth][2])
@@ -639,8 +646,11 @@ class _Sensors:
         return Measurement(t, euler, rates, depth, fix, taken)
 
     def point(self, commands: Mapping[str, float]) -> None:
-        """Steer the steerable sonars (unknown or fixed names are ignored: the node shell
-        publishes the same commands, which the simulator ignores for fixed beams)."""
+        """Steer the steerable sonars: ``commands`` maps a sonar's name to its beam angle (rad).
+
+        Unknown or fixed names are ignored (the node shell publishes the same commands, which the
+        simulator ignores for fixed beams); a non-finite angle keeps the last one.
+        """
         for spec in self.specs:
             if spec.steerable and spec.name in commands:
                 value = float(commands[spec.name])

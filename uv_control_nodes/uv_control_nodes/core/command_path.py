@@ -16,10 +16,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from uv_control_nodes.core.axis_model import FloatArray
 from uv_control_nodes.core.interpreter import InterpreterConfig, ThrusterInterpreter
 from uv_control_nodes.core.supervisor import Capabilities, Mode, routes
 from uv_sim_node.core.allocation import Allocation, Allocator
+from uv_sim_node.core.types import FloatArray
 from uv_sim_node.core.vehicle import VehicleParams
 
 __all__ = ["CommandPath"]
@@ -47,8 +47,11 @@ class CommandPath:
         self._seq = 0
 
     def forward(self, t: float, demand: FloatArray) -> Allocation:
-        """The thrusters' command after a demand at sim time ``t`` (s): the routed components
-        allocated, or the previous command if the interpreter refuses it."""
+        """The thrusters' command after a body-wrench demand at sim time ``t`` (s).
+
+        The routed components are allocated, or the previous command stays if the interpreter
+        refuses the demand.
+        """
         # As Supervisor._combine: the routed components copied, the others zero.
         wrench = np.where(self.routed, demand, 0.0)
         self._seq = (self._seq + 1) & 0xFFFFFFFF

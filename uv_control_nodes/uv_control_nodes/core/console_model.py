@@ -17,6 +17,7 @@ from collections import deque
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 
+from uv_sim_node.core.errors import UvError
 from uv_sim_node.core.vehicle import SonarSpec, ThrusterSpec
 
 MODES = ("manual", "orientation", "position", "bottom_follow", "alvin_autopilot")
@@ -52,7 +53,7 @@ TALKERS: tuple[tuple[str, str], ...] = (
 _DOWN_TOLERANCE = math.radians(10.0)
 
 
-class RequestError(ValueError):
+class RequestError(UvError, ValueError):
     """A request verb's arguments are bad (the console exits with code 2)."""
 
 
@@ -140,6 +141,9 @@ class RateWindow:
 
     With the message count as the value it is a message rate (Hz); with sim time it is the
     measured real-time factor.
+
+    Args:
+        window: s of wall time the slope is taken over (at least two samples are kept).
     """
 
     def __init__(self, window: float = 2.0) -> None:

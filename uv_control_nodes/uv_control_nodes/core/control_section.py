@@ -23,10 +23,10 @@ from typing import Any
 
 import numpy as np
 
-from uv_control_nodes.core.axis_model import FloatArray
 from uv_control_nodes.core.design import MIN_SAMPLE_TIME, PoleSpec
 from uv_sim_node.core.config import get_float, get_mapping, reject_unknown, to_float
 from uv_sim_node.core.errors import ConfigError
+from uv_sim_node.core.types import FloatArray
 
 __all__ = [
     "POLE_KEYS",
@@ -110,10 +110,17 @@ def pole_values(
     """
     reject_unknown(group, POLE_KEYS, field, source)
     return {
-        name: get_float(group, name, field, source, default=getattr(defaults, name), minimum=0.0,
-                        strict_minimum=True)
+        name: get_float(
+            group,
+            name,
+            field,
+            source,
+            default=getattr(defaults, name),
+            minimum=0.0,
+            strict_minimum=True,
+        )
         for name in POLE_KEYS
-    }  # fmt: skip
+    }
 
 
 def pole_spec(data: Mapping[str, Any], key: str, default: PoleSpec, source: str = "") -> PoleSpec:
@@ -213,9 +220,11 @@ def setpoint_rows(
         t = to_float(row[0], f"{name}[0]", source, minimum=0.0)
         if times and t <= times[-1]:
             raise ConfigError(
-                f"{name}[0]", f"times must increase strictly (previous {times[-1]:g} s)", row[0],
+                f"{name}[0]",
+                f"times must increase strictly (previous {times[-1]:g} s)",
+                row[0],
                 source=source,
-            )  # fmt: skip
+            )
         v = [float(x) for x in values(row, name)]
         times.append(t)
         table.append(v)

@@ -44,7 +44,8 @@ import numpy as np
 import numpy.typing as npt
 from scipy.linalg import expm
 
-from uv_control_nodes.core.axis_model import AxisModel, DesignError, FloatArray, check_real
+from uv_control_nodes.core.axis_model import AxisModel, DesignError, check_real
+from uv_sim_node.core.types import FloatArray
 
 __all__ = [
     "COND_LIMIT",
@@ -212,8 +213,9 @@ def _exp_divided_difference(points: Sequence[float]) -> float:
 
 
 def discretise_axis(model: AxisModel, sample_time: float) -> tuple[FloatArray, FloatArray]:
-    """Exact ZOH of an :class:`AxisModel` in closed form: the same ``(Ad, Bd)`` as
-    :func:`discretise_zoh` of ``model.continuous()``, without a general matrix exponential.
+    """Exact ZOH of an :class:`AxisModel` in closed form, without a general matrix exponential.
+
+    It gives the same ``(Ad, Bd)`` as :func:`discretise_zoh` of ``model.continuous()``.
 
     The two stable open-loop pole rates are ``1/T`` and ``C/J``; call the smaller ``l1`` and
     the larger ``l2``. In the chain coordinates ``z = [theta, theta_dot, w]`` with ``w =
@@ -494,12 +496,16 @@ def _place3(
     """
     (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = a
     c0 = b
-    c1 = [a00 * c0[0] + a01 * c0[1] + a02 * c0[2],
-          a10 * c0[0] + a11 * c0[1] + a12 * c0[2],
-          a20 * c0[0] + a21 * c0[1] + a22 * c0[2]]  # fmt: skip
-    c2 = [a00 * c1[0] + a01 * c1[1] + a02 * c1[2],
-          a10 * c1[0] + a11 * c1[1] + a12 * c1[2],
-          a20 * c1[0] + a21 * c1[1] + a22 * c1[2]]  # fmt: skip
+    c1 = [
+        a00 * c0[0] + a01 * c0[1] + a02 * c0[2],
+        a10 * c0[0] + a11 * c0[1] + a12 * c0[2],
+        a20 * c0[0] + a21 * c0[1] + a22 * c0[2],
+    ]
+    c2 = [
+        a00 * c1[0] + a01 * c1[1] + a02 * c1[2],
+        a10 * c1[0] + a11 * c1[1] + a12 * c1[2],
+        a20 * c1[0] + a21 * c1[1] + a22 * c1[2],
+    ]
     x01 = [
         c0[1] * c1[2] - c0[2] * c1[1],
         c0[2] * c1[0] - c0[0] * c1[2],
@@ -526,9 +532,11 @@ def _place3(
     _, k1, k2, k3 = coeffs
     v = r
     for c in (k1, k2, k3):
-        v = [v[0] * a00 + v[1] * a10 + v[2] * a20 + c * r[0],
-             v[0] * a01 + v[1] * a11 + v[2] * a21 + c * r[1],
-             v[0] * a02 + v[1] * a12 + v[2] * a22 + c * r[2]]  # fmt: skip
+        v = [
+            v[0] * a00 + v[1] * a10 + v[2] * a20 + c * r[0],
+            v[0] * a01 + v[1] * a11 + v[2] * a21 + c * r[1],
+            v[0] * a02 + v[1] * a12 + v[2] * a22 + c * r[2],
+        ]
     return v
 
 
@@ -700,8 +708,11 @@ def design_axis(
     z_ctrl = np.exp(s_ctrl * h)
     z_obs = np.exp(s_obs * h)
     ad, bd = _axis_zoh(model, h)
-    adt = [[ad[0][0], ad[1][0], ad[2][0]], [ad[0][1], ad[1][1], ad[2][1]],
-           [ad[0][2], ad[1][2], ad[2][2]]]  # fmt: skip
+    adt = [
+        [ad[0][0], ad[1][0], ad[2][0]],
+        [ad[0][1], ad[1][1], ad[2][1]],
+        [ad[0][2], ad[1][2], ad[2][2]],
+    ]
     k = _place3(ad, bd, _real_poly(z_ctrl, "poles"), "uncontrollable", "(Ad, Bd)")
     ell = _place3(
         adt, [1.0, 0.0, 0.0], _real_poly(z_obs, "observer_poles"), "unobservable", "(Ad, Cd)"

@@ -237,8 +237,10 @@ class ThrusterInterpreter:
             )
 
     def watchdog_deadline(self) -> float | None:
-        """s of sim time after which :meth:`tick` stops the thrusters if no command comes
-        (it fires at the first tick strictly later); None unless ACTIVE."""
+        """s of sim time after which :meth:`tick` stops the thrusters if no command comes.
+
+        The watchdog fires at the first tick strictly later; None unless ACTIVE.
+        """
         if self._state is not InterpreterState.ACTIVE:
             return None
         return self._last_time + self._config.watchdog_timeout

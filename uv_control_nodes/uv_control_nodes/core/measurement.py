@@ -16,11 +16,9 @@ from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
-import numpy.typing as npt
 
+from uv_sim_node.core.types import FloatArray
 from uv_sim_node.core.vehicle import SonarSpec
-
-FloatArray = npt.NDArray[np.float64]
 
 ImuSample = tuple[int, FloatArray, FloatArray]
 """(stamp ns of sim time, quaternion [x, y, z, w], body rates [p, q, r] rad/s)."""
@@ -150,8 +148,11 @@ def interpolate(
 
 
 def echo_from_range(spec: SonarSpec, t_ns: int, value: float) -> SonarEcho:
-    """A fixed beam's ``sensor_msgs/Range`` reading (``value``: its float32 ``range``, +Inf for
-    no echo) as the controller takes it: valid within [min_range, max_range]."""
+    """A fixed beam's ``sensor_msgs/Range`` reading as the controller takes it.
+
+    ``value`` is the message's float32 ``range`` (m, +Inf for no echo); the echo is valid
+    within [min_range, max_range]. ``t_ns``: the message's stamp, ns of sim time.
+    """
     valid = math.isfinite(value) and spec.min_range <= value <= spec.max_range
     trusted = valid and (spec.trusted_range is None or value <= spec.trusted_range)
     return SonarEcho(t_ns * 1e-9, value if valid else spec.max_range, valid, trusted, spec.pitch)

@@ -51,7 +51,6 @@ from uv_control_nodes.core.axis_model import (
     AxisModel,
     DesignError,
     EulerAxis,
-    FloatArray,
     check_real,
     euler_rate_gain,
 )
@@ -59,6 +58,7 @@ from uv_control_nodes.core.design import AxisDesign, PoleSpec, design_axis
 from uv_control_nodes.core.measurement import ControllerStatus, Measurement
 from uv_control_nodes.core.observer import AxisController
 from uv_sim_node.core.allocation import Allocator
+from uv_sim_node.core.types import FloatArray
 
 __all__ = ["ROTATION_AXES", "OrientationController", "OrientationSettings"]
 
@@ -152,8 +152,14 @@ class OrientationController:
         self._settings = settings if settings is not None else OrientationSettings()
         s = self._settings
         # A design at a nominal model checks the sample time and the poles up front.
-        design_axis(AxisModel(1.0, 1.0, 1.0, 1.0, 1.0), s.sample_time, s.poles.wn, s.poles.zeta,
-                    s.poles.p3, s.poles.observer_speedup)  # fmt: skip
+        design_axis(
+            AxisModel(1.0, 1.0, 1.0, 1.0, 1.0),
+            s.sample_time,
+            s.poles.wn,
+            s.poles.zeta,
+            s.poles.p3,
+            s.poles.observer_speedup,
+        )
         self._sample_time = float(s.sample_time)
         params = allocator.params
         inertia = np.asarray(params.inertia, dtype=float)

@@ -61,18 +61,13 @@ from typing import Any
 
 import numpy as np
 
-from uv_control_nodes.core.axis_model import (
-    AxisModel,
-    DesignError,
-    FloatArray,
-    check_real,
-    linearised_damping,
-)
+from uv_control_nodes.core.axis_model import AxisModel, DesignError, check_real, linearised_damping
 from uv_control_nodes.core.design import AxisDesign, PoleSpec, design_axis, observer_gain
 from uv_control_nodes.core.measurement import ControllerStatus, Measurement
 from uv_control_nodes.core.observer import AxisController
 from uv_sim_node.core.allocation import Allocator
 from uv_sim_node.core.kinematics import rotation_matrix
+from uv_sim_node.core.types import FloatArray
 from uv_sim_node.core.vehicle import VehicleParams
 
 NED_AXES: tuple[str, ...] = ("x", "y", "z")

@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from uv_control_nodes.core.axis_model import AxisModel, FloatArray
+from uv_control_nodes.core.axis_model import AxisModel
 from uv_control_nodes.core.closed_loop import ClosedLoopResult, run_closed_loop
 from uv_control_nodes.core.design import PoleSpec, design_axis
 from uv_control_nodes.core.measurement import ControllerStatus, Measurement
@@ -30,6 +30,7 @@ from uv_control_nodes.core.orientation import OrientationController, Orientation
 from uv_control_nodes.core.step_response import StepMetrics, predicted_step, step_metrics
 from uv_sim_node.core.allocation import Allocator
 from uv_sim_node.core.scenario import Scenario, scenario_from_mapping
+from uv_sim_node.core.types import FloatArray
 
 BAND = 0.02  # the 2 % settling band
 TOLERANCE = 0.15  # the issue's: within 15 % of the design
@@ -159,12 +160,19 @@ class _Tracking:
 
 
 def predicted_for(poles: PoleSpec) -> StepMetrics:
-    """The design's step: the placed poles' response hardly depends on the model (the ZOH
-    zeros only), so one representative axis model serves every point."""
+    """The step-response metrics the design of ``poles`` predicts.
+
+    The placed poles' response hardly depends on the model (the ZOH zeros only), so one
+    representative axis model serves every point.
+    """
     design = design_axis(
-        AxisModel(1.0, 0.3, 1.0, 107.879, 5.0), SAMPLE_TIME, poles.wn, poles.zeta, poles.p3,
+        AxisModel(1.0, 0.3, 1.0, 107.879, 5.0),
+        SAMPLE_TIME,
+        poles.wn,
+        poles.zeta,
+        poles.p3,
         poles.observer_speedup,
-    )  # fmt: skip
+    )
     return predicted_step(design, BAND)
 
 
@@ -214,8 +222,9 @@ def study_point(point: OperatingPoint) -> StudyRow:
     """Both designs at one operating point."""
     with_redesign, result = step_from(point, redesign=True)
     fixed, _ = step_from(point, redesign=False)
-    return StudyRow(point, predicted_for(point.poles), with_redesign, fixed,
-                    result.status.redesigns)  # fmt: skip
+    return StudyRow(
+        point, predicted_for(point.poles), with_redesign, fixed, result.status.redesigns
+    )
 
 
 def study(points: Iterable[OperatingPoint] = POINTS) -> list[StudyRow]:

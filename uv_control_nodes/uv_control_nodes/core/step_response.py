@@ -21,8 +21,9 @@ from typing import Any
 
 import numpy as np
 
-from uv_control_nodes.core.axis_model import DesignError, FloatArray, check_real
+from uv_control_nodes.core.axis_model import DesignError, check_real
 from uv_control_nodes.core.design import AxisDesign
+from uv_sim_node.core.types import FloatArray
 
 __all__ = ["StepMetrics", "predicted_step", "step_metrics", "step_response"]
 

@@ -40,11 +40,11 @@ from typing import Any
 
 import numpy as np
 
-from uv_control_nodes.core.axis_model import FloatArray
 from uv_control_nodes.core.position import exclusive_with_orientation
 from uv_sim_node.core.allocation import Allocator
 from uv_sim_node.core.errors import MISSING, ConfigError
 from uv_sim_node.core.kinematics import rotation_matrix
+from uv_sim_node.core.types import FloatArray
 from uv_sim_node.core.vehicle import VehicleParams
 
 __all__ = [
@@ -129,9 +129,13 @@ class SupervisorConfig:
 
     def __post_init__(self) -> None:
         for name in (
-            "link_timeout", "sensor_timeout", "source_timeout", "teleop_timeout",
-            "clearance_margin", "status_period",
-        ):  # fmt: skip
+            "link_timeout",
+            "sensor_timeout",
+            "source_timeout",
+            "teleop_timeout",
+            "clearance_margin",
+            "status_period",
+        ):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
                 raise ConfigError(name, "must be a number > 0 (s or m)", value)
@@ -419,15 +423,18 @@ class Supervisor:
             Mode.MANUAL: "manual: the sticks command the thrusters",
             Mode.ORIENTATION: "orientation: holding the current attitude",
             Mode.POSITION: "position: holding the current position"
-            + (" (yaw hold only: not with orientation control, ch. 5.1)"
-               if self.caps.exclusive else ""),
+            + (
+                " (yaw hold only: not with orientation control, ch. 5.1)"
+                if self.caps.exclusive
+                else ""
+            ),
             Mode.BOTTOM_FOLLOW: "bottom_follow: holding the current clearance",
             Mode.ALVIN_AUTOPILOT: "alvin_autopilot: engaged",
-        }[mode]  # fmt: skip
+        }[mode]
         return self._answer(True, what, name, who)
 
     def check_setpoint(self, name: str, values: Sequence[float]) -> str:
-        """ "" when a set point for mode ``name`` may go to its controller, else the reason.
+        """Why a set point for mode ``name`` may not go to its controller ("": it may).
 
         A set point goes only to a controller whose demands are forwarded now: the mode in
         force, or the orientation controller's yaw hold under ``position``. On a vehicle that
@@ -507,10 +514,12 @@ class Supervisor:
             self._touch()
 
     def next_deadline(self) -> float | None:
-        """s of sim time at which a time-out would trip if nothing more came (it trips at
-        the first check strictly after it), or None when none runs. A caller that checks only
-        now and then (sync pacing) checks again just after it, so a fallback happens at the
-        same sim time however the checks fall."""
+        """s of sim time at which a time-out would trip if nothing more came (None: none runs).
+
+        It trips at the first check strictly after it. A caller that checks only now and then (sync
+        pacing) checks again just after it, so a fallback happens at the same sim time however the
+        checks fall.
+        """
         if self.mode is Mode.MANUAL:
             return None  # manual never falls back
         c = self.config
@@ -555,11 +564,14 @@ class Supervisor:
             self._euler = e
 
     def hold_wrench(self) -> FloatArray:
-        """The body wrench that holds the vehicle after a fallback: the trim that cancels the
-        net buoyancy (NED force [0, 0, B - W], as the position controller feeds it forward,
-        ch. 5), rotated into body axes at the newest attitude; the components the thrusters
-        cannot make are zero. In still water the vehicle then neither rises nor sinks (a
-        buoyant RCV-150 given zero thrust rises at ~0.16 m/s); a current still carries it."""
+        """The body wrench [X, Y, Z, K, M, N] (N, N m) that holds the vehicle after a fallback.
+
+        It is the trim that cancels the net buoyancy (NED force [0, 0, B - W], as the position
+        controller feeds it forward, ch. 5), rotated into body axes at the newest attitude; the
+        components the thrusters cannot make are zero. In still water the vehicle then neither
+        rises nor sinks (a buoyant RCV-150 given zero thrust rises at ~0.16 m/s); a current still
+        carries it.
+        """
         force = rotation_matrix(self._euler).T @ np.array([0.0, 0.0, self.caps.net_buoyancy])
         out = np.zeros(6)
         for a in self.caps.actuated_axes:
@@ -680,8 +692,11 @@ class Supervisor:
             self._walls[key] = self._wall
 
     def _quiet(self, since: float, *keys: str) -> float:
-        """s of sim time since ``since``; 0 while the wall clock has moved less than
-        ``stall_tolerance`` since the newest of ``keys`` was heard (a stall, not silence)."""
+        """s of sim time since ``since`` (s), or 0 during a stall.
+
+        0 while the wall clock has moved less than ``stall_tolerance`` since the newest of ``keys``
+        was heard: a stall, not silence.
+        """
         age = self._t - since
         walls = [self._walls[k] for k in keys if k in self._walls]
         stalled = bool(walls) and self._wall - max(walls) < self.config.stall_tolerance
@@ -781,7 +796,9 @@ def control_section(
             )
     elif not default_control:
         raise ConfigError(
-            "control", "is required (this node runs the scenario's control section)",
-            MISSING, source=source,
-        )  # fmt: skip
+            "control",
+            "is required (this node runs the scenario's control section)",
+            MISSING,
+            source=source,
+        )
     return {"mode": mode}, False

@@ -48,9 +48,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-import numpy.typing as npt
 
-FloatArray = npt.NDArray[np.float64]
+from uv_sim_node.core.errors import UvError
+from uv_sim_node.core.types import FloatArray
 
 MIN_FIT_POINTS = 3
 """Fewer trusted echoes than this give no fit (two points always fit a line exactly)."""
@@ -60,7 +60,7 @@ MIN_FIT_POINTS = 3
 _VERTICAL_RTOL = 1e-12
 
 
-class TangError(ValueError):
+class TangError(UvError, ValueError):
     """Bad input to TANG: mismatched lengths, non-finite values, a non-positive range."""
 
 

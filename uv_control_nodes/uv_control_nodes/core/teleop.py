@@ -30,7 +30,6 @@ from typing import Any
 
 import numpy as np
 
-from uv_control_nodes.core.axis_model import FloatArray
 from uv_control_nodes.core.supervisor import AUTOMATIC, Mode, parse_mode
 from uv_sim_node.core.config import (
     get_float,
@@ -40,6 +39,7 @@ from uv_sim_node.core.config import (
     reject_unknown,
 )
 from uv_sim_node.core.errors import MISSING, ConfigError
+from uv_sim_node.core.types import FloatArray
 
 __all__ = [
     "DEMANDS",
@@ -110,8 +110,9 @@ def mapping_from_dict(data: dict[str, Any], source: str = "") -> JoyMapping:
         index = get_int(entry, "axis", f, source, minimum=0)
         scale = get_float(entry, "scale", f, source, default=1.0, minimum=-1.0, maximum=1.0)
         if scale == 0.0:
-            raise ConfigError(f"{f}.scale", "must not be 0 (leave the demand out)", scale,
-                              source=source)  # fmt: skip
+            raise ConfigError(
+                f"{f}.scale", "must not be 0 (leave the demand out)", scale, source=source
+            )
         axes[demand] = AxisMap(index, scale)
     if not axes:
         raise ConfigError("axes", "must map at least one demand", axes_data, source=source)
@@ -204,10 +205,17 @@ class TeleopConfig:
         if not 0.0 <= self.dead_zone < 1.0:
             raise ConfigError("dead_zone", "must be in [0, 1)", self.dead_zone)
         if not 0.0 < self.intervention_threshold <= 1.0:
-            raise ConfigError("intervention_threshold", "must be in (0, 1]",
-                              self.intervention_threshold)  # fmt: skip
-        for name in ("joy_timeout", "attitude_rate", "speed", "attitude_limit", "max_depth",
-                     "max_horizontal"):  # fmt: skip
+            raise ConfigError(
+                "intervention_threshold", "must be in (0, 1]", self.intervention_threshold
+            )
+        for name in (
+            "joy_timeout",
+            "attitude_rate",
+            "speed",
+            "attitude_limit",
+            "max_depth",
+            "max_horizontal",
+        ):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
                 raise ConfigError(name, "must be a number > 0", value)
@@ -332,8 +340,10 @@ class Teleop:
         return out
 
     def intervention(self, t: float) -> bool:
-        """True once per automatic episode when the sticks pass the threshold (not in the
-        set-point mode of orientation and position, where the sticks move the set point)."""
+        """True once per automatic episode when the sticks pass the threshold at sim time ``t`` (s).
+
+        Not in the set-point mode of orientation and position, where the sticks move the set point.
+        """
         if self.mode not in AUTOMATIC or self._intervened:
             return False
         if self.setpoint_mode and self.mode in (Mode.ORIENTATION, Mode.POSITION):

@@ -22,9 +22,10 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from uv_control_nodes.core.axis_model import DesignError, FloatArray
+from uv_control_nodes.core.axis_model import DesignError
 from uv_control_nodes.core.design import discretise_zoh, observer_gain
 from uv_control_nodes.core.position import AxisPlant
+from uv_sim_node.core.types import FloatArray
 
 __all__ = ["TrackObserver", "drag"]
 

@@ -56,7 +56,6 @@ from typing import Any
 import numpy as np
 from geometry_msgs.msg import PointStamped, Vector3Stamped
 
-from uv_control_nodes.core.axis_model import FloatArray
 from uv_control_nodes.core.bottom_follow import MODE, BottomFollower, make_controller
 from uv_control_nodes.core.measurement import BodyController, take_fix
 from uv_control_nodes.nodes.controller_shell import ControllerShell
@@ -64,6 +63,7 @@ from uv_msgs.msg import BottomFollowStatus
 from uv_msgs.srv import SetSetpoint
 from uv_sim_node.core.allocation import Allocator
 from uv_sim_node.core.scenario import Scenario
+from uv_sim_node.core.types import FloatArray
 from uv_sim_node.nodes.common import RELIABLE, SENSOR, run_node
 from uv_sim_node.nodes.convert import stamp_ns
 
@@ -86,7 +86,7 @@ class BottomFollowerNode(ControllerShell):
         self.create_service(SetSetpoint, f"{TOPIC}/set_setpoint", self.supervision._on_set_setpoint)
         # The shell's setpoint topic is .../controller/setpoint: add the documented one.
         self.create_subscription(Vector3Stamped, f"{TOPIC}/setpoint", self._on_setpoint, RELIABLE)
-        self.sync.subscribe(PointStamped, "/surface/position_fix", self._on_fix, SENSOR)
+        self.sync.subscribe(PointStamped, "/surface/position_fix", self._on_fix, SENSOR, hold=False)
 
     def configure(self, spec: Any, sample_time: float, redesign: bool) -> Any:
         return dataclasses.replace(spec, sample_time=sample_time, redesign=redesign)

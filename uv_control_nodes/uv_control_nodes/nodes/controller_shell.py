@@ -47,7 +47,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import Imu, Range
 from std_msgs.msg import Float64
 
-from uv_control_nodes.core.axis_model import DesignError, FloatArray
+from uv_control_nodes.core.axis_model import DesignError
 from uv_control_nodes.core.closed_loop import ControlSpec, control_from_mapping
 from uv_control_nodes.core.measurement import (
     BodyController,
@@ -66,12 +66,14 @@ from uv_sim_node.core.errors import MISSING, ConfigError, ModelError
 from uv_sim_node.core.kinematics import quaternion_to_euler, warm_up
 from uv_sim_node.core.scenario import Scenario, publish_every
 from uv_sim_node.core.sync import NEVER, ceil_to_step
+from uv_sim_node.core.types import FloatArray
 from uv_sim_node.core.vehicle import SonarSpec, load_vehicle
 from uv_sim_node.nodes.common import RELIABLE, SENSOR, declare_float, declare_scenario
-from uv_sim_node.nodes.convert import stamp_ns
+from uv_sim_node.nodes.convert import ns_to_stamp, stamp_ns
 from uv_sim_node.nodes.sync import Participant, declare_pacing, declare_timeout
 
 STATUS_PERIOD_NS = 200_000_000  # 5 Hz of sim time
+DEPTHS_KEPT = 16  # depth messages remembered (a round holds a few; acoustic: a delay's worth)
 
 
 class ControllerShell(Node):
@@ -119,7 +121,8 @@ class ControllerShell(Node):
         self.next_ns = 0
         self.next_status_ns = 0
         self.seq = 0
-        self.depth = math.nan
+        self.depth = math.nan  # m, the newest depth message's
+        self.depths: list[tuple[int, float]] = []  # (stamp ns, m): the newest few
         self.last_demand: FloatArray | None = None
         self.prev_imu: ImuSample | None = None
         self.published_reason: str | None = None
@@ -131,10 +134,13 @@ class ControllerShell(Node):
         )
         self.pub_cmd = self.sync.publisher(BodyCommand, "/surface/body_command", RELIABLE)
         self.pub_status = self.sync.publisher(ControllerStatus, f"{topic}/status", RELIABLE)
-        # After the round's other messages of the same stamp (sync): the sample it triggers
-        # sees their depth, fix and pings.
-        self.sync.subscribe(Imu, "/surface/imu", self._on_imu, SENSOR, last=True)
-        self.sync.subscribe(Depth, "/surface/depth", self._on_depth, SENSOR)
+        # In sync the sensors are recorded as they come (keyed by their stamps) and the IMU
+        # messages replayed at the round's end: a sample sees the depth, fix and pings of its
+        # own time whichever topic's message came first.
+        self.imu_queue: list[Imu] = []
+        imu_handler = self.imu_queue.append if self.sync.sync else self._on_imu
+        self.sync.subscribe(Imu, "/surface/imu", imu_handler, SENSOR, hold=False)
+        self.sync.subscribe(Depth, "/surface/depth", self._on_depth, SENSOR, hold=False)
         self.create_subscription(setpoint_type, f"{topic}/setpoint", self._on_setpoint, RELIABLE)
         self.pings: dict[str, list[tuple[int, SonarEcho]]] = {}
         self.pub_sonar_angle: dict[str, Any] = {}
@@ -204,7 +210,7 @@ class ControllerShell(Node):
         if sonar.steerable:
             self.sync.subscribe(
                 SonarPing, f"/surface/sonar_ping/{name}",
-                lambda msg, spec=sonar: self._on_ping(spec, msg), SENSOR,
+                lambda msg, spec=sonar: self._on_ping(spec, msg), SENSOR, hold=False,
             )  # fmt: skip
             self.pub_sonar_angle[name] = self.sync.publisher(
                 Float64, f"/surface/sonar_angle/{name}", RELIABLE
@@ -212,7 +218,7 @@ class ControllerShell(Node):
         else:
             self.sync.subscribe(
                 Range, f"/surface/sonar/{name}",
-                lambda msg, spec=sonar: self._on_range(spec, msg), SENSOR,
+                lambda msg, spec=sonar: self._on_range(spec, msg), SENSOR, hold=False,
             )  # fmt: skip
 
     def _on_range(self, spec: SonarSpec, msg: Range) -> None:
@@ -251,14 +257,25 @@ class ControllerShell(Node):
     # -- callbacks: translate, call the core, publish ---------------------------------------
 
     def _on_round(self, t_ns: int) -> int:
-        """Sync: the round's messages have been handled (its samples taken); stop the world
-        again at the IMU sample that triggers the next one (none while inactive)."""
+        """Sync: every message of the round is in; take its samples (the IMU messages in
+        order), and stop the world again at the IMU sample that triggers the next one (none
+        while inactive)."""
+        queued, self.imu_queue[:] = list(self.imu_queue), []
+        for msg in queued:
+            self._on_imu(msg)
         if not self.supervision.active:
             return NEVER
         return ceil_to_step(max(self.next_ns, t_ns + 1), self.imu_period_ns)
 
     def _on_depth(self, msg: Depth) -> None:
         self.depth = float(msg.depth)
+        self.depths = [*self.depths[-(DEPTHS_KEPT - 1) :], (stamp_ns(msg.header.stamp), self.depth)]
+
+    def _depth_at(self, t_ns: int) -> float:
+        """m: the newest depth message stamped at or before ``t_ns`` (a depth message of the
+        IMU's own step counts: the simulator sends it with the IMU's), NaN if none."""
+        due = [d for stamp, d in self.depths if stamp <= t_ns]
+        return due[-1] if due else math.nan
 
     def _on_setpoint(self, msg: Any) -> None:
         reason = self.core.set_setpoint(self.setpoint_values(msg))
@@ -290,7 +307,8 @@ class ControllerShell(Node):
             euler = quaternion_to_euler(quaternion)
             fix = self.extra_fix(grid_ns)
             pings = self._take_pings(grid_ns)
-            demand = self.core.update(Measurement(t, euler, rates, self.depth, fix, pings))
+            depth = self._depth_at(now_ns)
+            demand = self.core.update(Measurement(t, euler, rates, depth, fix, pings))
         except (DesignError, ModelError) as exc:
             # No command: the interpreter's watchdog stops the thrusters if this persists.
             self.get_logger().warning(f"no update at t={t:.3f} s: {exc}", throttle_duration_sec=2.0)
@@ -316,7 +334,10 @@ class ControllerShell(Node):
     def _send(self, demand: FloatArray, imu: Imu) -> None:
         self.seq = (self.seq + 1) & 0xFFFFFFFF
         cmd = BodyCommand()
-        cmd.header.stamp = imu.header.stamp
+        # The sim time it was sent: the IMU's stamp (realtime: the sample runs as it comes), or
+        # in sync the round it was sent in (later than the IMU's stamp over an acoustic link,
+        # whose sensors come up range / c late).
+        cmd.header.stamp = ns_to_stamp(self.sync.now_ns()) if self.sync.sync else imu.header.stamp
         cmd.header.frame_id = "base_link_frd"
         cmd.seq = self.seq
         cmd.source = self.node_name

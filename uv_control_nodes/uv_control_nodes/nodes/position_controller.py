@@ -47,13 +47,13 @@ import sys
 import numpy as np
 from geometry_msgs.msg import PointStamped
 
-from uv_control_nodes.core.axis_model import FloatArray
 from uv_control_nodes.core.closed_loop import ControlSpec, position_controller
 from uv_control_nodes.core.measurement import BodyController, take_fix
 from uv_control_nodes.core.position import exclusive_with_orientation
 from uv_control_nodes.nodes.controller_shell import ControllerShell
 from uv_sim_node.core.allocation import Allocator
 from uv_sim_node.core.scenario import Scenario
+from uv_sim_node.core.types import FloatArray
 from uv_sim_node.nodes.common import SENSOR, run_node
 from uv_sim_node.nodes.convert import stamp_ns
 
@@ -64,7 +64,7 @@ class PositionControllerNode(ControllerShell):
     def __init__(self) -> None:
         self.fixes: list[tuple[int, FloatArray]] = []  # (stamp ns, NED m), not yet handed over
         super().__init__("position_controller", "position", "/surface/position", PointStamped)
-        self.sync.subscribe(PointStamped, "/surface/position_fix", self._on_fix, SENSOR)
+        self.sync.subscribe(PointStamped, "/surface/position_fix", self._on_fix, SENSOR, hold=False)
 
     def configure(self, spec: ControlSpec, sample_time: float, redesign: bool) -> ControlSpec:
         position = spec.position

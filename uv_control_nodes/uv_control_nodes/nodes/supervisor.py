@@ -58,6 +58,7 @@ Services:
 
 from __future__ import annotations
 
+import functools
 import math
 import sys
 import time
@@ -180,7 +181,9 @@ class SupervisorNode(Node):
         )
         # The demands first: the executor serves ready subscriptions in the order they were
         # made, so a command waits behind no sensor message (the hop costs ~2 ms, p50).
-        sub = self.part.subscribe
+        # In sync every input is taken as it comes (the time-outs are judged and the wrench
+        # forwarded once, at the round's end: nothing depends on the order across topics).
+        sub = functools.partial(self.part.subscribe, hold=False)
         for source in SOURCES:
             sub(
                 BodyCommand, f"/surface/{source}/body_command",

@@ -48,7 +48,6 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, Joy
 
-from uv_control_nodes.core.axis_model import FloatArray
 from uv_control_nodes.core.supervisor import INTERVENTION, Mode, parse_mode
 from uv_control_nodes.core.teleop import Teleop, TeleopConfig, load_mapping
 from uv_msgs.msg import BodyCommand, ControllerStatus, SupervisorStatus
@@ -56,6 +55,7 @@ from uv_msgs.srv import SetMode
 from uv_sim_node.core.allocation import Allocator
 from uv_sim_node.core.errors import ConfigError
 from uv_sim_node.core.kinematics import quaternion_to_euler
+from uv_sim_node.core.types import FloatArray
 from uv_sim_node.core.vehicle import load_vehicle
 from uv_sim_node.nodes.common import (
     LATCHED,

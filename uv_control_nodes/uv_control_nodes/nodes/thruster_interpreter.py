@@ -84,7 +84,9 @@ class ThrusterInterpreterNode(Node):
         # rounds are the time.
         if not self.sync.sync:
             self.create_subscription(Clock, "/clock", self._tick, LATEST)
-        self.sync.subscribe(BodyCommand, "/vehicle/body_command", self._on_command, RELIABLE)
+        self.sync.subscribe(
+            BodyCommand, "/vehicle/body_command", self._on_command, RELIABLE, hold=False
+        )
         self.sync.start()
         self.get_logger().info(
             f"interpreting for {vehicle.name}: thrusters {self.names}, watchdog {timeout:g} s"
@@ -102,7 +104,9 @@ class ThrusterInterpreterNode(Node):
 
     def _on_command(self, msg: BodyCommand) -> None:
         if self.sync.sync:
-            self.clock = Clock(clock=ns_to_stamp(self.sync.round_ns))
+            # Judged as it comes, at the time of the round it belongs to (the link releases
+            # commands only in rounds).
+            self.clock = Clock(clock=ns_to_stamp(self.sync.now_ns()))
         if self.clock is None:
             self.before_clock = msg
             return

@@ -12,11 +12,11 @@ import sys
 
 import numpy as np
 
-from uv_control_nodes.core.axis_model import FloatArray
 from uv_control_nodes.core.closed_loop import ClosedLoopResult, mode_of, run_closed_loop
 from uv_sim_node.core.batch import BatchResult, extra_columns, run_open_loop
 from uv_sim_node.core.scenario import Scenario
 from uv_sim_node.core.terrain import load_terrain
+from uv_sim_node.core.types import FloatArray
 from uv_sim_node.core.vehicle import load_vehicle
 from uv_sim_node.tools import batch as sim_batch
 

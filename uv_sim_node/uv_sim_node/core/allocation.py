@@ -40,9 +40,8 @@ import numpy as np
 import numpy.typing as npt
 
 from uv_sim_node.core.errors import ConfigError, UvError
+from uv_sim_node.core.types import FloatArray
 from uv_sim_node.core.vehicle import ThrusterSpec, VehicleParams
-
-FloatArray = npt.NDArray[np.float64]
 
 AXIS_NAMES: tuple[str, ...] = ("X", "Y", "Z", "K", "M", "N")
 """Names of the wrench components, body FRD: forces X, Y, Z (N), moments K, M, N (N*m)."""

@@ -147,6 +147,8 @@ class TopicFilter:
     exclude: tuple[str, ...] = ()
 
     def selects(self, topic: str) -> bool:
+        """Whether ``topic`` is recorded or played: included (or no include) and not excluded."""
+
         def hit(patterns: tuple[str, ...]) -> bool:
             return any(fnmatch.fnmatchcase(topic, p) for p in patterns)
 
@@ -320,6 +322,7 @@ class BagWriter:
         self.closed = False
 
     def has_topic(self, topic: str) -> bool:
+        """Whether ``topic`` has been declared with :meth:`add_topic`."""
         return topic in self._connections
 
     def add_topic(self, topic: str, msgtype: str, offered_qos: Sequence[Qos] = ()) -> None:
@@ -338,6 +341,7 @@ class BagWriter:
         self.counts[topic] = 0
 
     def set_custom_data(self, key: str, value: str) -> None:
+        """Set one ``custom_data`` pair of metadata.yaml (written at :meth:`close`)."""
         self._writer.set_custom_data(key, value)
 
     def write(self, topic: str, data: bytes | memoryview, sim_ns: int) -> None:
@@ -399,6 +403,7 @@ class BagSummary:
 
     @property
     def duration(self) -> float:
+        """s of sim time from the first message to the last (never negative)."""
         return max(0.0, self.end - self.start)
 
 
@@ -509,6 +514,9 @@ def _size(n: int) -> str:
 class BagReader:
     """The topics and the time-ordered serialized messages of a bag (a context manager).
 
+    Args:
+        path: the bag directory (with its metadata.yaml).
+
     Raises:
         BagError: missing, unfinished or corrupt bag.
     """
@@ -528,6 +536,7 @@ class BagReader:
 
     @property
     def start_ns(self) -> int:
+        """ns of sim time of the first message (0 for an empty bag)."""
         return int(self._reader.start_time) if self._reader.message_count else 0
 
     def messages(self, topics: Sequence[str] | None = None) -> Iterator[tuple[str, int, bytes]]:
@@ -543,6 +552,7 @@ class BagReader:
             raise BagError(f"{self.path}: corrupt bag: {exc}") from None
 
     def close(self) -> None:
+        """Close the bag's files."""
         self._reader.close()
 
     def __enter__(self) -> Self:

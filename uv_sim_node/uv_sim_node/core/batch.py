@@ -18,11 +18,11 @@ from typing import Any
 import numpy as np
 
 from uv_sim_node.core.allocation import Allocator
-from uv_sim_node.core.config import FloatArray
 from uv_sim_node.core.errors import ConfigError
 from uv_sim_node.core.scenario import Scenario
 from uv_sim_node.core.simulation import simulation_from_scenario
 from uv_sim_node.core.terrain import Terrain
+from uv_sim_node.core.types import FloatArray
 
 CSV_COLUMNS = ("t", "x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r")
 
@@ -78,9 +78,11 @@ def run_open_loop(scenario: Scenario, *, command_delay_steps: int = 0) -> BatchR
 def extra_columns(
     thrusters: Any, thrust: FloatArray, states: FloatArray, terrain: Terrain | None
 ) -> dict[str, FloatArray]:
-    """The CSV columns every run has after the state: ``thrust_<name>`` (N) per thruster and,
-    over a terrain, ``altitude`` (m, bottom straight below the body origin minus its depth;
-    NaN where there is no bottom), the names ``uv_sim_node.core.run_data`` reads."""
+    """The CSV columns after the state, by the names ``uv_sim_node.core.run_data`` reads.
+
+    ``thrust_<name>`` (N) per thruster and, over a terrain, ``altitude`` (m, bottom straight
+    below the body origin minus its depth; NaN where there is no bottom).
+    """
     columns = {f"thrust_{spec.name}": thrust[:, i] for i, spec in enumerate(thrusters)}
     if terrain is not None:
         bottom = [terrain.depth_below(float(x)) for x in states[:, 0]]
@@ -134,8 +136,10 @@ def open_loop_commands(
 
 
 def write_csv(result: BatchResult, path: Path) -> None:
-    """Write ``t,x,y,z,phi,theta,psi,u,v,w,p,q,r`` and then ``result.columns``, one row per
-    physics step from t = 0."""
+    """Write the run as CSV, one row per physics step from t = 0.
+
+    The columns are ``t,x,y,z,phi,theta,psi,u,v,w,p,q,r`` and then ``result.columns``.
+    """
     path.parent.mkdir(parents=True, exist_ok=True)
     with path.open("w", newline="", encoding="utf-8") as stream:
         writer = csv.writer(stream)

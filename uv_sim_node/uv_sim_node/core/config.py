@@ -12,12 +12,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import numpy.typing as npt
 import yaml
 
 from uv_sim_node.core.errors import MISSING, ConfigError
-
-FloatArray = npt.NDArray[np.float64]
+from uv_sim_node.core.types import FloatArray
 
 # libyaml's loader when PyYAML was built with it (10x faster on a vehicle file; same results).
 _SAFE_LOADER: Any = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
@@ -89,8 +87,15 @@ def to_float(
     """Convert to a finite float and check the bounds.
 
     Args:
+        value: the YAML value (or parameter); a bool is not a number here.
+        field: its dotted path, for the error.
+        source: the file or parameter set it came from, for the error.
         minimum: lower bound; with ``strict_minimum`` the value must be greater than it.
+        strict_minimum: the value must be greater than ``minimum``, not only equal.
         maximum: inclusive upper bound.
+
+    Raises:
+        ConfigError: not a number, not finite, or out of the bounds.
     """
     if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
         raise ConfigError(field, "must be a number", value, source=source)

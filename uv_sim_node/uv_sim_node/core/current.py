@@ -21,11 +21,10 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import numpy.typing as npt
 
 from uv_sim_node.core.config import get_float, get_int, get_vector, reject_unknown
-
-FloatArray = npt.NDArray[np.float64]
+from uv_sim_node.core.errors import ConfigError
+from uv_sim_node.core.types import FloatArray
 
 _FIELDS = ("velocity_ned", "turbulence_std", "correlation_time", "seed")
 
@@ -39,6 +38,9 @@ class CurrentSpec:
         turbulence_std: m/s, >= 0, stationary standard deviation of the turbulence per axis.
         correlation_time: s, > 0, the turbulence's correlation time T.
         seed: seeds the turbulence when no generator is injected.
+
+    Raises:
+        ConfigError: a non-finite velocity, a negative turbulence, a correlation time not > 0.
     """
 
     velocity_ned: tuple[float, float, float] = (0.0, 0.0, 0.0)
@@ -48,13 +50,11 @@ class CurrentSpec:
 
     def __post_init__(self) -> None:
         if len(self.velocity_ned) != 3 or not all(math.isfinite(v) for v in self.velocity_ned):
-            raise ValueError(f"velocity_ned must be 3 finite numbers, got {self.velocity_ned!r}")
+            raise ConfigError("velocity_ned", "must be 3 finite numbers (m/s)", self.velocity_ned)
         if not (math.isfinite(self.turbulence_std) and self.turbulence_std >= 0.0):
-            raise ValueError(f"turbulence_std must be finite and >= 0, got {self.turbulence_std!r}")
+            raise ConfigError("turbulence_std", "must be finite and >= 0 m/s", self.turbulence_std)
         if not (math.isfinite(self.correlation_time) and self.correlation_time > 0.0):
-            raise ValueError(
-                f"correlation_time must be finite and > 0, got {self.correlation_time!r}"
-            )
+            raise ConfigError("correlation_time", "must be finite and > 0 s", self.correlation_time)
 
 
 class CurrentModel:
@@ -92,6 +92,9 @@ class CurrentModel:
 
         Returns:
             (3,) m/s, NED.
+
+        Raises:
+            ConfigError: ``dt`` not finite and > 0.
         """
         a, gain = self._coefficients(dt)
         if self._sigma > 0.0:
@@ -107,9 +110,12 @@ class CurrentModel:
 
         Returns:
             (n, 3) m/s, NED: row k is the current after k + 1 steps.
+
+        Raises:
+            ConfigError: ``n`` < 0, or ``dt`` not finite and > 0.
         """
         if n < 0:
-            raise ValueError(f"n must be >= 0, got {n!r}")
+            raise ConfigError("n", "must be >= 0", n)
         a, gain = self._coefficients(dt)
         if self._sigma == 0.0 or n == 0:
             return np.tile(self.velocity(), (n, 1))
@@ -126,7 +132,7 @@ class CurrentModel:
     def _coefficients(self, dt: float) -> tuple[float, float]:
         """(a, sigma sqrt(1 - a^2)) of the exact discretisation at dt."""
         if not (math.isfinite(dt) and dt > 0.0):
-            raise ValueError(f"dt must be finite and > 0 s, got {dt!r}")
+            raise ConfigError("dt", "must be finite and > 0 s", dt)
         a = math.exp(-dt / self.spec.correlation_time)
         return a, self._sigma * math.sqrt(1.0 - a * a)
 

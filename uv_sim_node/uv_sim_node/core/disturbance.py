@@ -22,13 +22,11 @@ from enum import Enum
 from typing import Any
 
 import numpy as np
-import numpy.typing as npt
 
 from uv_sim_node.core.config import get_str, reject_unknown, to_float
 from uv_sim_node.core.errors import MISSING, ConfigError
 from uv_sim_node.core.kinematics import rotation_matrix
-
-FloatArray = npt.NDArray[np.float64]
+from uv_sim_node.core.types import FloatArray
 
 Wrench = tuple[float, float, float, float, float, float]
 """[X, Y, Z, K, M, N]: force (N) and moment about the body origin (N m)."""
@@ -53,7 +51,7 @@ class WrenchSchedule:
         frame: the axes of the wrenches (body FRD or NED), about the body origin.
 
     Raises:
-        ValueError: unsorted or negative times, non-finite values, or mismatched lengths.
+        ConfigError: unsorted or negative times, non-finite values, or mismatched lengths.
     """
 
     times: tuple[float, ...] = ()
@@ -66,17 +64,20 @@ class WrenchSchedule:
 
     def __post_init__(self) -> None:
         if len(self.times) != len(self.wrenches):
-            raise ValueError(f"{len(self.times)} times but {len(self.wrenches)} wrenches")
+            raise ConfigError(
+                "wrenches", f"must have one wrench per time ({len(self.times)})", len(self.wrenches)
+            )
         t = [float(v) for v in self.times]
         if t and t[0] < 0.0:
-            raise ValueError(f"the first time must be >= 0 s, got {t[0]!r}")
+            raise ConfigError("times[0]", "the first time must be >= 0 s", t[0])
         if any(b <= a for a, b in itertools.pairwise(t)) or not all(map(math.isfinite, t)):
-            raise ValueError(f"times must be finite and strictly increasing, got {t!r}")
+            raise ConfigError("times", "must be finite and strictly increasing (s)", t)
         w = np.zeros((len(t) + 1, 6), dtype=np.float64)  # row 0: the zero before the first
         if t:
             w[1:] = np.array(self.wrenches, dtype=np.float64).reshape(len(t), 6)
         if not np.all(np.isfinite(w)):
-            raise ValueError("wrenches must be finite")
+            i = int(np.flatnonzero(~np.isfinite(w).all(axis=1))[0]) - 1  # w's row 0 is the zero
+            raise ConfigError(f"wrenches[{i}]", "must be finite (N, N m)", self.wrenches[i])
         w.setflags(write=False)
         object.__setattr__(self, "_t", t)  # frozen: derived lookup tables, set once
         object.__setattr__(self, "_w", w)
@@ -121,11 +122,15 @@ class WrenchSchedule:
 
         Returns:
             (n, 6), row i equal to ``at((start + i) * dt)``.
+
+        Raises:
+            ConfigError: ``n`` or ``start`` < 0, or ``dt`` not finite and > 0.
         """
-        if n < 0 or start < 0 or not (math.isfinite(dt) and dt > 0.0):
-            raise ValueError(
-                f"need n >= 0, start >= 0 and dt > 0, got n={n!r}, start={start!r}, dt={dt!r}"
-            )
+        for name, value in (("n", n), ("start", start)):
+            if value < 0:
+                raise ConfigError(name, "must be >= 0", value)
+        if not (math.isfinite(dt) and dt > 0.0):
+            raise ConfigError("dt", "must be finite and > 0 s", dt)
         t_k = np.arange(start, start + n, dtype=np.float64) * dt
         index = np.searchsorted(self._t_array, t_k, side="right")
         return self._w[index]
@@ -150,7 +155,7 @@ class WrenchSchedule:
 def _wrench(values: Sequence[float]) -> Wrench:
     v = [float(x) for x in values]
     if len(v) != 6:
-        raise ValueError(f"a wrench has 6 components, got {len(v)}")
+        raise ConfigError("wrench", "must be [X, Y, Z, K, M, N] (6 numbers)", v)
     return (v[0], v[1], v[2], v[3], v[4], v[5])
 
 
@@ -171,12 +176,15 @@ def manipulator_pulse(
     Returns:
         The two-row schedule.
 
+    Raises:
+        ConfigError: ``start`` < 0, ``duration`` not > 0 (or not finite), not 6 components.
+
     References: report ch. 4.5, Fig. 4.7.
     """
     if not (math.isfinite(start) and start >= 0.0):
-        raise ValueError(f"start must be finite and >= 0 s, got {start!r}")
+        raise ConfigError("start", "must be finite and >= 0 s", start)
     if not (math.isfinite(duration) and duration > 0.0):
-        raise ValueError(f"duration must be finite and > 0 s, got {duration!r}")
+        raise ConfigError("duration", "must be finite and > 0 s", duration)
     return WrenchSchedule((start, start + duration), (_wrench(wrench), (0.0,) * 6), frame)
 
 

@@ -27,7 +27,7 @@ import numpy as np
 import numpy.typing as npt
 from numba import njit
 
-from uv_sim_node.core.errors import ModelError
+from uv_sim_node.core.errors import ConfigError, ModelError
 from uv_sim_node.core.kinematics import (
     COS_PITCH_MIN,
     euler_rate_entries,
@@ -36,9 +36,8 @@ from uv_sim_node.core.kinematics import (
     skew,
     wrap_angle,
 )
+from uv_sim_node.core.types import FloatArray
 from uv_sim_node.core.vehicle import VehicleParams
-
-FloatArray = npt.NDArray[np.float64]
 
 STATE_NAMES = ("x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r")
 """Names of the 12 state components, in order (used in error messages)."""
@@ -333,6 +332,7 @@ class RigidBodyModel:
             current_ned: water velocity in NED, m/s.
 
         Raises:
+            ConfigError: an input of the wrong length.
             ModelError: pitch near +-90 deg, or a non-finite input.
         """
         x, t, c = self._inputs(state, tau, current_ned)
@@ -352,6 +352,7 @@ class RigidBodyModel:
         """The state after one RK4 step of ``dt`` s with ``tau`` and the current held constant.
 
         Raises:
+            ConfigError: an input of the wrong length, ``dt`` not finite and > 0.
             ModelError: pitch near +-90 deg (T(Theta) singular), or a non-finite input or
                 resulting state; the message names the quantity.
         """
@@ -383,19 +384,20 @@ class RigidBodyModel:
             (n + 1, 12) states, row 0 = state0.
 
         Raises:
+            ConfigError: inputs of the wrong shape, ``dt`` not finite and > 0.
             ModelError: as :meth:`step`, naming the step at which it happened.
         """
         x0 = _vector(state0, 12, "state")
         taus = np.ascontiguousarray(tau_steps, dtype=np.float64)
         if taus.ndim != 2 or taus.shape[1] != 6:
-            raise ValueError(f"tau_steps must be (n, 6), got shape {taus.shape}")
+            raise ConfigError("tau_steps", "must have shape (n, 6)", taus.shape)
         curs = np.asarray(current_steps, dtype=np.float64)
         if curs.shape == (3,):
             curs = np.broadcast_to(curs, (taus.shape[0], 3))
         curs = np.ascontiguousarray(curs)
         if curs.shape != (taus.shape[0], 3):
-            raise ValueError(
-                f"current_steps must be ({taus.shape[0]}, 3) or (3,), got shape {curs.shape}"
+            raise ConfigError(
+                "current_steps", f"must have shape ({taus.shape[0]}, 3) or (3,)", curs.shape
             )
         _check_dt(dt)
         traj = np.empty((taus.shape[0] + 1, 12))
@@ -426,8 +428,11 @@ class RigidBodyModel:
     def _inputs(
         state: npt.ArrayLike, tau: npt.ArrayLike, current_ned: npt.ArrayLike
     ) -> tuple[FloatArray, FloatArray, FloatArray]:
-        return (_vector(state, 12, "state"), _vector(tau, 6, "tau"),
-                _vector(current_ned, 3, "current_ned"))  # fmt: skip
+        return (
+            _vector(state, 12, "state"),
+            _vector(tau, 6, "tau"),
+            _vector(current_ned, 3, "current_ned"),
+        )
 
     def _error(
         self, status: int, x: FloatArray, tau: FloatArray, cur: FloatArray, k: int
@@ -459,10 +464,10 @@ class RigidBodyModel:
 def _vector(value: npt.ArrayLike, length: int, what: str) -> FloatArray:
     out = np.asarray(value, dtype=np.float64)
     if out.shape != (length,):
-        raise ValueError(f"{what} must have {length} numbers, got shape {out.shape}")
+        raise ConfigError(what, f"must have shape ({length},)", out.shape)
     return out
 
 
 def _check_dt(dt: float) -> None:
     if not 0.0 < dt < math.inf:
-        raise ValueError(f"dt must be a finite number > 0 s, got {dt!r}")
+        raise ConfigError("dt", "must be a finite number > 0 s", dt)

@@ -1,7 +1,10 @@
 """Error classes of the simulator cores.
 
-Every error a user can cause with a file or a parameter is a :class:`ConfigError` that names the
-field and the offending value; the command-line shells turn it into one line and exit code 2.
+Every error a user can cause with a file, a parameter or an argument of a public core function
+is a :class:`ConfigError` that names the field and the offending value; the command-line shells
+turn it into one line and exit code 2. Every other error class of both packages' cores derives
+from :class:`UvError` too (``DesignError``, ``AllocationError``, ``TangError``, ...), and from
+``ValueError`` when it reports a bad input, so one ``except UvError`` in a shell catches them.
 """
 
 from __future__ import annotations
@@ -14,7 +17,7 @@ class UvError(Exception):
 
 
 class ConfigError(UvError, ValueError):
-    """A vehicle, terrain or scenario file, or a parameter, has a bad field.
+    """A vehicle, terrain or scenario file, a parameter or a function's argument is bad.
 
     Args:
         field: dotted path of the field, e.g. ``thrusters[1].time_constant``.

@@ -16,9 +16,8 @@ import numpy as np
 import numpy.typing as npt
 from numba import njit
 
-from uv_sim_node.core.errors import ModelError
-
-FloatArray = npt.NDArray[np.float64]
+from uv_sim_node.core.errors import ConfigError, ModelError
+from uv_sim_node.core.types import FloatArray
 
 COS_PITCH_MIN = 1e-3
 """|cos(theta)| below this (pitch within ~0.057 deg of +-90 deg) makes T(Theta) singular."""
@@ -63,7 +62,7 @@ def euler_rate_entries(phi: float, theta: float) -> tuple[float, ...]:
 def _euler3(euler: npt.ArrayLike) -> FloatArray:
     e = np.asarray(euler, dtype=np.float64)
     if e.shape != (3,):
-        raise ValueError(f"Euler angles must be [phi, theta, psi] (3 numbers), got shape {e.shape}")
+        raise ConfigError("euler", "must have shape (3,): [phi, theta, psi], rad", e.shape)
     return e
 
 
@@ -92,6 +91,7 @@ def euler_rate_matrix(euler: npt.ArrayLike, cos_min: float = COS_PITCH_MIN) -> F
         cos_min: smallest |cos(theta)| accepted.
 
     Raises:
+        ConfigError: ``euler`` not 3 numbers.
         ModelError: pitch too close to +-90 deg (T is singular there; never returns NaN/Inf).
 
     References:
@@ -120,7 +120,7 @@ def skew(a: npt.ArrayLike) -> FloatArray:
     """
     v = np.asarray(a, dtype=np.float64)
     if v.shape != (3,):
-        raise ValueError(f"skew needs a 3-vector, got shape {v.shape}")
+        raise ConfigError("a", "must have shape (3,): the vector of S(a)", v.shape)
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
@@ -151,6 +151,7 @@ def quaternion_to_euler(quaternion: npt.ArrayLike) -> FloatArray:
     the split returned is one valid choice.
 
     Raises:
+        ConfigError: not 4 numbers.
         ModelError: a zero or non-finite quaternion.
 
     References:
@@ -158,7 +159,7 @@ def quaternion_to_euler(quaternion: npt.ArrayLike) -> FloatArray:
     """
     q = np.asarray(quaternion, dtype=np.float64)
     if q.shape != (4,):
-        raise ValueError(f"a quaternion is [x, y, z, w] (4 numbers), got shape {q.shape}")
+        raise ConfigError("quaternion", "must have shape (4,): [x, y, z, w]", q.shape)
     norm = float(np.linalg.norm(q))
     if not math.isfinite(norm) or norm < 1e-12:
         raise ModelError(f"quaternion {q.tolist()} has no orientation (zero or non-finite norm)")
@@ -176,10 +177,12 @@ def wrap_angle(angle: float) -> float:
 
 
 def warm_up() -> None:
-    """Load the compiled kernels of this module now (from numba's cache, ~0.7 s; longer when
-    it compiles). A node calls it at start-up so that no message waits for it later: the first
-    call otherwise lands on whichever message needs it first (a supervisor's first fallback
-    froze it for seconds, and the interpreter's watchdog fired)."""
+    """Load this module's compiled kernels now (numba's cache: ~0.7 s; longer when it compiles).
+
+    A node calls it at start-up so that no message waits for it later: the first call otherwise
+    lands on whichever message needs it first (a supervisor's first fallback froze it for
+    seconds, and the interpreter's watchdog fired).
+    """
     rotation_entries(0.0, 0.0, 0.0)
     euler_rate_entries(0.0, 0.0)
     wrap_angle(0.0)

@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from uv_sim_node.core.config import get_float, get_int, get_str, reject_unknown
+from uv_sim_node.core.errors import ConfigError
 
 DIRECTIONS = ("down", "up")
 """``down``: surface to vehicle (commands); ``up``: vehicle to surface (telemetry)."""
@@ -36,8 +37,15 @@ ACOUSTIC_BIT_RATE = 30000.0
 ARRIVAL_TOLERANCE = 1e-12
 """s: a message whose arrival time is this close after ``t`` counts as arrived at ``t``."""
 
-_FIELDS = ("mode", "sound_speed", "bit_rate", "loss_probability", "max_queue", "seed",
-           "overhead_bytes")  # fmt: skip
+_FIELDS = (
+    "mode",
+    "sound_speed",
+    "bit_rate",
+    "loss_probability",
+    "max_queue",
+    "seed",
+    "overhead_bytes",
+)
 
 
 class LinkMode(Enum):
@@ -61,6 +69,9 @@ class LinkSpec:
         seed: seeds the loss draws (one independent stream per direction).
         overhead_bytes: >= 0, framing bytes added to every message's payload.
 
+    Raises:
+        ConfigError: a field out of its range, named ``LinkSpec.<field>``.
+
     References: report ch. 1; DESIGN §7.
     """
 
@@ -76,16 +87,19 @@ class LinkSpec:
         if math.isnan(self.bit_rate):
             default = ACOUSTIC_BIT_RATE if self.mode is LinkMode.ACOUSTIC else math.inf
             object.__setattr__(self, "bit_rate", default)  # frozen: resolve once, here
-        problems = {
-            "sound_speed": not (math.isfinite(self.sound_speed) and self.sound_speed > 0.0),
-            "bit_rate": not self.bit_rate > 0.0,
-            "loss_probability": not 0.0 <= self.loss_probability <= 1.0,
-            "max_queue": self.max_queue < 1,
-            "overhead_bytes": self.overhead_bytes < 0,
+        problems = {  # field: (out of range, what it must be)
+            "sound_speed": (
+                not (math.isfinite(self.sound_speed) and self.sound_speed > 0.0),
+                "must be finite and > 0 m/s",
+            ),
+            "bit_rate": (not self.bit_rate > 0.0, "must be > 0 bit/s (inf: no serialisation)"),
+            "loss_probability": (not 0.0 <= self.loss_probability <= 1.0, "must be in [0, 1]"),
+            "max_queue": (self.max_queue < 1, "must be >= 1"),
+            "overhead_bytes": (self.overhead_bytes < 0, "must be >= 0"),
         }
-        for name, bad in problems.items():
+        for name, (bad, rule) in problems.items():
             if bad:
-                raise ValueError(f"LinkSpec.{name} out of range: {getattr(self, name)!r}")
+                raise ConfigError(f"LinkSpec.{name}", rule, getattr(self, name))
 
     @property
     def propagation(self) -> bool:
@@ -208,13 +222,13 @@ class LinkModel:
             True if the message will be delivered; False if it was dropped (queue full) or lost.
 
         Raises:
-            ValueError: unknown direction, negative size or range, or time going backwards.
+            ConfigError: unknown direction, negative size or range, or time going backwards.
         """
         channel = self._channel(direction)
-        if size_bytes < 0 or not (math.isfinite(range_m) and range_m >= 0.0):
-            raise ValueError(
-                f"size_bytes and range_m must be >= 0, got {size_bytes!r}, {range_m!r}"
-            )
+        if size_bytes < 0:
+            raise ConfigError("size_bytes", "must be >= 0", size_bytes)
+        if not (math.isfinite(range_m) and range_m >= 0.0):
+            raise ConfigError("range_m", "must be finite and >= 0 m", range_m)
         self._advance(t, direction)
         channel.sent += 1
         channel.prune(t)
@@ -247,7 +261,12 @@ class LinkModel:
 
         Returns:
             ``(direction, payload)`` pairs; lost messages are never returned.
+
+        Raises:
+            ConfigError: unknown direction, or time going backwards.
         """
+        if direction is not None:
+            self._channel(direction)  # an unknown direction is refused, not a KeyError
         directions = DIRECTIONS if direction is None else (direction,)
         for d in directions:
             self._advance(t, d)
@@ -285,14 +304,16 @@ class LinkModel:
         try:
             return self._channels[direction]
         except KeyError:
-            raise ValueError(f"direction must be one of {DIRECTIONS}, got {direction!r}") from None
+            raise ConfigError(
+                "direction", f"must be one of {', '.join(DIRECTIONS)}", direction
+            ) from None
 
     def _advance(self, t: float, direction: str) -> None:
         # Each direction's clock on its own: in sync pacing the two are served in their own
         # rounds (docs/sync.md), and only each channel's order matters.
         last = self._t[direction]
         if not math.isfinite(t) or t < last:
-            raise ValueError(f"time must be finite and not go backwards: {t!r} < {last!r}")
+            raise ConfigError("t", f"must be finite and not go backwards (last {last!r} s)", t)
         self._t[direction] = t
 
 

@@ -12,8 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from uv_sim_node.core.config import FloatArray
 from uv_sim_node.core.scenario import Scenario, publish_every
+from uv_sim_node.core.types import FloatArray
 
 __all__ = ["FIX_STREAM", "PositionFix"]
 

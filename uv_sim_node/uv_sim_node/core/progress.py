@@ -58,8 +58,11 @@ def format_line(s: Snapshot) -> str:
 
 
 class ProgressFile:
-    """Rewrites ``path`` with ``FRACTION<TAB>LINE`` (atomically: a reader never sees half);
-    does nothing when ``path`` is empty."""
+    """Rewrites ``path`` with ``FRACTION<TAB>LINE``, atomically: a reader never sees half.
+
+    Args:
+        path: the progress file; "" for none (then every write does nothing).
+    """
 
     def __init__(self, path: str) -> None:
         self.path = Path(path) if path else None

@@ -29,11 +29,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import numpy.typing as npt
 
 from uv_sim_node.core.errors import MISSING, ConfigError
-
-FloatArray = npt.NDArray[np.float64]
+from uv_sim_node.core.types import FloatArray
 
 STATE_COLUMNS = ("x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r")
 """The state columns of a batch CSV after ``t`` (uv_sim_node.core.batch.CSV_COLUMNS)."""
@@ -218,8 +216,11 @@ def load_csv(path: str | Path) -> RunData:
 
 
 def _numeric_table(body: str, header: Sequence[str], source: str) -> FloatArray:
-    """The rows as floats: numpy's C parser (10x faster on a long run), and on any failure
-    the cell-by-cell reading that names the row and the column."""
+    """The rows of a CSV ``body`` as floats, by numpy's C parser (10x faster on a long run).
+
+    On any failure the cell-by-cell reading names the row and the column (of ``header``, in
+    ``source``).
+    """
     try:
         table = np.loadtxt(
             io.StringIO(body), delimiter=",", dtype=np.float64, ndmin=2, comments=None

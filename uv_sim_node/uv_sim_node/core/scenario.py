@@ -20,7 +20,6 @@ from typing import Any
 import numpy as np
 
 from uv_sim_node.core.config import (
-    FloatArray,
     get_float,
     get_int,
     get_mapping,
@@ -35,6 +34,7 @@ from uv_sim_node.core.errors import ConfigError
 from uv_sim_node.core.link_model import LinkSpec, link_from_mapping
 from uv_sim_node.core.sync import Pacing, parse_pacing
 from uv_sim_node.core.terrain import terrain_path
+from uv_sim_node.core.types import FloatArray
 from uv_sim_node.core.vehicle import resolve_vehicle_path
 
 SCENARIO_DIR = Path(__file__).resolve().parent.parent / "data" / "scenarios"
@@ -108,9 +108,11 @@ class GraphSettings:
 
 
 def publish_every(rate: float, dt: float) -> int:
-    """Physics steps between two messages of a stream at ``rate`` Hz (at least one): the
-    simulator publishes at every such step from t = 0, and every reader that models it (the
-    batch runs, the nodes' sync rounds) counts the same way."""
+    """Physics steps between two messages of a stream at ``rate`` Hz (at least one; ``dt`` in s).
+
+    The simulator publishes at every such step from t = 0, and every reader that models it (the
+    batch runs, the nodes' sync rounds) counts the same way.
+    """
     return max(1, round(1.0 / (rate * dt)))
 
 
@@ -273,10 +275,12 @@ def scenario_from_mapping(
 
 
 def _beside(value: str, source: str) -> str:
-    """A relative file path in a scenario file, resolved against that file's folder (so a
-    scenario and its vehicle or terrain can be moved together and run from anywhere); a
-    shipped name, an absolute path, or a path that exists only relative to the current
-    folder is kept as written."""
+    """Resolve a relative file path of a scenario file against that file's folder.
+
+    A scenario and its vehicle or terrain can then be moved together and run from anywhere. A
+    shipped name, an absolute path, or a path that exists only relative to the current folder
+    is kept as written.
+    """
     looks_like_path = "/" in value or value.endswith((".yaml", ".yml"))
     if not looks_like_path or Path(value).is_absolute() or not source:
         return value

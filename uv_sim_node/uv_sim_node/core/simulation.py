@@ -17,7 +17,6 @@ import numpy.typing as npt
 from numba import njit
 
 from uv_sim_node.core import kinematics
-from uv_sim_node.core.config import FloatArray
 from uv_sim_node.core.current import CurrentModel
 from uv_sim_node.core.disturbance import WrenchFrame, WrenchSchedule
 from uv_sim_node.core.dynamics import OK, RigidBodyModel, _rk4
@@ -26,6 +25,7 @@ from uv_sim_node.core.scenario import Scenario, load_scenario
 from uv_sim_node.core.sonar import SonarReading, measure
 from uv_sim_node.core.terrain import Terrain, load_terrain
 from uv_sim_node.core.thrusters import ThrusterBank, _step_kernel, _wrench_kernel
+from uv_sim_node.core.types import FloatArray
 from uv_sim_node.core.vehicle import SonarSpec, VehicleParams, load_vehicle
 
 
@@ -47,15 +47,22 @@ def _world_steps(
     P: FloatArray,
     tau: FloatArray,
 ) -> tuple[int, int, int]:
-    """n physics steps: thrusters (lag, limits) with command k, their wrench plus the body
-    disturbance k, then RK4 with current k; each held over its step.
+    """Run n physics steps in one compiled loop; each input is held over its step.
+
+    Step k: the thrusters (lag, limits) with command k, their wrench plus the body disturbance
+    k, then RK4 with current k.
 
     Args:
         traj: (n+1, 12) states; row 0 is the start, rows 1..n are written.
         thrust_rec: (n+1, m) thrusts; rows 1..n are written.
-        thrust, angle: (m,) the bank's thrusts and angles, advanced in place.
-        thrust_cmd, angle_cmd: (n, m) commands per step.
-        limits, unit_wrench, geometry, steered: the bank's tables (``ThrusterBank``).
+        thrust: (m,) N, the bank's thrusts, advanced in place.
+        angle: (m,) rad, the bank's steering angles, advanced in place.
+        thrust_cmd: (n, m) N, thrust commands per step.
+        angle_cmd: (n, m) rad, steering commands per step.
+        limits: (m, columns) the bank's limits and time constants (``ThrusterBank``).
+        unit_wrench: (m, 6) body wrench per N of each unsteered thruster.
+        geometry: (m, 9) each thruster's [position (m), direction, steering axis], body FRD.
+        steered: (m,) 1.0 for a steered thruster, else 0.0.
         disturbance: (n, 6) body wrench per step, N and N m.
         currents: (n, 3) NED current per step, m/s.
         dt: s.
@@ -198,8 +205,9 @@ class Simulation:
         self._dist1[0] = self.disturbance.at_body(self.t, self.state[3:6])
         self._cur1[0] = self._current
         self._traj1[0] = self.state
-        self._run(self._traj1, self._thrust1, self._thrust_cmd, self._angle_cmd,
-                  self._dist1, self._cur1)  # fmt: skip
+        self._run(
+            self._traj1, self._thrust1, self._thrust_cmd, self._angle_cmd, self._dist1, self._cur1
+        )
         self.state = self._traj1[1].copy()
         self.step_count += 1
         self._current = np.asarray(self.current_model.step(self.dt), dtype=np.float64)
@@ -207,8 +215,9 @@ class Simulation:
     def advance(
         self, thrust_cmds: npt.ArrayLike, angle_cmds: npt.ArrayLike
     ) -> tuple[FloatArray, FloatArray]:
-        """Advance ``n`` steps with per-step commands, the same as ``n`` pairs of
-        :meth:`command_thrusters` and :meth:`step`, in one compiled loop when it can.
+        """Advance ``n`` steps with per-step commands, in one compiled loop when it can.
+
+        The result is the same as ``n`` pairs of :meth:`command_thrusters` and :meth:`step`.
 
         The current is taken as one series (``CurrentModel.series``); a body-frame (or zero)
         disturbance schedule is sampled once for all steps. A NED-frame schedule depends on the
@@ -292,10 +301,22 @@ class Simulation:
         limits, unit, geometry, steered = self._tables
         bank = self.thrusters
         status, k, rejected = _world_steps(
-            traj, thrust_rec, bank.thrust, bank.angle, thrust_cmd, angle_cmd,
-            limits, unit, geometry, steered, disturbance, currents, self.dt, self._packed,
+            traj,
+            thrust_rec,
+            bank.thrust,
+            bank.angle,
+            thrust_cmd,
+            angle_cmd,
+            limits,
+            unit,
+            geometry,
+            steered,
+            disturbance,
+            currents,
+            self.dt,
+            self._packed,
             self._tau,
-        )  # fmt: skip
+        )
         bank.rejected_commands += rejected
         if status == OK:
             return
@@ -338,9 +359,11 @@ def sonar_reading(
     rng: np.random.Generator | None = None,
     noise_std: float = 0.0,
 ) -> SonarReading:
-    """One ping of a body-mounted sonar from the vehicle at ``state`` against the terrain
-    (invalid with no terrain), quantised to the sonar's ``resolution``: what the simulator
-    publishes and the batch runs hand the controller."""
+    """One ping of a body-mounted sonar from the vehicle at ``state`` against the terrain.
+
+    The reading is invalid with no terrain, and quantised to the sonar's ``resolution``: what
+    the simulator publishes and the batch runs hand the controller.
+    """
     if terrain is None:
         return SonarReading(
             range=spec.max_range,

@@ -16,13 +16,12 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import numpy.typing as npt
 
+from uv_sim_node.core.errors import ConfigError
 from uv_sim_node.core.kinematics import rotation_entries, rotation_matrix
 from uv_sim_node.core.terrain import Terrain, Vec3
+from uv_sim_node.core.types import FloatArray
 from uv_sim_node.core.vehicle import SonarSpec
-
-FloatArray = npt.NDArray[np.float64]
 
 
 @dataclass(frozen=True)
@@ -102,17 +101,18 @@ def measure(
         The reading (sensor_msgs/Range semantics, see the module docstring).
 
     Raises:
-        ValueError: negative noise_std or resolution, or noise without an rng.
+        ConfigError: negative noise_std or resolution, or noise without an rng.
 
     References: report ch. 7 (SONARS: "calculates the intersection of the sonar beam with the
     environment and records the length of the beam and the angle"), appendix SONH7.
     """
-    if noise_std < 0.0 or resolution < 0.0:
-        raise ValueError(
-            f"noise_std and resolution must be >= 0, got {noise_std!r}, {resolution!r}"
-        )
+    for name, value in (("noise_std", noise_std), ("resolution", resolution)):
+        if not value >= 0.0:
+            raise ConfigError(name, "must be >= 0 m", value)
     if noise_std > 0.0 and rng is None:
-        raise ValueError("noise_std > 0 needs an rng (randomness is injected, never global)")
+        raise ConfigError(
+            "noise_std", "> 0 needs an rng (randomness is injected, never global)", noise_std
+        )
     beam = spec.pitch if angle is None else float(angle)
     origin, direction = _beam_ray(position_ned, euler, spec.position, beam)
     # Look a little past max_range so that noise can bring a far echo back inside the window.
@@ -183,12 +183,12 @@ def sweep_angle(n: int, samples_per_period: int, amplitude: float, offset: float
         rad, the beam elevation, positive nose-up.
 
     Raises:
-        ValueError: samples_per_period < 1.
+        ConfigError: samples_per_period < 1.
 
     References: report ch. 7 (MOTOR, Fig. 7.4) and appendix subroutine MOTOR7; DESIGN §5.
     """
     if samples_per_period < 1:
-        raise ValueError(f"samples_per_period must be >= 1, got {samples_per_period!r}")
+        raise ConfigError("samples_per_period", "must be >= 1", samples_per_period)
     k = n % samples_per_period
     return 0.5 * amplitude * math.cos(2.0 * math.pi * k / samples_per_period) - offset
 
@@ -204,17 +204,19 @@ def sweep_samples_per_period(period: float, sample_rate: float) -> int:
         round(period * sample_rate), at least 1.
 
     Raises:
-        ValueError: non-positive or non-finite arguments.
+        ConfigError: non-positive or non-finite arguments.
     """
     if not (math.isfinite(period) and period > 0.0):
-        raise ValueError(f"period must be finite and > 0 s, got {period!r}")
+        raise ConfigError("period", "must be finite and > 0 s", period)
     if not (math.isfinite(sample_rate) and sample_rate > 0.0):
-        raise ValueError(f"sample_rate must be finite and > 0 Hz, got {sample_rate!r}")
+        raise ConfigError("sample_rate", "must be finite and > 0 Hz", sample_rate)
     return max(1, round(period * sample_rate))
 
 
 def range_message_value(reading_range: float, reading_valid: bool) -> float:
-    """What a fixed beam's ``sensor_msgs/Range`` carries for a reading: the range rounded to
-    the field's float32, +Inf for no echo (REP 117). The batch runs hand the controller this
-    value too, as the graph does."""
+    """What a fixed beam's ``sensor_msgs/Range`` carries for a reading (m; +Inf: no echo).
+
+    The range is rounded to the field's float32, +Inf for no echo (REP 117). The batch runs hand
+    the controller this value too, as the graph does.
+    """
     return float(np.float32(reading_range)) if reading_valid else math.inf

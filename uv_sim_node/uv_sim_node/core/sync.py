@@ -181,8 +181,10 @@ class _Counts:
         self._received[topic] += 1
 
     def heard(self, done: Done) -> bool:
-        """A hello or a done from someone (our own is ignored); an older done never replaces
-        a newer. Returns whether anything changed."""
+        """Take a hello or a done from someone; returns whether anything changed.
+
+        Our own is ignored; an older done never replaces a newer.
+        """
         if done.node == self.name and not done.world:
             return False
         old = self.latest.get(done.node)
@@ -196,8 +198,10 @@ class _Counts:
         return True
 
     def feeds(self, sender: str) -> int | None:
-        """The smallest lag of our inputs that ``sender`` publishes (None: it feeds us none,
-        or we have not heard what it publishes)."""
+        """The smallest lag of our inputs that ``sender`` publishes.
+
+        None: it feeds us none, or we have not heard what it publishes.
+        """
         done = self.latest.get(sender)
         if done is None:
             return None
@@ -254,6 +258,11 @@ class Ledger(_Counts):
         self._newest_ns = JOINED  # the newest round the world has opened
 
     def heard(self, done: Done) -> bool:
+        """As :meth:`_Counts.heard`; a world's done also opens its round or renews its list.
+
+        Returns:
+            Whether anything changed.
+        """
         changed = super().heard(done)
         if done.world and done.through_ns > self._newest_ns:
             self._newest_ns = done.through_ns
@@ -274,8 +283,11 @@ class Ledger(_Counts):
         return bool(self._rounds) and self.name in self._rounds[-1].participants
 
     def members(self) -> tuple[str, ...]:
-        """Who else takes part (the newest list: a participant the world has dropped is waited
-        for no more, even in a round that opened before it was dropped), the world first."""
+        """Who else takes part, the world first.
+
+        From the newest list: a participant the world has dropped is waited for no more, even in a
+        round that opened before it was dropped.
+        """
         others = self._rounds[-1].participants if self._rounds else ()
         return (WORLD, *(n for n in others if n not in (self.name, WORLD)))
 
@@ -341,8 +353,10 @@ class Ledger(_Counts):
         return self.own(r.t_ns, next_ns)
 
     def rebase(self) -> list[str]:
-        """Give up waiting for messages that were published and never came (lost in the
-        middleware, or sent before we joined); returns what was written off, in words."""
+        """Give up waiting for published messages that never came; returns them, in words.
+
+        They were lost in the middleware, or sent before we joined.
+        """
         members = self.members()
         out = []
         for topic in self.inputs:
@@ -353,8 +367,10 @@ class Ledger(_Counts):
         return out
 
     def hello(self, matched: Sequence[int]) -> Done:
-        """Our hello: joined, with inputs and matched subscriptions (per output topic, then
-        the done topic)."""
+        """Our hello: joined, with our inputs and matched subscriptions.
+
+        ``matched``: the matched subscriptions per output topic, then of the done topic.
+        """
         return self.own(JOINED, NEVER, inputs=tuple(self.inputs), matched=tuple(matched))
 
 
@@ -380,6 +396,13 @@ class WorldLedger(_Counts):
         self._admit: list[str] = []
 
     def heard(self, done: Done) -> bool:
+        """As :meth:`_Counts.heard`; one heard late (joined late, back after a drop) is admitted.
+
+        It takes part from the next round on.
+
+        Returns:
+            Whether anything changed.
+        """
         changed = super().heard(done)
         name = done.node
         if not (done.world or name == WORLD or self.round_ns == JOINED) and (
@@ -390,8 +413,11 @@ class WorldLedger(_Counts):
         return changed
 
     def readers(self) -> dict[str, int]:
-        """Per topic (a loop topic, or a participant's done topic), how many participants
-        (the world included) read it: each must be matched before the first round."""
+        """How many participants (the world included) read each topic.
+
+        The topics are the loop topics and the participants' done topics; each must be matched
+        before the first round.
+        """
         out: dict[str, int] = defaultdict(int)
         hellos = list(self.hellos.values())
         for topic in self.inputs:
@@ -425,8 +451,10 @@ class WorldLedger(_Counts):
         return out
 
     def open(self, t_ns: int) -> Done:
-        """Open the round at ``t_ns`` (the world has stepped there and published its sensors):
-        the world's done, to publish."""
+        """Open the round at ``t_ns`` (ns of sim time); returns the world's done, to publish.
+
+        The world has stepped there and published its sensors.
+        """
         if self.round_ns == JOINED:
             self.members = sorted(n for n in self.hellos if n != WORLD)
         self.members.extend(n for n in self._admit if n not in self.members)
@@ -461,8 +489,10 @@ class WorldLedger(_Counts):
         return out
 
     def drop(self) -> list[str]:
-        """Go on without every member not done with the open round; their names. Each is
-        back from the round after it next reports."""
+        """Go on without every member not done with the open round; returns their names.
+
+        Each is back from the round after it next reports.
+        """
         late = [
             n for n in self.members
             if n not in self.latest or self.latest[n].through_ns < self.round_ns
@@ -476,8 +506,11 @@ class WorldLedger(_Counts):
         return late
 
     def next_stop(self, dt_ns: int, end_ns: int) -> int:
-        """The next round's time: the earliest ``next_ns`` after the open round among the
-        members (one already past: the next step), on the step grid, at most ``end_ns``."""
+        """The next round's time (ns of sim time): on the step grid ``dt_ns``, at most ``end_ns``.
+
+        It is the earliest ``next_ns`` after the open round among the members (one already past:
+        the next step).
+        """
         stop = end_ns
         for name in self.members:
             done = self.latest.get(name)

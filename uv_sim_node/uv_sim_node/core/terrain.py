@@ -37,12 +37,11 @@ from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
-import numpy.typing as npt
 
 from uv_sim_node.core.config import load_yaml_mapping, reject_unknown, to_float
 from uv_sim_node.core.errors import MISSING, ConfigError
+from uv_sim_node.core.types import FloatArray
 
-FloatArray = npt.NDArray[np.float64]
 Vec3 = FloatArray | Sequence[float]
 """A 3-vector: a (3,) array or any sequence of 3 floats (tuples are cheaper per ping)."""
 
@@ -337,9 +336,12 @@ def _hit(
     """Ray o + t d (t in [0, max_range]) against segment P + s e (s in [0, 1]).
 
     Args:
-        wx, wz: m, P - o in the x-z plane.
-        ex, ez: m, the segment's edge vector.
-        dx, dz: the ray direction's x-z projection (not unit: t stays the 3-D distance).
+        wx: m, x of P - o (the segment's start from the ray's origin).
+        wz: m, z of P - o.
+        ex: m, x of the segment's edge vector e.
+        ez: m, z of e.
+        dx: x of the ray direction's x-z projection (not unit: t stays the 3-D distance).
+        dz: z of that projection.
         max_range: m.
 
     Returns:
@@ -481,6 +483,9 @@ def rough_profile(
     Returns:
         (n, 2) vertices [x, z], m, n = round(length / spacing) + 1; z is clipped at 0.
 
+    Raises:
+        ConfigError: a length not > 0, a negative ``height_std``, fewer than 2 vertices.
+
     References: report ch. 7, Figs. 7.8-7.19 (ALVIN over several environments).
     """
     for name, value in (
@@ -489,12 +494,14 @@ def rough_profile(
         ("correlation_length", correlation_length),
     ):
         if not (math.isfinite(value) and value > 0.0):
-            raise ValueError(f"{name} must be finite and > 0, got {value!r}")
+            raise ConfigError(name, "must be finite and > 0 m", value)
     if not (math.isfinite(height_std) and height_std >= 0.0):
-        raise ValueError(f"height_std must be finite and >= 0, got {height_std!r}")
+        raise ConfigError("height_std", "must be finite and >= 0 m", height_std)
     n = round(length / spacing) + 1
     if n < 2:
-        raise ValueError(f"length / spacing must give at least 2 points, got {n}")
+        raise ConfigError(
+            "spacing", f"must give at least 2 points over length {length!r} m", spacing
+        )
     half = math.ceil(3.0 * correlation_length / spacing)
     lags = np.arange(-half, half + 1) * spacing
     # The kernel exp(-x^2 / l^2) convolved with itself gives a correlation exp(-x^2 / (2 l^2)).

@@ -19,9 +19,9 @@ import numpy as np
 import numpy.typing as npt
 from numba import njit
 
+from uv_sim_node.core.errors import ConfigError
+from uv_sim_node.core.types import FloatArray
 from uv_sim_node.core.vehicle import ThrusterSpec
-
-FloatArray = npt.NDArray[np.float64]
 
 # Columns of the per-thruster limits table handed to the kernels.
 _MAX_FORWARD = 0
@@ -173,17 +173,19 @@ class ThrusterBank:
             dt: s, > 0.
 
         Raises:
-            ValueError: wrong command length or a bad ``dt``.
+            ConfigError: wrong command length or a bad ``dt``.
         """
         n = self.thrust.shape[0]
         cmd = np.asarray(thrust_cmd, dtype=np.float64)
         ang = self._zeros if angle_cmd is None else np.asarray(angle_cmd, dtype=np.float64)
         if cmd.shape != (n,) or ang.shape != (n,):
-            raise ValueError(
-                f"thruster commands need {n} values each, got shapes {cmd.shape} and {ang.shape}"
+            raise ConfigError(
+                "thruster commands",
+                f"need {n} values each (thrusts, angles)",
+                (cmd.shape, ang.shape),
             )
         if not 0.0 < dt < math.inf:
-            raise ValueError(f"dt must be a finite number > 0 s, got {dt!r}")
+            raise ConfigError("dt", "must be a finite number > 0 s", dt)
         self.rejected_commands += _step_kernel(
             self.thrust, self.angle, cmd, ang, self._limits, float(dt)
         )

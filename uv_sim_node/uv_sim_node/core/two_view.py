@@ -19,14 +19,13 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-import numpy.typing as npt
 
+from uv_sim_node.core.errors import ConfigError
 from uv_sim_node.core.kinematics import rotation_matrix
 from uv_sim_node.core.sonar import beam_direction_body, measure
 from uv_sim_node.core.terrain import ProfileTerrain
+from uv_sim_node.core.types import FloatArray
 from uv_sim_node.core.vehicle import VehicleParams
-
-FloatArray = npt.NDArray[np.float64]
 
 FOOT = 0.3048  # m
 CLOSE_WIDTH = 200.0 * FOOT
@@ -113,9 +112,13 @@ def hull_outline(length: float, height: float, points: int = 48) -> FloatArray:
 
     Returns:
         (points + 1, 2) [x, z] m, body frame; x spans exactly [-L/2, L/2].
+
+    Raises:
+        ConfigError: ``length`` or ``height`` not > 0.
     """
-    if not (length > 0.0 and height > 0.0):
-        raise ValueError(f"length and height must be > 0 m, got {length!r}, {height!r}")
+    for name, value in (("length", length), ("height", height)):
+        if not value > 0.0:
+            raise ConfigError(name, "must be > 0 m", value)
     a, b, n = 0.5 * length, 0.5 * height, 2.5
     s = np.linspace(0.0, 2.0 * math.pi, points, endpoint=False)
     c, si = np.cos(s), np.sin(s)
@@ -183,7 +186,8 @@ def far_window(
 
     Args:
         terrain: the bottom, or None.
-        track_x, track_z: m, the vehicle's x and depth over the run.
+        track_x: m, the vehicle's x (NED north) over the run.
+        track_z: m, the vehicle's depth (NED z) over the run.
         width: m, > 0.
         margin: fraction of the span left free at the edges.
     """
@@ -374,13 +378,14 @@ def make_frame(
 
 
 def frame_times(t_start: float, t_end: float, every: float) -> FloatArray:
-    """s, the frame instants: from ``t_start`` every ``every`` s, the last at or before
-    ``t_end`` (one frame when the run is shorter than ``every``).
+    """s, the frame instants: from ``t_start`` every ``every`` s, the last at or before ``t_end``.
+
+    One frame when the run is shorter than ``every``.
 
     Raises:
-        ValueError: ``every`` not > 0.
+        ConfigError: ``every`` not finite and > 0.
     """
     if not (math.isfinite(every) and every > 0.0):
-        raise ValueError(f"every must be > 0 s, got {every!r}")
+        raise ConfigError("every", "must be finite and > 0 s", every)
     count = math.floor((t_end - t_start) / every + 1e-9) + 1
     return t_start + every * np.arange(max(count, 1), dtype=np.float64)

@@ -18,7 +18,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import numpy.typing as npt
 
 from uv_sim_node.core.config import (
     get_float,
@@ -29,8 +28,7 @@ from uv_sim_node.core.config import (
     to_vector,
 )
 from uv_sim_node.core.errors import MISSING, ConfigError
-
-FloatArray = npt.NDArray[np.float64]
+from uv_sim_node.core.types import FloatArray
 
 STANDARD_GRAVITY = 9.80665  # m/s^2
 

@@ -185,6 +185,8 @@ def run_node(
     make: Callable[[], NodeT],
     run: Callable[[NodeT], None] = spin,
     args: list[str] | None = None,
+    *,
+    exit_process: bool = True,
 ) -> int:
     """The lifecycle every executable shares; errors become one line and an exit code here.
 
@@ -193,6 +195,8 @@ def run_node(
         make: builds the node (reads and validates its parameters).
         run: serves it until it is done or shut down (default: :func:`spin`).
         args: command-line arguments for rclpy (default: ``sys.argv``).
+        exit_process: end the process with the code once the node is torn down (an
+            executable's ``main``), rather than return it.
 
     Returns:
         0 after a clean stop (end, Ctrl-C, SIGTERM); 2 for a bad file or parameter (including
@@ -241,4 +245,12 @@ def run_node(
             node.destroy_node()
         rclpy.try_shutdown()
         signal.setitimer(signal.ITIMER_REAL, 0.0)
+    if exit_process:
+        # Everything is done and closed: end here. The interpreter's own finalisation (module
+        # teardown, the middleware's static destructors and threads) took another ~1 s, and up
+        # to 3 s on a loaded machine, after the node had stopped (measured: done 0.05-0.2 s
+        # after SIGINT, the process gone 0.8-3 s after it).
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
     return code

@@ -116,6 +116,14 @@ class LinkNode(Node):
             for d in DIRECTIONS
         }  # fmt: skip
         self.sync = pacing is Pacing.SYNC
+        # An ideal tether (no delay, no bit-rate limit, no loss) passes every message on at
+        # once, in sync too: the order across topics changes nothing, and relaying as the
+        # world publishes overlaps the work instead of piling it up at the round's end.
+        self.ideal = (
+            spec.mode is LinkMode.TETHER
+            and math.isinf(spec.bit_rate)
+            and spec.loss_probability == 0.0
+        )
         self.stamped: dict[tuple[str, str], bool] = {}
         # Messages that came before the first /clock: the link does not know the time yet, and
         # one submitted at t = 0 would be released at once, ahead of its propagation delay.
@@ -147,6 +155,7 @@ class LinkNode(Node):
                     RELIABLE,
                     raw=True,
                     lag=1 if name in LAGGED else 0,
+                    hold=not self.ideal,
                 )
         self.pub_status = self.create_publisher(LinkStatus, "/link/status", RELIABLE)
         # The range from the ship's own tracking fix (1 Hz, ~0.3 m noise: ~0.2 ms of delay), as
@@ -169,6 +178,10 @@ class LinkNode(Node):
             self.publishers_[(direction, name)].get_subscription_count() == 0
         ):
             return  # a tether has no budget to spend: nobody listens, nothing to carry
+        if self.sync and self.ideal:
+            self.model.submit(self.model_time(direction), direction, (name, data), len(data), 0.0)
+            self._release(direction)
+            return
         if self.sync:
             # Sent when the vehicle stamped it (an up message with a header), else in the
             # round it came in (the surface's messages are all made in rounds).
@@ -202,8 +215,17 @@ class LinkNode(Node):
             self.next_status = self.t + STATUS_PERIOD
             self._publish_status(msg)
 
+    def model_time(self, direction: str) -> float:
+        """s: the sync time of the direction now (the round it last closed)."""
+        return max(0, self.parts[direction].ledger.finished_ns) * 1e-9
+
     def _release(self, direction: str | None = None) -> None:
-        t = self.t if direction is None else self.parts[direction].round_ns * 1e-9
+        if direction is None:
+            t = self.t
+        elif self.ideal:
+            t = self.model_time(direction)
+        else:
+            t = self.parts[direction].round_ns * 1e-9
         for d, payload in self.model.poll(t, direction):
             name, data = cast("tuple[str, bytes]", payload)
             self.publishers_[(d, name)].publish(data)

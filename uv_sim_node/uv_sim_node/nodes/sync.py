@@ -224,6 +224,7 @@ class Participant:
         raw: bool = False,
         last: bool = False,
         keep_qos: bool = False,
+        hold: bool = True,
     ) -> Any:
         """A loop subscription: in sync its messages are counted and held for the round.
 
@@ -233,6 +234,11 @@ class Participant:
             raw: the handler gets the serialised bytes (the stamp is read from them).
             last: its messages go after those of the other inputs with the same stamp.
             keep_qos: subscribe with ``qos`` in sync too (a latched topic), not :data:`LOOP`.
+            hold: False for a handler whose result does not depend on the order of messages
+                across topics (it only records, keyed by stamp, or passes through): it runs as
+                each message comes, so that the work overlaps the senders' instead of piling
+                up at the round's end; the round still closes only once every counted
+                message has come.
         """
         if not self.sync:
             return self.node.create_subscription(msg_type, topic, handler, qos, raw=raw)
@@ -242,6 +248,10 @@ class Participant:
         def held(msg: Any) -> None:
             name = holder["topic"]
             self.ledger.received(name)
+            if not hold:
+                handler(msg)
+                self.advance()
+                return
             stamp: int | None = None
             if stamped:
                 stamp = raw_stamp_ns(msg) if raw else stamp_ns(msg.header.stamp)
@@ -277,6 +287,12 @@ class Participant:
             self._done_subs[name] = self.node.create_subscription(
                 SyncDone, done_topic(name), self._on_done, DONE_WRITER
             )
+
+    def now_ns(self) -> int:
+        """The sim time (ns) this participant is at: the open round it works on, else the last
+        it closed (0 before the first)."""
+        pending = self.ledger.pending()
+        return pending if pending is not None else max(0, self.ledger.finished_ns)
 
     # -- the protocol ------------------------------------------------------------------------
 

@@ -38,10 +38,11 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from uv_sim_node.core.errors import ConfigError, UvError
-from uv_sim_node.core.run_data import FloatArray, RunData, Series, load_run
+from uv_sim_node.core.run_data import RunData, Series, load_run
 from uv_sim_node.core.scenario import load_scenario
 from uv_sim_node.core.terrain import ProfileTerrain, load_terrain
 from uv_sim_node.core.two_view import Window, clip_polyline
+from uv_sim_node.core.types import FloatArray
 from uv_sim_node.core.vehicle import VehicleParams, load_vehicle
 
 DPI = 100

@@ -38,7 +38,7 @@ from matplotlib.text import Text
 from PIL import Image
 
 from uv_sim_node.core.errors import MISSING, ConfigError, UvError
-from uv_sim_node.core.run_data import FloatArray, RunData, load_run
+from uv_sim_node.core.run_data import RunData, load_run
 from uv_sim_node.core.terrain import ProfileTerrain
 from uv_sim_node.core.two_view import (
     CLOSE_WIDTH,
@@ -51,6 +51,7 @@ from uv_sim_node.core.two_view import (
     make_frame,
     vehicle_dimensions,
 )
+from uv_sim_node.core.types import FloatArray
 from uv_sim_node.core.vehicle import VehicleParams
 from uv_sim_node.tools.plot import context_for, default_out
 
