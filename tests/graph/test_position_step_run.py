@@ -1,28 +1,23 @@
 """The whole ``position_step`` (Fig. 5.3) through ``scripts/run.sh``'s supervised graph.
 
-300 s of sim time at 3x real time (about 110 s of wall time), recorded with ``--record`` and
-read back with rosbags' own ``Reader``: simulator, link, thruster interpreter, supervisor,
-teleop and position controller, one process each over DDS. The criterion is the batch test's
-(``test_position_scenarios.test_position_step_fig_5_3``: the true position, ``/sim/state``,
-within 0.1 m of R = 30 I - 40 J + 50 K ft from the start) with a looser timing, as the issue
-allows: held over the last 10 % of the run (the batch test: the last 20 %), and over the last
-20 % within 0.15 m; the mode still ``position`` at the end with no fallback.
+300 s of sim time in sync pacing, as fast as the graph goes (~45 s of wall time), recorded
+with ``--record`` and read back with rosbags' own ``Reader``: simulator, link, thruster
+interpreter, supervisor, teleop and position controller, one process each over DDS. The
+criterion is the batch test's (``test_position_scenarios.test_position_step_fig_5_3``: the true
+position, ``/sim/state``, within 0.1 m of R = 30 I - 40 J + 50 K ft from the start over the
+last 20 % of the run), the mode still ``position`` at the end with no fallback; and, sample
+by sample, the trajectory is the batch run's to the bit (docs/sync.md).
 
-Why looser: the slow, tilt-limited sway (0.4 rad/s, arriving at ~190-235 s) overshoots by a
-little more when demands reach the vehicle late, i.e. the more the 2-core VM starves the graph.
-Measured 2026-12-17, over the last 20 % / 10 %: 0.083 / 0.058 m at 3x lightly loaded (11 stalls
-of the simulator), 0.110 / 0.077 m in a fresh-clone CI run at 3x (61 stalls), 0.07-0.13 /
-0.05-0.12 m at 5x (300-370 stalls). The batch run holds 0.081-0.084 m over the last 20 %.
-
-What the run caught on the way: the supervisor zeroing fresh demands as stale against a clock
-the pipeline trailed (the vehicle ended 47 m off), reading a starved relay as a lost link,
-hearing no fix for 3 s because the simulator did not wait for the fix's listeners, and freezing
-~4.7 s at its first fallback while numba loaded a kernel.
+In realtime pacing this run was the one that held the graph to account (3x, 110 s): the slow,
+tilt-limited sway overshot by a little more when demands reached the vehicle late (0.083 m over
+the last 20 % lightly loaded, 0.110 m in a fresh-clone CI run at 3x, up to 0.13 m at 5x; batch
+0.081-0.084 m), and it caught the supervisor zeroing fresh demands as stale against a clock the
+pipeline trailed, a starved relay read as a lost link, no fix for 3 s, and a 4.7 s freeze
+while numba loaded a kernel. In sync none of that can happen, so it checks the one answer.
 """
 
 from __future__ import annotations
 
-import os
 import subprocess
 from pathlib import Path
 from typing import Any
@@ -31,15 +26,16 @@ import numpy as np
 import pytest
 from rosbags.rosbag2 import Reader
 
-from tests.graph.harness import ROOT, next_domain
+from tests.graph.harness import ROOT, isolated_env
+from uv_control_nodes.core.closed_loop import run_closed_loop
 from uv_sim_node.core.bags import typestore
+from uv_sim_node.core.scenario import load_scenario
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 RUN = ROOT / "scripts" / "run.sh"
 START = np.array([0.0, 0.0, 10.0])  # m NED, the scenario's initial position
 FIG_5_3 = np.array([30.0, -40.0, 50.0]) * 0.3048  # ft -> m
 HOLD = 0.1  # m
-RTF = 3.0
 DURATION = 300.0  # s of sim time
 
 
@@ -48,14 +44,13 @@ def _t(stamp: Any) -> float:
 
 
 def test_position_step_holds_0_1_m_through_the_graph(tmp_path: Path) -> None:
-    env = dict(os.environ)
-    env["ROS_DOMAIN_ID"] = str(next_domain())
-    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    """Fig. 5.3 through the graph: within 0.1 m over the last 20 %, no fallback, batch's
+    trajectory at every sample."""
     out = tmp_path / "out"
     proc = subprocess.run(
-        ["bash", str(RUN), "position_step", "--record", "--realtime-factor", str(RTF),
-         "--out", str(out)],
-        capture_output=True, text=True, env=env, timeout=400, check=False,
+        ["bash", str(RUN), "position_step", "--record", "--pacing", "sync",
+         "--realtime-factor", "0", "--out", str(out)],
+        capture_output=True, text=True, env=isolated_env(), timeout=400, check=False,
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr[-3000:]
     store = typestore()
@@ -71,6 +66,12 @@ def test_position_step_holds_0_1_m_through_the_graph(tmp_path: Path) -> None:
     t = np.array([_t(m.header.stamp) for m in states])
     position = np.array([list(m.position) for m in states])
     assert t[-1] == pytest.approx(DURATION, abs=0.05)
+    batch = run_closed_loop(load_scenario("position_step"))
+    scenario_dt = 0.01
+    steps = np.round(t / scenario_dt).astype(int)
+    pose = np.array([[*m.position, *m.euler] for m in states])
+    gap = float(np.max(np.abs(pose - batch.states[steps, :6])))
+    assert gap <= 1e-9, f"the graph left batch by {gap:.3g}"
     target = START + FIG_5_3
     distance = np.linalg.norm(position - target, axis=1)
     tail = t >= 0.9 * DURATION
@@ -86,6 +87,5 @@ def test_position_step_holds_0_1_m_through_the_graph(tmp_path: Path) -> None:
     assert last.mode == "position", f"{last.mode}: {last.last_fallback_reason}; {report}"
     assert not last.last_fallback_reason, f"{last.last_fallback_reason}; {report}"
     assert inside.size, report
-    assert t[inside[0]] < 0.9 * DURATION, report
-    assert float(distance[tail].max()) < HOLD, report
-    assert float(distance[last_20].max()) < 1.5 * HOLD, report
+    assert t[inside[0]] < 0.8 * DURATION, report
+    assert float(distance[last_20].max()) < HOLD, report

@@ -29,13 +29,14 @@ from uv_sim_node.core.scenario import load_scenario
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 # (scenario, seconds of sim time): each shortened to keep CI short, long enough to exercise
-# the mode (the position step's sway and heave, Fig. 4.6's whole step, the ramp into the wall
-# and the transition to type 1, ALVIN's first ramp).
+# the mode (the position step's first fixes and the heave, Fig. 4.6's step to its peak, the
+# ramp up to the wall at x = 50 m, ALVIN's sweeps and servo on the first ramp). The whole
+# position_step is test_position_step_run.py's, unloaded.
 CASES = [
-    ("position_step", 40.0),
-    ("orientation_step", 20.0),
-    ("bottom_follow_step_up", 90.0),
-    ("alvin_ramps", 60.0),
+    ("position_step", 20.0),
+    ("orientation_step", 12.0),
+    ("bottom_follow_step_up", 60.0),
+    ("alvin_ramps", 30.0),
 ]
 
 

@@ -55,5 +55,5 @@ def test_a_killed_controller_falls_back_at_its_sim_time_deadline(graph: Graph) -
     t_fallback = back.last_fallback_time
     assert graph.spin_until(lambda: now() >= t_fallback + 2.0, 30.0,
                             allow_exit=("position_controller",)), "the world stopped"  # fmt: skip
-    assert "going on without ['position_controller']" in graph.log("simulator")
+    assert "going on without ['position_controller'], which stopped" in graph.log("simulator")
     graph.procs.pop("position_controller")

@@ -26,3 +26,6 @@ string[] participants
 # takes part is matched, so that no message of the first round is lost to discovery).
 string[] inputs
 uint32[] matched
+# Hello only: per topic of `inputs`, 1 if it is needed only through the round before (an input
+# that comes back from downstream: the loop's cycles), else 0.
+uint8[] lags

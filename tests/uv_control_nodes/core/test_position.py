@@ -18,7 +18,6 @@ from uv_control_nodes.core.position import (
     PositionConfig,
     PositionController,
     axis_plants,
-    exclusive_with_orientation,
     fix_correction_gain,
     fix_observer_poles,
     force_limits,
@@ -382,12 +381,6 @@ def test_ned_force_rotated_into_body(rcv150: VehicleParams) -> None:
 
 # ------------------------------------------------------------------------------------------
 # Exclusivity and other vehicles
-
-
-def test_exclusive_with_orientation() -> None:
-    """RCV-150: yaw and surge share the aft thrusters; MDL6: one actuator per axis."""
-    assert exclusive_with_orientation(load_vehicle("rcv150"))
-    assert not exclusive_with_orientation(load_vehicle("mdl6"))
 
 
 def test_mdl6_all_axes() -> None:

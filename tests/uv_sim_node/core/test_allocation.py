@@ -9,7 +9,13 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from uv_sim_node.core.allocation import AXIS_NAMES, Allocation, AllocationError, Allocator
+from uv_sim_node.core.allocation import (
+    AXIS_NAMES,
+    Allocation,
+    AllocationError,
+    Allocator,
+    exclusive_with_orientation,
+)
 from uv_sim_node.core.errors import ConfigError
 from uv_sim_node.core.types import FloatArray
 from uv_sim_node.core.vehicle import (
@@ -517,3 +523,9 @@ def test_shipped_mdl6_is_fully_actuated() -> None:
     demand = np.array([1.0, -2.0, 3.0, 10.0, -20.0, 30.0])
     alloc = allocator.allocate(demand)
     assert_allclose(alloc.achieved, demand, rtol=1e-12)
+
+
+def test_exclusive_with_orientation() -> None:
+    """RCV-150: yaw and surge share the aft thrusters; MDL6: one actuator per axis."""
+    assert exclusive_with_orientation(load_vehicle("rcv150"))
+    assert not exclusive_with_orientation(load_vehicle("mdl6"))

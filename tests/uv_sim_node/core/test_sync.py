@@ -326,3 +326,20 @@ def test_done_counts_are_a_mapping() -> None:
     assert d.counts == {"/a": 3, "/b": 4}
     assert d.counts.get("/c", 0) == 0
     assert list(itertools.islice(d.counts, 1)) == ["/a"]
+
+
+def test_the_world_drops_the_one_that_stopped_not_those_waiting_for_it() -> None:
+    """A controller dies: the supervisor downstream of it is late too, but only waiting; the
+    world drops the controller alone (its own inputs are in), and the supervisor goes on."""
+    world = WorldLedger({"/cmd": 0}, ("/imu",))
+    world.heard(Done("ctrl", JOINED, topics=("/demand",), inputs=("/imu",), lags=(0,)))
+    world.heard(Done("sup", JOINED, topics=("/cmd", "/status"), inputs=("/demand",),
+                     lags=(0,)))  # fmt: skip
+    world.heard(Done("logger", JOINED, inputs=("/status",), lags=(1,)))
+    world.open(0)
+    for name in ("ctrl", "sup", "logger"):
+        world.heard(Done(name, 0, topics=world.latest[name].topics))
+    world.open(100 * MS)
+    world.heard(Done("logger", 100 * MS))
+    assert world.drop(previous_ns=0) == ["ctrl"]
+    assert world.members == ["logger", "sup"]

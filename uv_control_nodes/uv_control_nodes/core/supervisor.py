@@ -8,7 +8,7 @@ whole of that logic as plain Python; the ``supervisor`` node only translates mes
 ``bottom_follow``, ``alvin_autopilot``. Which ones a vehicle allows follows from its thrusters
 (:func:`mode_availability`); the report's rule that position and orientation control do not run
 together (ch. 5.1) holds for vehicles where one thruster serves both a force and a moment
-(:func:`~uv_control_nodes.core.position.exclusive_with_orientation`: the RCV-150, ALVIN): there
+(:func:`~uv_sim_node.core.allocation.exclusive_with_orientation`: the RCV-150, ALVIN): there
 ``position`` keeps only the orientation controller's yaw hold.
 
 **Forwarding** (:func:`routes`): per mode, which wrench components of which source reach the
@@ -40,8 +40,7 @@ from typing import Any
 
 import numpy as np
 
-from uv_control_nodes.core.position import exclusive_with_orientation
-from uv_sim_node.core.allocation import Allocator
+from uv_sim_node.core.allocation import Allocator, exclusive_with_orientation
 from uv_sim_node.core.errors import MISSING, ConfigError
 from uv_sim_node.core.kinematics import rotation_matrix
 from uv_sim_node.core.types import FloatArray

@@ -49,9 +49,8 @@ from geometry_msgs.msg import PointStamped
 
 from uv_control_nodes.core.closed_loop import ControlSpec, position_controller
 from uv_control_nodes.core.measurement import BodyController, take_fix
-from uv_control_nodes.core.position import exclusive_with_orientation
 from uv_control_nodes.nodes.controller_shell import ControllerShell
-from uv_sim_node.core.allocation import Allocator
+from uv_sim_node.core.allocation import Allocator, exclusive_with_orientation
 from uv_sim_node.core.scenario import Scenario
 from uv_sim_node.core.types import FloatArray
 from uv_sim_node.nodes.common import SENSOR, run_node

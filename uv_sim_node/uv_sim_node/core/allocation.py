@@ -468,3 +468,32 @@ class Allocator:
                 if ratio > 0.0:
                     out[axis] = max(out[axis], abs(float((self._B_ext @ v)[axis])) / ratio)
         return out
+
+
+def exclusive_with_orientation(vehicle: VehicleParams) -> bool:
+    """True if position and orientation control must not run at the same time (report ch. 5.1).
+
+    They must not when one thruster serves both a translational and a rotational actuated axis:
+    the allocator's pseudo-inverse then has a thruster row with entries in a force column and a
+    moment column. The RCV-150's aft thrusters give surge (sum) and yaw (difference): True. The
+    idealised MDL6 has one actuator per axis: False.
+
+    What a supervisor should do with it: when True, at most one of the position and the
+    orientation modes is active; a request for the other is refused with this reason, or the
+    running one is stopped first (handing over at the current pose). Yaw *hold* (a constant set
+    point) may stay on under position control if the operator accepts the coupling (issue 3);
+    the report's own rule is one at a time.
+    """
+    alloc = Allocator(vehicle)
+    axes = alloc.actuated_axes
+    trans = [a for a in axes if a < 3]
+    rot = [a for a in axes if a >= 3]
+    if not trans or not rot:
+        return False
+    p = np.linalg.pinv(alloc.extended_matrix[list(axes)])  # (virtual thrusters, len(axes))
+    col = {a: i for i, a in enumerate(axes)}
+    scale = float(np.abs(p).max())
+    tol = 1e-9 * scale
+    uses_t = np.abs(p[:, [col[a] for a in trans]]).max(axis=1) > tol
+    uses_r = np.abs(p[:, [col[a] for a in rot]]).max(axis=1) > tol
+    return bool(np.any(uses_t & uses_r))

@@ -25,7 +25,6 @@ import numpy as np
 
 from uv_sim_node.core.config import get_str, reject_unknown, to_float
 from uv_sim_node.core.errors import MISSING, ConfigError
-from uv_sim_node.core.kinematics import rotation_matrix
 from uv_sim_node.core.types import FloatArray
 
 Wrench = tuple[float, float, float, float, float, float]
@@ -148,6 +147,10 @@ class WrenchSchedule:
         w = self.at(t)
         if self.frame is WrenchFrame.BODY:
             return w
+        # Imported here: kinematics compiles with numba, which reading a scenario (every node
+        # does) should not have to load (~0.45 s of a node's start).
+        from uv_sim_node.core.kinematics import rotation_matrix  # noqa: PLC0415
+
         r_t = rotation_matrix(euler).T  # NED -> body for both the force and the moment
         return np.concatenate([r_t @ w[:3], r_t @ w[3:]])
 

@@ -120,6 +120,7 @@ class Done:
         inputs: hello only: the loop topics it reads.
         matched: hello only: subscriptions matched to its publisher of each of ``topics``,
             then to its done publisher.
+        lags: hello only: the lag (0 or 1) of each of ``inputs``.
     """
 
     node: str
@@ -131,6 +132,7 @@ class Done:
     participants: tuple[str, ...] = ()
     inputs: tuple[str, ...] = ()
     matched: tuple[int, ...] = ()
+    lags: tuple[int, ...] = ()
     counts: dict[str, int] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -371,7 +373,10 @@ class Ledger(_Counts):
 
         ``matched``: the matched subscriptions per output topic, then of the done topic.
         """
-        return self.own(JOINED, NEVER, inputs=tuple(self.inputs), matched=tuple(matched))
+        return self.own(
+            JOINED, NEVER, inputs=tuple(self.inputs), matched=tuple(matched),
+            lags=tuple(self.inputs.values()),
+        )  # fmt: skip
 
 
 class WorldLedger(_Counts):
@@ -488,15 +493,42 @@ class WorldLedger(_Counts):
                 out.append(f"{topic}: {short} message(s) not received")
         return out
 
-    def drop(self) -> list[str]:
-        """Go on without every member not done with the open round; returns their names.
+    def _late(self, name: str, through: int) -> bool:
+        done = self.latest.get(name)
+        return done is None or done.through_ns < through
 
-        Each is back from the round after it next reports.
+    def _stuck_on_itself(self, name: str, previous_ns: int) -> bool:
+        """Whether a late member's own inputs are all in (its feeders are done).
+
+        Such a member is the one that stopped, not one waiting for it.
         """
-        late = [
-            n for n in self.members
-            if n not in self.latest or self.latest[n].through_ns < self.round_ns
-        ]  # fmt: skip
+        hello = self.hellos.get(name)
+        if hello is None:
+            return True
+        for feeder in self.members:
+            done = self.latest.get(feeder)
+            if feeder == name or done is None:
+                continue
+            lags = [lag for topic, lag in zip(hello.inputs, hello.lags, strict=False)
+                    if topic in done.topics]  # fmt: skip
+            if lags and self._late(feeder, self.round_ns if min(lags) == 0 else previous_ns):
+                return False
+        return True
+
+    def drop(self, previous_ns: int = JOINED) -> list[str]:
+        """Go on without the members that stopped; returns their names.
+
+        A member that stopped is one not done with the open round whose own inputs are all in;
+        those waiting for it are not dropped, they go on as soon as the new list reaches them.
+        Each is back from the round after it next reports.
+
+        Args:
+            previous_ns: the round before the open one (a lagged input is needed only
+                through it).
+        """
+        late = [n for n in self.members if self._late(n, self.round_ns)]
+        stopped = [n for n in late if self._stuck_on_itself(n, previous_ns)]
+        late = stopped or late  # a cycle with nobody's inputs in: drop all of it
         for n in late:
             self.members.remove(n)
         for topic in self.inputs:

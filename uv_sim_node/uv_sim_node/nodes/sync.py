@@ -97,6 +97,7 @@ def to_msg(done: Done) -> Any:
     msg.participants = list(done.participants)
     msg.inputs = list(done.inputs)
     msg.matched = [int(v) for v in done.matched]
+    msg.lags = [int(v) for v in done.lags]
     return msg
 
 
@@ -112,6 +113,7 @@ def from_msg(msg: Any) -> Done:
         participants=tuple(msg.participants),
         inputs=tuple(msg.inputs),
         matched=tuple(int(v) for v in msg.matched),
+        lags=tuple(int(v) for v in msg.lags),
     )
 
 
@@ -376,6 +378,7 @@ class WorldSync:
         self._done_subs: dict[str, Any] = {}
         node.create_subscription(SyncDone, HELLO_TOPIC, self._on_hello, DONE_READER)
         self.opened_at = 0.0
+        self.previous_ns = JOINED
         self.dropped_total = 0
 
     def publisher(self, msg_type: Any, topic: str) -> Any:
@@ -419,6 +422,7 @@ class WorldSync:
 
     def open(self, t_ns: int) -> None:
         """Open the round at ``t_ns``: the world has stepped there and published."""
+        self.previous_ns = self.ledger.round_ns
         self._pub_done.publish(to_msg(self.ledger.open(t_ns)))
         self.opened_at = time.monotonic()
 
@@ -428,12 +432,12 @@ class WorldSync:
             return True
         if time.monotonic() - self.opened_at > self.timeout:
             missing = self.ledger.missing()
-            dropped = self.ledger.drop()
+            dropped = self.ledger.drop(self.previous_ns)
             self.dropped_total += len(dropped)
             self.node.get_logger().warning(
                 f"sync: round t={self.ledger.round_ns * 1e-9:.3f} s waited "
-                f"{self.timeout:g} s for {missing}; going on without {dropped} (each takes "
-                "part again from the round after it next reports)"
+                f"{self.timeout:g} s for {missing}; going on without {dropped}, which stopped "
+                "(each takes part again from the round after it next reports)"
             )
             self._pub_done.publish(to_msg(self.ledger.announce()))
             self.opened_at = time.monotonic()
