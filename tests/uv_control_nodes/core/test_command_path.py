@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from uv_control_nodes.core.command_path import CommandPath
-from uv_control_nodes.core.supervisor import Mode
+from uv_control_nodes.core.modes import Mode
 from uv_sim_node.core.allocation import Allocator
 from uv_sim_node.core.vehicle import load_vehicle
 

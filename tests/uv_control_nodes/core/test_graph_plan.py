@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from uv_control_nodes.core.graph_plan import CONTROLLER_NODES, plan_graph
-from uv_control_nodes.core.supervisor import AUTOMATIC, Mode
+from uv_control_nodes.core.modes import AUTOMATIC, Mode
 from uv_sim_node.core.errors import ConfigError
 from uv_sim_node.core.scenario import load_scenario
 from uv_sim_node.core.sync import Pacing

@@ -6,7 +6,7 @@ import numpy as np
 from numpy.testing import assert_allclose
 
 from uv_control_nodes.core.keyboard import KeyboardJoy
-from uv_control_nodes.core.supervisor import Mode
+from uv_control_nodes.core.modes import Mode
 from uv_control_nodes.core.teleop import Teleop, TeleopConfig, load_mapping
 
 GAINS = (100.0, 100.0, 100.0, 0.0, 0.0, 100.0)

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from numpy.testing import assert_array_equal
 
+from uv_control_nodes.core.modes import Mode
 from uv_control_nodes.core.supervisor import (
     Capabilities,
-    Mode,
     Supervisor,
     SupervisorConfig,
     control_section,

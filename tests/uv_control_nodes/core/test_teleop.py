@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
-from uv_control_nodes.core.supervisor import Mode
+from uv_control_nodes.core.modes import Mode
 from uv_control_nodes.core.teleop import (
     JOY_DIR,
     SetpointDriver,

@@ -92,9 +92,9 @@ from uv_control_nodes.core.measurement import (
     interpolate,
     take_fix,
 )
+from uv_control_nodes.core.modes import Mode
 from uv_control_nodes.core.orientation import OrientationController, OrientationSettings
 from uv_control_nodes.core.position import PositionConfig, PositionController
-from uv_control_nodes.core.supervisor import Mode
 from uv_sim_node.core import kinematics
 from uv_sim_node.core.allocation import Allocator
 from uv_sim_node.core.config import (
@@ -106,7 +106,7 @@ from uv_sim_node.core.config import (
 )
 from uv_sim_node.core.errors import ConfigError
 from uv_sim_node.core.position_fix import PositionFix
-from uv_sim_node.core.scenario import Scenario, publish_every
+from uv_sim_node.core.scenario import DEFAULT_CONTROL_MODE, Scenario, publish_every
 from uv_sim_node.core.simulation import Simulation, simulation_from_scenario, sonar_reading
 from uv_sim_node.core.sonar import range_message_value
 from uv_sim_node.core.types import FloatArray
@@ -224,8 +224,8 @@ allocator."""
 
 
 def mode_of(data: Mapping[str, Any], source: str = "") -> str:
-    """The ``control.mode`` of a section (default ``orientation``), checked against MODES."""
-    return get_str(data, "mode", "control", source, default="orientation", choices=MODES)
+    """The ``control.mode`` of a section (default ``DEFAULT_CONTROL_MODE``), checked."""
+    return get_str(data, "mode", "control", source, default=DEFAULT_CONTROL_MODE, choices=MODES)
 
 
 def _external(mode: str) -> Any:

@@ -17,7 +17,8 @@ from __future__ import annotations
 import numpy as np
 
 from uv_control_nodes.core.interpreter import InterpreterConfig, ThrusterInterpreter
-from uv_control_nodes.core.supervisor import Capabilities, Mode, routes
+from uv_control_nodes.core.modes import Mode
+from uv_control_nodes.core.supervisor import Capabilities, routes
 from uv_sim_node.core.allocation import Allocation, Allocator
 from uv_sim_node.core.types import FloatArray
 from uv_sim_node.core.vehicle import VehicleParams

@@ -17,10 +17,11 @@ from collections import deque
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 
+from uv_control_nodes.core.modes import Mode
 from uv_sim_node.core.errors import UvError
 from uv_sim_node.core.vehicle import SonarSpec, ThrusterSpec
 
-MODES = ("manual", "orientation", "position", "bottom_follow", "alvin_autopilot")
+MODES = tuple(m.value for m in Mode)
 # What an operator may type for a mode (the report's and the docs' names, with dashes).
 MODE_ALIASES = {
     "bottom-follow": "bottom_follow",

@@ -17,7 +17,7 @@ import math
 from dataclasses import dataclass, field
 
 from uv_control_nodes.core.closed_loop import mode_of
-from uv_control_nodes.core.supervisor import TELEOP, Mode
+from uv_control_nodes.core.modes import TELEOP, Mode
 from uv_sim_node.core.errors import ConfigError
 from uv_sim_node.core.scenario import Scenario
 from uv_sim_node.core.sync import Pacing, parse_pacing

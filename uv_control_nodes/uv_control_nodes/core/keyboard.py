@@ -18,7 +18,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from uv_control_nodes.core.supervisor import Mode
+from uv_control_nodes.core.modes import Mode
 from uv_control_nodes.core.teleop import DEMANDS, JoyMapping
 
 __all__ = ["KEYS", "MODE_KEYS", "KeyboardJoy"]

@@ -35,14 +35,15 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
-from enum import StrEnum
 from typing import Any
 
 import numpy as np
 
+from uv_control_nodes.core.modes import AUTOMATIC, TELEOP, Mode, parse_mode
 from uv_sim_node.core.allocation import Allocator, exclusive_with_orientation
 from uv_sim_node.core.errors import MISSING, ConfigError
 from uv_sim_node.core.kinematics import rotation_matrix
+from uv_sim_node.core.scenario import DEFAULT_CONTROL_MODE
 from uv_sim_node.core.types import FloatArray
 from uv_sim_node.core.vehicle import VehicleParams
 
@@ -50,33 +51,16 @@ __all__ = [
     "AXIS_WORDS",
     "Answer",
     "Capabilities",
-    "Mode",
     "Route",
     "Supervisor",
     "SupervisorConfig",
     "SupervisorState",
     "control_section",
     "mode_availability",
-    "parse_mode",
     "routes",
 ]
 
 
-class Mode(StrEnum):
-    """The supervisor's modes; the value is the name on the wire and the source's topic."""
-
-    MANUAL = "manual"
-    ORIENTATION = "orientation"
-    POSITION = "position"
-    BOTTOM_FOLLOW = "bottom_follow"
-    ALVIN_AUTOPILOT = "alvin_autopilot"
-
-
-AUTOMATIC = (Mode.ORIENTATION, Mode.POSITION, Mode.BOTTOM_FOLLOW, Mode.ALVIN_AUTOPILOT)
-TELEOP = "teleop"
-"""The manual mode's source (its topic is ``/surface/teleop/body_command``)."""
-SOURCES = (TELEOP, *(m.value for m in AUTOMATIC))
-"""Every source of demands, by topic name."""
 AXIS_WORDS = ("surge", "sway", "heave", "roll", "pitch", "yaw")
 """Names of the wrench components X, Y, Z, K, M, N."""
 SETPOINT_SIZES: dict[Mode, tuple[int, ...]] = {
@@ -88,14 +72,6 @@ SETPOINT_SIZES: dict[Mode, tuple[int, ...]] = {
 """How many values a set point of each mode has (uv_msgs/srv/SetSetpoint)."""
 INTERVENTION = "operator"
 """The requester whose request for manual is an intervention (the sticks moved)."""
-
-
-def parse_mode(name: str) -> Mode | None:
-    """The mode called ``name`` (``bottom-follow`` is read as ``bottom_follow``), else None."""
-    try:
-        return Mode(name.strip().lower().replace("-", "_"))
-    except ValueError:
-        return None
 
 
 @dataclass(frozen=True)
@@ -786,7 +762,7 @@ def control_section(
     """
     if control:
         # control_from_mapping checks the section's mode itself; it defaults to orientation.
-        scenario_mode = str(control.get("mode", "orientation"))
+        scenario_mode = str(control.get("mode", DEFAULT_CONTROL_MODE))
         if scenario_mode == mode:
             return control, True
         if not default_control:

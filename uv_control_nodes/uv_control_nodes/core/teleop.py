@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from uv_control_nodes.core.supervisor import AUTOMATIC, Mode, parse_mode
+from uv_control_nodes.core.modes import AUTOMATIC, Mode, parse_mode
 from uv_sim_node.core.config import (
     get_float,
     get_int,

@@ -71,16 +71,8 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu
 
-from uv_control_nodes.core.supervisor import (
-    AUTOMATIC,
-    SOURCES,
-    TELEOP,
-    Capabilities,
-    Mode,
-    Supervisor,
-    SupervisorConfig,
-    parse_mode,
-)
+from uv_control_nodes.core.modes import AUTOMATIC, SOURCES, TELEOP, Mode, parse_mode
+from uv_control_nodes.core.supervisor import Capabilities, Supervisor, SupervisorConfig
 from uv_control_nodes.nodes.setpoint_relay import SetpointRelay
 from uv_msgs.msg import (
     AutopilotStatus,
@@ -143,8 +135,7 @@ class SupervisorNode(Node):
                 for name, value in defaults.items()
             }
         )
-        default_mode = str(scenario.control.get("mode", "orientation")) if scenario.control else ""
-        name = str(self.declare_parameter("mode", "").value) or default_mode or "manual"
+        name = str(self.declare_parameter("mode", "").value) or scenario.control_mode or "manual"
         mode = parse_mode(name)
         if mode is None:
             raise ConfigError("mode", f"must be one of {', '.join(m.value for m in Mode)}", name)

@@ -48,7 +48,8 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, Joy
 
-from uv_control_nodes.core.supervisor import INTERVENTION, Mode, parse_mode
+from uv_control_nodes.core.modes import Mode, parse_mode
+from uv_control_nodes.core.supervisor import INTERVENTION
 from uv_control_nodes.core.teleop import Teleop, TeleopConfig, load_mapping
 from uv_msgs.msg import BodyCommand, ControllerStatus, SupervisorStatus
 from uv_msgs.srv import SetMode

@@ -107,6 +107,10 @@ class GraphSettings:
     pacing: Pacing = Pacing.REALTIME
 
 
+DEFAULT_CONTROL_MODE = "orientation"
+"""The mode of a ``control`` section that names none (the report's first controller, ch. 4)."""
+
+
 def publish_every(rate: float, dt: float) -> int:
     """Physics steps between two messages of a stream at ``rate`` Hz (at least one; ``dt`` in s).
 
@@ -155,6 +159,15 @@ class Scenario:
     graph: GraphSettings = field(default_factory=GraphSettings)
     description: str = ""
     control: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def control_mode(self) -> str:
+        """The ``control`` section's mode ("" for an open-loop scenario).
+
+        :data:`DEFAULT_CONTROL_MODE` when the section names none; the controller cores check
+        the name.
+        """
+        return str(self.control.get("mode", DEFAULT_CONTROL_MODE)) if self.control else ""
 
     @property
     def steps(self) -> int:

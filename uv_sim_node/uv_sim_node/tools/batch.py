@@ -54,9 +54,9 @@ def _summary(scenario_name: str) -> dict[str, object]:
         "dt": sc.dt,
         "realtime_factor": sc.graph.realtime_factor,
         "link": sc.link.mode.value,
-        # A control section without a mode is orientation control (uv_control_nodes'
-        # closed_loop.control_from_mapping): say so, so that run.sh never runs it open loop.
-        "control": str(sc.control.get("mode", "orientation")) if sc.control else "",
+        # A control section without a mode is orientation control: say so, so that nothing
+        # runs it open loop.
+        "control": sc.control_mode,
     }
 
 

@@ -74,7 +74,7 @@ def context_for(
         sc = load_scenario(scenario)
         terrain_name = terrain_name or sc.terrain or None
         vehicle_name = vehicle_name or sc.vehicle
-        mode = str(sc.control.get("mode", "orientation")) if sc.control else "open_loop"
+        mode = sc.control_mode or "open_loop"
         title = sc.name
     return Context(
         terrain=load_terrain(terrain_name) if terrain_name else None,
