@@ -112,7 +112,7 @@ stop_all() {
   for i in "${!pids[@]}"; do
     if kill -0 "${pids[$i]}" 2>/dev/null; then
       uv_log "${names[$i]} did not stop in 5 s after SIGINT: killing it (its stack is in its log)"
-      # Every node dumps its threads' stacks to its log on SIGUSR1 (nodes/common.run_node).
+      # Every node dumps its threads' stacks to its log on SIGUSR1 (nodes/shell.run_node).
       kill -USR1 "${pids[$i]}" 2>/dev/null || true
       sleep 0.3
       kill -KILL "${pids[$i]}" 2>/dev/null || true
@@ -174,7 +174,7 @@ for i in "${!pids[@]}"; do
   code=0; wait "${pids[$i]}" 2>/dev/null || code=$?
   if [ "$code" -eq 142 ]; then
     # 128 + SIGALRM: the node had stopped cleanly and the middleware's teardown hung past its
-    # 1 s alarm (nodes/common.run_node, TEARDOWN_HUNG); its work, a bag too, was done.
+    # 1 s alarm (nodes/shell.run_node, TEARDOWN_HUNG); its work, a bag too, was done.
     uv_log "warning: ${names[$i]} stopped, but its DDS teardown hung and was cut off after 1 s"
     code=0
   fi

@@ -282,7 +282,7 @@ def graph_fixture(tmp_path: Path) -> Iterator[Graph]:
     finally:
         codes = graph.stop()
     # -SIGALRM: stopped cleanly, and the middleware's teardown hung past the node's 1 s alarm
-    # (uv_sim_node.nodes.common.run_node); a Fast DDS fault, not the node's.
+    # (uv_sim_node.nodes.shell.run_node); a Fast DDS fault, not the node's.
     hung = [n for n, c in codes.items() if c == -signal.SIGALRM]
     if hung:
         print(f"DDS teardown cut off by the alarm: {hung}")

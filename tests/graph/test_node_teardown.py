@@ -1,4 +1,4 @@
-"""nodes/common.run_node bounds the middleware's teardown after a clean stop.
+"""nodes/shell.run_node bounds the middleware's teardown after a clean stop.
 
 Fast DDS was seen to hang in ``Node.destroy_node`` after a thruster_interpreter had stopped
 cleanly on SIGINT. A node whose teardown hangs must still end, by its alarm, with the status
@@ -16,14 +16,14 @@ from pathlib import Path
 import pytest
 
 from tests.graph.harness import Graph
-from uv_sim_node.nodes.common import TEARDOWN_HUNG, TEARDOWN_TIMEOUT
+from uv_sim_node.nodes.shell import TEARDOWN_HUNG, TEARDOWN_TIMEOUT
 
 pytestmark = [pytest.mark.ros]
 
 NODE = """
 import sys, time
 import rclpy.node
-from uv_sim_node.nodes.common import run_node
+from uv_sim_node.nodes.shell import run_node
 
 class Node(rclpy.node.Node):
     def __init__(self):

@@ -3,7 +3,7 @@
 The graph is run.sh's (uv_control_nodes.core.graph_plan) for ``position_step`` in sync pacing.
 A node that is still being made when the signal comes (imports, files, numba's cache: seconds
 on a busy machine) stops at once; a running one sees the stop within one wait of its spin loop,
-finishes its work and tears down within its 1 s alarm (nodes/common.run_node).
+finishes its work and tears down within its 1 s alarm (nodes/shell.run_node).
 """
 
 from __future__ import annotations

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from uv_control_nodes.core.interpreter import InterpreterConfig, ThrusterInterpreter
+from uv_control_nodes.core.interpreter import SEQ_MODULUS, InterpreterConfig, ThrusterInterpreter
 from uv_control_nodes.core.modes import Mode
 from uv_control_nodes.core.supervisor import Capabilities, routes
 from uv_sim_node.core.allocation import Allocation, Allocator
@@ -55,7 +55,7 @@ class CommandPath:
         """
         # As Supervisor._combine: the routed components copied, the others zero.
         wrench = np.where(self.routed, demand, 0.0)
-        self._seq = (self._seq + 1) & 0xFFFFFFFF
+        self._seq = (self._seq + 1) % SEQ_MODULUS  # as the supervisor's uint32 seq
         self.interpreter.on_command(t, self._seq, wrench)
         self.interpreter.tick(t)
         return self.interpreter.output()

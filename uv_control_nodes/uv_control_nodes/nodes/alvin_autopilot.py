@@ -54,7 +54,7 @@ from uv_msgs.msg import AutopilotStatus
 from uv_msgs.srv import SetSetpoint
 from uv_sim_node.core.allocation import Allocator
 from uv_sim_node.core.scenario import Scenario
-from uv_sim_node.nodes.common import RELIABLE, run_node
+from uv_sim_node.nodes.shell import RELIABLE, run_node
 
 TOPIC = "/surface/alvin_autopilot"
 

@@ -64,8 +64,8 @@ from uv_msgs.srv import SetSetpoint
 from uv_sim_node.core.allocation import Allocator
 from uv_sim_node.core.scenario import Scenario
 from uv_sim_node.core.types import FloatArray
-from uv_sim_node.nodes.common import RELIABLE, SENSOR, run_node
 from uv_sim_node.nodes.convert import stamp_ns
+from uv_sim_node.nodes.shell import RELIABLE, SENSOR, run_node
 
 TOPIC = "/surface/bottom_follow"
 

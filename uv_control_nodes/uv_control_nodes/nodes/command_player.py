@@ -28,7 +28,8 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
 from uv_msgs.msg import BodyCommand
-from uv_sim_node.nodes.common import (
+from uv_sim_node.nodes.convert import body_command, next_seq, ns_to_stamp
+from uv_sim_node.nodes.shell import (
     LATEST,
     RELIABLE,
     declare_float,
@@ -36,7 +37,6 @@ from uv_sim_node.nodes.common import (
     declare_scenario,
     run_node,
 )
-from uv_sim_node.nodes.convert import ns_to_stamp
 from uv_sim_node.nodes.sync import Participant, declare_pacing, declare_timeout
 
 
@@ -84,15 +84,8 @@ class CommandPlayerNode(Node):
         # Stay on the grid of the schedule: k * period, whatever the clock's jitter.
         self.next_ns = (now_ns // self.period_ns + 1) * self.period_ns
         wrench = self.schedule.at(now_ns * 1e-9)
-        self.seq = (self.seq + 1) & 0xFFFFFFFF
-        cmd = BodyCommand()
-        cmd.header.stamp = ns_to_stamp(now_ns)
-        cmd.header.frame_id = "base_link_frd"
-        cmd.seq = self.seq
-        cmd.source = "command_player"
-        f, m = cmd.wrench.force, cmd.wrench.torque
-        f.x, f.y, f.z, m.x, m.y, m.z = (float(v) for v in wrench)
-        self.pub.publish(cmd)
+        self.seq = next_seq(self.seq)
+        self.pub.publish(body_command(ns_to_stamp(now_ns), self.seq, wrench, "command_player"))
 
 
 def main(args: list[str] | None = None) -> int:

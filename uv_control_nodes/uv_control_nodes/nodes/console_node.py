@@ -70,7 +70,8 @@ from uv_msgs.msg import (
 from uv_sim_node.core.errors import ConfigError, ModelError
 from uv_sim_node.core.kinematics import quaternion_to_euler
 from uv_sim_node.core.vehicle import VehicleParams, load_vehicle, shipped_vehicles
-from uv_sim_node.nodes.common import LATCHED
+from uv_sim_node.nodes.convert import stamp_s
+from uv_sim_node.nodes.shell import LATCHED
 
 # A monitor must never hold a publisher back: best effort, newest only, for the fast streams.
 FAST = QoSProfile(
@@ -86,10 +87,6 @@ TOPIC_SCAN_PERIOD = 1.0  # s wall between looks for new sonar topics
 def domain_id() -> str:
     """The ROS domain this process joins (rclpy reads the same variable)."""
     return os.environ.get("ROS_DOMAIN_ID", "") or "0"
-
-
-def _seconds(stamp: Any) -> float:
-    return float(stamp.sec) + float(stamp.nanosec) * 1e-9
 
 
 class ConsoleNode(Node):
@@ -132,7 +129,7 @@ class ConsoleNode(Node):
             self.heard[topic] = now
             self.latest[topic] = msg
             if topic == "/clock":
-                self.rtf.add(now, _seconds(msg.clock))
+                self.rtf.add(now, stamp_s(msg.clock))
             elif topic == "/vehicle/thruster_command" and not self.vehicle_fixed:
                 self._identify(list(msg.name))
             elif topic.startswith(SONAR_PREFIXES):
@@ -193,7 +190,7 @@ class ConsoleNode(Node):
             uptime=now - self.started,
             stale_after=stale,
             graph_nodes=nodes,
-            sim_time=None if clock is None else _seconds(clock.clock),
+            sim_time=None if clock is None else stamp_s(clock.clock),
             clock_age=self._age("/clock", now),
             rtf=rtf,
             vehicle=None if self.vehicle is None else self.vehicle.name,

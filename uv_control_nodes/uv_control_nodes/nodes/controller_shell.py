@@ -68,8 +68,8 @@ from uv_sim_node.core.scenario import Scenario, publish_every
 from uv_sim_node.core.sync import NEVER, ceil_to_step
 from uv_sim_node.core.types import FloatArray
 from uv_sim_node.core.vehicle import SonarSpec, load_vehicle
-from uv_sim_node.nodes.common import RELIABLE, SENSOR, declare_float, declare_scenario
-from uv_sim_node.nodes.convert import ns_to_stamp, stamp_ns
+from uv_sim_node.nodes.convert import body_command, next_seq, ns_to_stamp, stamp_ns
+from uv_sim_node.nodes.shell import RELIABLE, SENSOR, declare_float, declare_scenario
 from uv_sim_node.nodes.sync import Participant, declare_pacing, declare_timeout
 
 STATUS_PERIOD_NS = 200_000_000  # 5 Hz of sim time
@@ -332,18 +332,12 @@ class ControllerShell(Node):
     # -- publishing --------------------------------------------------------------------------
 
     def _send(self, demand: FloatArray, imu: Imu) -> None:
-        self.seq = (self.seq + 1) & 0xFFFFFFFF
-        cmd = BodyCommand()
+        self.seq = next_seq(self.seq)
         # The sim time it was sent: the IMU's stamp (realtime: the sample runs as it comes), or
         # in sync the round it was sent in (later than the IMU's stamp over an acoustic link,
         # whose sensors come up range / c late).
-        cmd.header.stamp = ns_to_stamp(self.sync.now_ns()) if self.sync.sync else imu.header.stamp
-        cmd.header.frame_id = "base_link_frd"
-        cmd.seq = self.seq
-        cmd.source = self.node_name
-        f, m = cmd.wrench.force, cmd.wrench.torque
-        f.x, f.y, f.z, m.x, m.y, m.z = (float(v) for v in demand)
-        self.pub_cmd.publish(cmd)
+        stamp = ns_to_stamp(self.sync.now_ns()) if self.sync.sync else imu.header.stamp
+        self.pub_cmd.publish(body_command(stamp, self.seq, demand, self.node_name))
 
     def _publish_status_if_changed(self, stamp: Any) -> None:
         if self.core.status().reason != self.published_reason:

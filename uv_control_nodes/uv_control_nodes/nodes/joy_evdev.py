@@ -47,7 +47,7 @@ from uv_control_nodes.core.evdev import (
     read_layout,
 )
 from uv_sim_node.core.errors import ConfigError
-from uv_sim_node.nodes.common import RELIABLE, declare_float, run_node
+from uv_sim_node.nodes.shell import RELIABLE, declare_float, run_node
 
 XBOX_AXES = [0x00, 0x01, 0x02, 0x03, 0x04, 0x05, 0x10, 0x11]
 XBOX_BUTTONS = [0x130, 0x131, 0x133, 0x134, 0x136, 0x137, 0x13A, 0x13B, 0x13C, 0x13D, 0x13E]

@@ -31,7 +31,7 @@ from sensor_msgs.msg import Joy
 from uv_control_nodes.core.keyboard import KeyboardJoy
 from uv_control_nodes.core.teleop import load_mapping
 from uv_sim_node.core.errors import ConfigError
-from uv_sim_node.nodes.common import RELIABLE, declare_float, run_node, spin
+from uv_sim_node.nodes.shell import RELIABLE, declare_float, run_node, spin
 
 HELP = (
     "keys: w/s surge, z/c sway, r/f heave up/down, a/d yaw, space stop, t set-point mode, "

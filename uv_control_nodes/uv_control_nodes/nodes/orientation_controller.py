@@ -40,7 +40,7 @@ from uv_control_nodes.core.measurement import BodyController
 from uv_control_nodes.nodes.controller_shell import ControllerShell
 from uv_sim_node.core.allocation import Allocator
 from uv_sim_node.core.scenario import Scenario
-from uv_sim_node.nodes.common import run_node
+from uv_sim_node.nodes.shell import run_node
 
 
 class OrientationControllerNode(ControllerShell):

@@ -53,8 +53,8 @@ from uv_control_nodes.nodes.controller_shell import ControllerShell
 from uv_sim_node.core.allocation import Allocator, exclusive_with_orientation
 from uv_sim_node.core.scenario import Scenario
 from uv_sim_node.core.types import FloatArray
-from uv_sim_node.nodes.common import SENSOR, run_node
 from uv_sim_node.nodes.convert import stamp_ns
+from uv_sim_node.nodes.shell import SENSOR, run_node
 
 
 class PositionControllerNode(ControllerShell):

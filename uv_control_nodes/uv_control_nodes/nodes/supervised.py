@@ -30,7 +30,7 @@ from rclpy.node import Node
 from uv_control_nodes.core.modes import parse_mode
 from uv_msgs.msg import SupervisorStatus
 from uv_msgs.srv import SetSetpoint
-from uv_sim_node.nodes.common import LATCHED
+from uv_sim_node.nodes.shell import LATCHED
 
 
 class Supervision:

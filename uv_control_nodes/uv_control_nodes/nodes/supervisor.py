@@ -89,7 +89,8 @@ from uv_sim_node.core.kinematics import quaternion_to_euler, warm_up
 from uv_sim_node.core.scenario import publish_every
 from uv_sim_node.core.sync import NEVER, ceil_to_step
 from uv_sim_node.core.vehicle import load_vehicle
-from uv_sim_node.nodes.common import (
+from uv_sim_node.nodes.convert import body_command, next_seq, ns_to_stamp, stamp_s, wrench_of
+from uv_sim_node.nodes.shell import (
     LATCHED,
     LATEST,
     RELIABLE,
@@ -101,16 +102,6 @@ from uv_sim_node.nodes.common import (
 from uv_sim_node.nodes.sync import Participant, declare_pacing, declare_timeout
 
 ACOUSTIC_LINK_TIMEOUT = 5.0  # s of sim time, the default link_timeout over an acoustic link
-
-
-def stamp_s(stamp: Any) -> float:
-    """A message stamp in seconds."""
-    return float(stamp.sec) + float(stamp.nanosec) * 1e-9
-
-
-def _wrench(msg: BodyCommand) -> list[float]:
-    f, m = msg.wrench.force, msg.wrench.torque
-    return [f.x, f.y, f.z, m.x, m.y, m.z]
 
 
 class SupervisorNode(Node):
@@ -295,7 +286,7 @@ class SupervisorNode(Node):
     def _on_demand(self, source: str, msg: BodyCommand) -> None:
         self.heard_from.add(source)
         self._wall()
-        out = self.core.on_demand(source, stamp_s(msg.header.stamp), _wrench(msg))
+        out = self.core.on_demand(source, stamp_s(msg.header.stamp), wrench_of(msg))
         if out is not None:
             self._forward(out, msg.header.stamp)
         self._publish_status_if_due()
@@ -359,15 +350,8 @@ class SupervisorNode(Node):
         self._send(wrench, stamp)
 
     def _send(self, wrench: np.ndarray, stamp: Any) -> None:
-        self.seq = (self.seq + 1) & 0xFFFFFFFF
-        cmd = BodyCommand()
-        cmd.header.stamp = stamp
-        cmd.header.frame_id = "base_link_frd"
-        cmd.seq = self.seq
-        cmd.source = self.core.mode.value
-        f, m = cmd.wrench.force, cmd.wrench.torque
-        f.x, f.y, f.z, m.x, m.y, m.z = (float(v) for v in wrench)
-        self.pub_cmd.publish(cmd)
+        self.seq = next_seq(self.seq)
+        self.pub_cmd.publish(body_command(stamp, self.seq, wrench, self.core.mode.value))
 
     def _publish_status_if_due(self, *, round_end: bool = False) -> None:
         if self.sync and not round_end:
@@ -399,9 +383,7 @@ class SupervisorNode(Node):
         self.published_version = self.core.version
         self.next_status = self.core.t + self.core.config.status_period
         msg = SupervisorStatus()
-        sec = math.floor(self.core.t)
-        msg.header.stamp.sec = int(sec)
-        msg.header.stamp.nanosec = min(round((self.core.t - sec) * 1e9), 999_999_999)
+        msg.header.stamp = ns_to_stamp(round(self.core.t * 1e9))
         msg.mode = s.mode.value
         msg.owner = s.owner
         msg.available_modes = list(s.available_modes)

@@ -58,7 +58,8 @@ from uv_sim_node.core.errors import ConfigError
 from uv_sim_node.core.kinematics import quaternion_to_euler
 from uv_sim_node.core.types import FloatArray
 from uv_sim_node.core.vehicle import load_vehicle
-from uv_sim_node.nodes.common import (
+from uv_sim_node.nodes.convert import body_command, next_seq, ns_to_stamp
+from uv_sim_node.nodes.shell import (
     LATCHED,
     LATEST,
     RELIABLE,
@@ -226,18 +227,11 @@ class TeleopNode(Node):
     def _stamp(self) -> Time:
         # The time base of the demands (this node's /clock), not rclpy's time source, which
         # has its own /clock subscription and reads 0 until that one is matched.
-        return Time(sec=self.now_ns // 1_000_000_000, nanosec=self.now_ns % 1_000_000_000)
+        return ns_to_stamp(self.now_ns)
 
     def _send(self, demand: FloatArray) -> None:
-        self.seq = (self.seq + 1) & 0xFFFFFFFF
-        cmd = BodyCommand()
-        cmd.header.stamp = self._stamp()
-        cmd.header.frame_id = "base_link_frd"
-        cmd.seq = self.seq
-        cmd.source = "teleop"
-        f, m = cmd.wrench.force, cmd.wrench.torque
-        f.x, f.y, f.z, m.x, m.y, m.z = (float(v) for v in demand)
-        self.pub_cmd.publish(cmd)
+        self.seq = next_seq(self.seq)
+        self.pub_cmd.publish(body_command(self._stamp(), self.seq, demand, "teleop"))
 
     def _request(self, mode: str, requester: str) -> None:
         if not self.set_mode_client.service_is_ready():

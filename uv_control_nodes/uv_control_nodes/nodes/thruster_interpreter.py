@@ -33,21 +33,17 @@ from uv_msgs.msg import BodyCommand, InterpreterStatus, ThrusterCommand
 from uv_sim_node.core.allocation import Allocation, Allocator
 from uv_sim_node.core.sync import NEVER
 from uv_sim_node.core.vehicle import load_vehicle
-from uv_sim_node.nodes.common import (
+from uv_sim_node.nodes.convert import ns_to_stamp, stamp_s, wrench_of
+from uv_sim_node.nodes.shell import (
     LATEST,
     RELIABLE,
     declare_float,
     declare_scenario,
     run_node,
 )
-from uv_sim_node.nodes.convert import ns_to_stamp
 from uv_sim_node.nodes.sync import Participant, declare_pacing, declare_timeout
 
 STATUS_PERIOD = 0.2  # s of sim time: 5 Hz
-
-
-def _seconds(stamp) -> float:  # type: ignore[no-untyped-def]
-    return float(stamp.sec) + float(stamp.nanosec) * 1e-9
 
 
 class ThrusterInterpreterNode(Node):
@@ -93,7 +89,7 @@ class ThrusterInterpreterNode(Node):
         )
 
     def _now(self) -> float:
-        return 0.0 if self.clock is None else _seconds(self.clock.clock)
+        return 0.0 if self.clock is None else stamp_s(self.clock.clock)
 
     def _on_round(self, t_ns: int) -> int:
         """Sync: the round's commands have been judged at its time; tick the watchdog, and
@@ -110,9 +106,7 @@ class ThrusterInterpreterNode(Node):
         if self.clock is None:
             self.before_clock = msg
             return
-        f, m = msg.wrench.force, msg.wrench.torque
-        demand = np.array([f.x, f.y, f.z, m.x, m.y, m.z])
-        result = self.core.on_command(self._now(), int(msg.seq), demand)
+        result = self.core.on_command(self._now(), int(msg.seq), wrench_of(msg))
         if result.accepted:
             # Published here with its seq; the next tick must not see WAITING/WATCHDOG ->
             # ACTIVE as a change and send the same output again labelled body_seq 0.

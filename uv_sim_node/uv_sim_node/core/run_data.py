@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from uv_sim_node.core.errors import MISSING, ConfigError
+from uv_sim_node.core.stamps import stamp_s
 from uv_sim_node.core.types import FloatArray
 
 STATE_COLUMNS = ("x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r")
@@ -342,7 +343,7 @@ SONAR_CHANNELS = ("range", "valid", "angle")
 
 def stamp_seconds(header: Any) -> float:
     """s, a std_msgs/Header's stamp."""
-    return float(header.stamp.sec) + 1e-9 * float(header.stamp.nanosec)
+    return stamp_s(header.stamp)
 
 
 def load_bag(path: str | Path) -> RunData:

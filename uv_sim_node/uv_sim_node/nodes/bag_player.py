@@ -40,8 +40,8 @@ from uv_sim_node.core.bags import (
 )
 from uv_sim_node.core.errors import ConfigError
 from uv_sim_node.nodes.bag_recorder import CLOCK, declare_strings
-from uv_sim_node.nodes.common import declare_float, run_node, spin
 from uv_sim_node.nodes.link import message_class
+from uv_sim_node.nodes.shell import declare_float, run_node, spin
 
 PUBLISH_DEPTH = 1000
 ACK_TIMEOUT = 2.0  # s (wall): how long the end of the bag waits for deliveries

@@ -51,8 +51,8 @@ from uv_sim_node.core.bags import (
     typestore,
 )
 from uv_sim_node.core.errors import ConfigError
-from uv_sim_node.nodes.common import declare_float, declare_int, make_executor, run_node, spin
 from uv_sim_node.nodes.link import message_class
+from uv_sim_node.nodes.shell import declare_float, declare_int, make_executor, run_node, spin
 
 CLOCK = "/clock"
 READY = "/bag_recorder/ready"

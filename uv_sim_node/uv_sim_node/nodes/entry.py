@@ -5,7 +5,7 @@ Importing a node (rclpy, numpy, numba, the scenario) takes ~0.5 s, and seconds o
 machine. A SIGINT in that time (run.sh stopped at once, a Ctrl-C) would raise
 KeyboardInterrupt inside an import: a traceback and exit status -2, where a stop is exit 0.
 So each console script installs a quiet exit first, then imports its node and runs its
-``main`` (nodes/common.run_node then takes the signals over).
+``main`` (nodes/shell.run_node then takes the signals over).
 """
 
 from __future__ import annotations

@@ -41,8 +41,8 @@ from uv_sim_node.core.errors import ConfigError
 from uv_sim_node.core.link_model import LinkMode, LinkModel, LinkSpec
 from uv_sim_node.core.sync import NEVER, Pacing, ceil_to_step
 from uv_sim_node.core.vehicle import load_vehicle
-from uv_sim_node.nodes.common import LATEST, RELIABLE, declare_scenario, run_node
-from uv_sim_node.nodes.convert import ns_to_stamp
+from uv_sim_node.nodes.convert import ns_to_stamp, stamp_s
+from uv_sim_node.nodes.shell import LATEST, RELIABLE, declare_scenario, run_node
 from uv_sim_node.nodes.sync import (
     Participant,
     declare_pacing,
@@ -204,7 +204,7 @@ class LinkNode(Node):
         self.range = float(np.linalg.norm(np.array([p.x, p.y, p.z]) - self.ship))
 
     def _on_clock(self, msg: Clock) -> None:
-        self.t = msg.clock.sec + msg.clock.nanosec * 1e-9
+        self.t = stamp_s(msg.clock)
         if not self.heard_clock:
             self.heard_clock = True
             for direction, name, data in self.before_clock:

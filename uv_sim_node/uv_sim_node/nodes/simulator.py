@@ -47,8 +47,9 @@ from uv_sim_node.core.simulation import Simulation, simulation_from_scenario
 from uv_sim_node.core.sonar import range_message_value
 from uv_sim_node.core.sync import Pacing
 from uv_sim_node.core.vehicle import SonarSpec
-from uv_sim_node.nodes import common
-from uv_sim_node.nodes.common import (
+from uv_sim_node.nodes import shell
+from uv_sim_node.nodes.convert import ns_to_stamp
+from uv_sim_node.nodes.shell import (
     LATCHED,
     LATEST,
     RELIABLE,
@@ -333,7 +334,7 @@ class SimulatorNode(Node):
             world.open(step_ns)
 
     def _stopped(self) -> bool:
-        return not rclpy.ok(context=self.context) or common.stop_requested()
+        return not rclpy.ok(context=self.context) or shell.stop_requested()
 
     def _pace_ceiling(self, executor: Any) -> None:
         """In sync with a real-time factor: never run ahead of the wall clock (but never slip:
@@ -416,9 +417,8 @@ class SimulatorNode(Node):
 
     # -- publishing --------------------------------------------------------------------------
 
-    def _stamp(self):  # type: ignore[no-untyped-def]
-        t_ns = self.sim.step_count * round(self.sim.dt * 1e9)
-        return rclpy.time.Time(nanoseconds=t_ns).to_msg()
+    def _stamp(self) -> Any:
+        return ns_to_stamp(self.sim.step_count * round(self.sim.dt * 1e9))
 
     def _publish_clock(self) -> None:
         msg = Clock()

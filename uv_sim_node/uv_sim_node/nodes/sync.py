@@ -42,8 +42,8 @@ from uv_sim_node.core.sync import (
     done_topic,
     parse_pacing,
 )
-from uv_sim_node.nodes.common import declare_float
 from uv_sim_node.nodes.convert import ns_to_stamp, stamp_ns
+from uv_sim_node.nodes.shell import declare_float
 
 # Each writer keeps its newest done for a reader that matches late (a done is cumulative: the
 # newest is all a reader needs); a hello reader keeps many, since every participant's hello

@@ -1,4 +1,11 @@
-"""What every node of the graph shares: the scenario parameter and QoS profiles."""
+"""The shell every node of both packages runs in: its lifecycle, parameters, QoS and executor.
+
+``run_node`` is every executable's ``main``: the rclpy lifecycle, the signals (a stop is a
+flag the spin loop sees within one wait), errors as one line and an exit code, the bounded
+teardown. The rest: the ``scenario`` parameter, number parameters with their checks, the QoS
+profiles and the executor every node spins on. (uv_control_nodes' nodes use it too: it lives
+here because that package depends on this one.)
+"""
 
 from __future__ import annotations
 
