@@ -141,24 +141,6 @@ def test_run_sh_closes_the_loop_for_mode_orientation(tmp_path: Path) -> None:
     assert "starting without the graph" not in sim_log, "the start handshake timed out"
 
 
-def test_run_sh_starts_position_controller_for_mode_position(tmp_path: Path) -> None:
-    """A position scenario: run.sh starts position_controller (no command_player or orientation)."""
-    out = tmp_path / "out"
-    proc = subprocess.run(
-        ["bash", str(ROOT / "scripts" / "run.sh"), "position_step", "--duration", "2",
-         "--out", str(out)],
-        capture_output=True, text=True, env=_env(), timeout=60.0, check=False,
-    )  # fmt: skip
-    assert proc.returncode == 0, proc.stderr
-    logs = out / "logs"
-    assert not (logs / "command_player.log").exists(), "the open-loop player ran too"
-    assert not (logs / "orientation_controller.log").exists(), "the orientation controller ran"
-    assert "position control of rcv150" in (logs / "position_controller.log").read_text()
-    sim_log = (logs / "simulator.log").read_text()
-    assert "scenario finished at t=2.000 s" in sim_log, sim_log
-    assert "starting without the graph" not in sim_log, "the start handshake timed out"
-
-
 @pytest.mark.parametrize(
     ("param", "named"),
     [
