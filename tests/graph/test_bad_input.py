@@ -175,6 +175,13 @@ BAD_PARAMETERS: list[tuple[str, str, str, tuple[str, ...]]] = [
     ("uv_control_nodes", "supervisor", "mode:=autopilot", ("mode", "autopilot")),
     ("uv_control_nodes", "supervisor", "source_timeout:=.nan", ("source_timeout", "nan")),
     ("uv_control_nodes", "supervisor", "stall_tolerance:=-1.0", ("stall_tolerance", "-1.0")),
+    # Sync pacing's parameters (docs/sync.md).
+    ("uv_sim_node", "simulator", "pacing:=lockstep", ("pacing", "lockstep")),
+    ("uv_sim_node", "simulator", "sync_timeout:=0", ("sync_timeout", "0")),
+    ("uv_sim_node", "simulator", "sync_participants:=3", ("sync_participants",)),
+    ("uv_sim_node", "link", "pacing:=fast", ("pacing", "fast")),
+    ("uv_control_nodes", "supervisor", "pacing:=1", ("pacing", "1")),
+    ("uv_control_nodes", "thruster_interpreter", "sync_timeout:=-2.0", ("sync_timeout", "-2.0")),
 ]
 
 

@@ -126,9 +126,11 @@ class SimulatorNode(Node):
         # The world's part in sync pacing: the sensors are loop topics (counted), the thruster
         # commands and the steered sonars' angles its loop inputs.
         self.world: WorldSync | None = None
+        # Declared (and checked) in either pacing: a bad value is an error, not ignored.
+        required = [str(n) for n in self.declare_parameter("sync_participants", [""]).value]
+        sync_timeout = declare_timeout(self)
         if self.sync:
-            required = [str(n) for n in self.declare_parameter("sync_participants", [""]).value]
-            self.world = WorldSync(self, [n for n in required if n], declare_timeout(self))
+            self.world = WorldSync(self, [n for n in required if n], sync_timeout)
         self.pub_imu = self._sensor_publisher(Imu, "/vehicle/imu")
         self.pub_depth = self._sensor_publisher(Depth, "/vehicle/depth")
         self.pub_fix = self._sensor_publisher(PointStamped, "/surface/position_fix")
