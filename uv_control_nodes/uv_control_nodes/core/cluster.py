@@ -1,0 +1,72 @@
+"""A study's chunks on Dask: a ``LocalCluster`` this process starts and stops, or a user's.
+
+Each chunk of rows is one task (``Client.map`` of
+:func:`~uv_control_nodes.core.ensemble.run_chunk`, ``pure=False``); the rows come back as
+their tasks finish (``as_completed``), and the caller writes them. Nothing here decides a
+row's value: the table does not depend on the cluster.
+
+References:
+    Dask.distributed documentation: ``LocalCluster``, ``Client.map``, ``as_completed``.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Iterator
+from contextlib import contextmanager
+from functools import partial
+from typing import Any
+
+from uv_control_nodes.core.ensemble import Runner, run_chunk
+from uv_control_nodes.core.study import Study
+from uv_sim_node.core.errors import ConfigError
+
+__all__ = ["dask_client", "dask_runner"]
+
+
+@contextmanager
+def dask_client(workers: int, scheduler: str = "") -> Iterator[Any]:
+    """A Dask client: of a ``LocalCluster`` of ``workers`` processes, or of ``scheduler``.
+
+    The local cluster has one thread per worker (the runs hold the GIL) and no dashboard, and
+    is stopped when the block ends (Ctrl-C too).
+
+    Raises:
+        ConfigError: the scheduler cannot be reached (``--scheduler`` and the address).
+    """
+    from dask.distributed import Client, LocalCluster  # noqa: PLC0415 (only for parallel runs)
+
+    if scheduler:
+        try:
+            client = Client(scheduler, timeout="10s")
+        except (OSError, TimeoutError) as exc:
+            raise ConfigError("--scheduler", f"cannot connect: {exc}", scheduler) from None
+        with client:
+            yield client
+        return
+    cluster = LocalCluster(
+        n_workers=workers,
+        threads_per_worker=1,
+        processes=True,
+        dashboard_address=None,
+        silence_logs=logging.ERROR,
+    )
+    with cluster, Client(cluster) as client:
+        yield client
+
+
+def dask_runner(study: Study, client: Any) -> Runner:
+    """Run the chunks as tasks on ``client``'s cluster, yielding each as it finishes."""
+    from dask.distributed import as_completed  # noqa: PLC0415
+
+    def run(parts: list[list[int]]) -> Iterator[list[dict[str, Any]]]:
+        if not parts:
+            return
+        futures = client.map(partial(run_chunk, study), parts, pure=False)
+        try:
+            for future in as_completed(futures):
+                yield future.result()
+        finally:
+            client.cancel(futures)
+
+    return run

@@ -1,0 +1,375 @@
+"""Running a study: one batch run per row, serially or on a Dask cluster, into one table.
+
+Row ``i`` is the batch run (:func:`~uv_sim_node.core.batch.run_open_loop` or
+:func:`~uv_control_nodes.core.closed_loop.run_closed_loop`, the cores ``scripts/batch.sh``
+runs) of the study's scenario with draw ``i``'s values (:mod:`~uv_control_nodes.core.sampling`)
+applied to the scenario and its vehicle file (:func:`~uv_control_nodes.core.study.apply_values`),
+measured by :mod:`~uv_control_nodes.core.run_metrics`. A row depends only on the study and
+``i``: the serial table and the table of any number of workers are equal bit for bit.
+
+A run that fails is a row too: ``status`` says how (``model_failure``: the model could not go
+on, batch's exit code 3; ``invalid``: the drawn values make a bad scenario or vehicle, batch's
+exit code 2; ``error``: another error of the cores) and ``reason`` gives the message; its
+figures are NaN. ``reason`` of a run that finished is the controller's own (a trouble or
+refusal reason; "" when none).
+
+Rows are written in parts as tasks finish (``OUT/parts/``), so a study that is interrupted
+keeps what was done and, run again with the same ``OUT``, runs only the rows that are missing
+(:class:`TableStore`); the table (``OUT/table.parquet``) is the parts sorted by row, with the
+project's version and the study file in its metadata.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import tempfile
+import time
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+import yaml
+
+from uv_control_nodes.core.closed_loop import control_from_mapping, run_closed_loop
+from uv_control_nodes.core.run_metrics import closed_loop_metrics, metric_names, open_loop_metrics
+from uv_control_nodes.core.sampling import draw
+from uv_control_nodes.core.study import Study, apply_values
+from uv_sim_node.core.batch import run_open_loop
+from uv_sim_node.core.errors import ConfigError, ModelError, UvError
+from uv_sim_node.core.scenario import Scenario, scenario_from_mapping
+from uv_sim_node.core.terrain import load_terrain
+from uv_sim_node.core.vehicle import load_vehicle
+
+__all__ = [
+    "STATUSES",
+    "Progress",
+    "TableStore",
+    "check_study",
+    "chunks",
+    "columns",
+    "frame",
+    "run_chunk",
+    "run_sample",
+    "run_serial",
+    "sample_files",
+]
+
+STATUSES = ("ok", "model_failure", "invalid", "error")
+META_KEY = b"uv_study"
+_TMP = "<sample>"  # a failing sample's temporary folder, as its reason shows it
+
+
+@dataclass(frozen=True)
+class Progress:
+    """Where a study is.
+
+    Args:
+        done: rows in the table so far (resumed ones included).
+        total: rows of the study.
+        ran: rows run in this call.
+        failed: rows run in this call whose status is not ``ok``.
+        wall: s since this call started.
+    """
+
+    done: int
+    total: int
+    ran: int
+    failed: int
+    wall: float
+
+    @property
+    def rate(self) -> float:
+        """Rows per wall second in this call."""
+        return self.ran / self.wall if self.wall > 0.0 else 0.0
+
+    @property
+    def eta(self) -> float:
+        """s of wall time left at the rate so far (inf before a row is done)."""
+        return (self.total - self.done) / self.rate if self.rate > 0.0 else math.inf
+
+
+def nominal_scenario(study: Study) -> Scenario:
+    """The scenario with ``set`` applied and no variable changed (checked)."""
+    scenario, _ = apply_values(study, {}, None)
+    return scenario_from_mapping(scenario, source=study.scenario_path, default_name=study.name)
+
+
+def check_study(study: Study) -> None:
+    """Check that the nominal sample is a valid run, as far as it can be without running it.
+
+    The scenario with ``set`` applied goes through the scenario's, the vehicle's and the
+    control section's own validation; so do the changed files of the first row's draw
+    (a bad path or a value of the wrong type shows here, not as a table of failures).
+
+    Raises:
+        ConfigError: naming the study's field, or the scenario's or vehicle's field that the
+            study made bad.
+    """
+    for values, seed in (({}, None), (draw(study, 0).values, None)):
+        scenario_map, vehicle_map = apply_values(study, values, seed)
+        with tempfile.TemporaryDirectory() as tmp:
+            scenario = _scenario(study, scenario_map, vehicle_map, Path(tmp), study.source)
+            load_vehicle(scenario.vehicle)
+            if scenario.control:
+                control_from_mapping(scenario.control, scenario.source)
+
+
+def _scenario(
+    study: Study, scenario_map: dict[str, Any], vehicle_map: dict[str, Any], folder: Path,
+    source: str,
+) -> Scenario:  # fmt: skip
+    """The sample's scenario, its vehicle written to ``folder`` (the cores read a file)."""
+    vehicle_file = folder / "vehicle.yaml"
+    vehicle_file.write_text(yaml.safe_dump(vehicle_map, sort_keys=False), encoding="utf-8")
+    scenario_map["vehicle"] = str(vehicle_file)
+    try:
+        return scenario_from_mapping(
+            scenario_map, source=study.scenario_path, default_name=study.name
+        )
+    except ConfigError as exc:
+        raise ConfigError(exc.field, exc.problem, exc.value, source=source) from None
+
+
+def columns(study: Study) -> list[tuple[str, str]]:
+    """The table's columns and their dtypes, in order."""
+    scenario = nominal_scenario(study)
+    out = [("sample", "int64")]
+    for v in study.variables:
+        out.append((v.path, "bool" if v.boolean else "float64"))
+    out += [("scenario_seed", "int64"), ("status", "str"), ("reason", "str")]
+    names = metric_names(scenario.control_mode, bool(scenario.terrain))
+    out += [(name, "float64") for name in names]
+    return out
+
+
+def run_sample(study: Study, index: int) -> dict[str, Any]:
+    """Row ``index`` of the study: the drawn values, the status, the reason, the figures."""
+    d = draw(study, index)
+    seed = d.scenario_seed
+    if seed is None:
+        seed = int(study.scenario.get("seed", 0))
+    row: dict[str, Any] = {"sample": index, **d.values, "scenario_seed": seed}
+    row |= {"status": "ok", "reason": ""}
+    scenario_map, vehicle_map = apply_values(study, d.values, d.scenario_seed)
+    with tempfile.TemporaryDirectory() as tmp:
+        try:
+            row |= _run(study, scenario_map, vehicle_map, Path(tmp))
+        except ModelError as exc:
+            row |= {"status": "model_failure", "reason": str(exc).replace(tmp, _TMP)}
+        except ConfigError as exc:
+            row |= {"status": "invalid", "reason": str(exc).replace(tmp, _TMP)}
+        except UvError as exc:
+            row |= {"status": "error", "reason": str(exc).replace(tmp, _TMP)}
+    return row
+
+
+def _run(
+    study: Study, scenario_map: dict[str, Any], vehicle_map: dict[str, Any], folder: Path
+) -> dict[str, Any]:
+    scenario = _scenario(study, scenario_map, vehicle_map, folder, "")
+    vehicle = load_vehicle(scenario.vehicle)
+    terrain = load_terrain(scenario.terrain) if scenario.terrain else None
+    if not scenario.control:
+        return open_loop_metrics(scenario, run_open_loop(scenario), vehicle, terrain)
+    return closed_loop_metrics(scenario, run_closed_loop(scenario), vehicle, terrain)
+
+
+def run_chunk(study: Study, indices: Sequence[int]) -> list[dict[str, Any]]:
+    """The rows ``indices`` of the study, in order (a Dask task runs one chunk)."""
+    return [run_sample(study, int(i)) for i in indices]
+
+
+def chunks(indices: Sequence[int], size: int) -> list[list[int]]:
+    """``indices`` cut into runs of at most ``size`` (>= 1)."""
+    size = max(1, int(size))
+    return [list(indices[i : i + size]) for i in range(0, len(indices), size)]
+
+
+def frame(study: Study, rows: Iterable[dict[str, Any]]) -> pd.DataFrame:
+    """Rows as the table's DataFrame: every column, its dtype, missing figures NaN."""
+    cols = columns(study)
+    data = list(rows)
+    df = pd.DataFrame({name: [r.get(name, math.nan) for r in data] for name, _ in cols})
+    for name, dtype in cols:
+        if dtype == "str":
+            df[name] = df[name].astype(object).where(df[name].notna(), "").astype(str)
+        else:
+            df[name] = df[name].astype(dtype)
+    return df
+
+
+def sample_files(study: Study, index: int, folder: Path) -> tuple[Path, Path]:
+    """Write row ``index``'s scenario and vehicle files to ``folder`` (to rerun it with batch).
+
+    Returns:
+        (scenario file, vehicle file).
+    """
+    d = draw(study, index)
+    scenario_map, vehicle_map = apply_values(study, d.values, d.scenario_seed)
+    folder.mkdir(parents=True, exist_ok=True)
+    vehicle_file = folder / f"sample_{index}_vehicle.yaml"
+    vehicle_file.write_text(yaml.safe_dump(vehicle_map, sort_keys=False), encoding="utf-8")
+    scenario_map["vehicle"] = str(vehicle_file.resolve())
+    terrain = scenario_map.get("terrain")
+    if isinstance(terrain, str) and terrain:
+        # the scenario moves: a terrain path read beside the original stays beside it
+        beside = Path(study.scenario_path).parent / terrain
+        if ("/" in terrain or terrain.endswith((".yaml", ".yml"))) and beside.is_file():
+            scenario_map["terrain"] = str(beside.resolve())
+    scenario_file = folder / f"sample_{index}.yaml"
+    scenario_file.write_text(yaml.safe_dump(scenario_map, sort_keys=False), encoding="utf-8")
+    return scenario_file, vehicle_file
+
+
+class TableStore:
+    """A study's output folder: the parts written so far and the table made from them.
+
+    Args:
+        out: the folder (made when missing).
+        study: the study; a folder that holds another study's rows is refused.
+        version: the project's version, recorded in the table.
+
+    Raises:
+        ConfigError: ``out`` holds the rows of a different study file.
+    """
+
+    def __init__(self, out: Path, study: Study, version: str) -> None:
+        self.out = out
+        self.study = study
+        self.version = version
+        self.parts = out / "parts"
+        marker = out / "study.yaml"
+        if marker.is_file():
+            old = marker.read_text(encoding="utf-8")
+            if old != study.text:
+                raise ConfigError("--out", "holds the rows of another study file (or an "
+                                  "edited one); give a new folder", str(out))  # fmt: skip
+        self.parts.mkdir(parents=True, exist_ok=True)
+        marker.write_text(study.text, encoding="utf-8")
+
+    def done(self) -> set[int]:
+        """The rows already written."""
+        out: set[int] = set()
+        for part in sorted(self.parts.glob("part-*.parquet")):
+            out.update(
+                int(i) for i in pq.read_table(part, columns=["sample"])["sample"].to_pylist()
+            )
+        return out
+
+    def write_part(self, rows: list[dict[str, Any]]) -> None:
+        """A finished chunk, atomically (a part is whole or absent)."""
+        if not rows:
+            return
+        first = min(int(r["sample"]) for r in rows)
+        path = self.parts / f"part-{first:09d}-{len(rows)}.parquet"
+        tmp = path.with_suffix(".tmp")
+        frame(self.study, rows).to_parquet(tmp, index=False)
+        tmp.replace(path)
+
+    def metadata(self) -> dict[str, str]:
+        """What the table records about where it came from."""
+        return {
+            "project_version": self.version,
+            "study_file": self.study.source,
+            "study_sha256": self.study.digest,
+            "study_text": self.study.text,
+            "scenario_file": self.study.scenario_path,
+            "rows": str(self.study.rows),
+        }
+
+    def table(self, rows: int | None = None) -> pd.DataFrame:
+        """The parts' rows below ``rows`` (default the study's), sorted by row, one per row."""
+        limit = self.study.rows if rows is None else rows
+        parts = [pd.read_parquet(p) for p in sorted(self.parts.glob("part-*.parquet"))]
+        if not parts:
+            return frame(self.study, [])
+        df = pd.concat(parts, ignore_index=True).drop_duplicates("sample")
+        df = df[df["sample"] < limit].sort_values("sample", kind="stable")
+        return df.reset_index(drop=True)
+
+    def write_table(self, df: pd.DataFrame, *, csv: bool) -> Path:
+        """Write ``OUT/table.parquet`` (and ``table.csv``) with the metadata; returns its path."""
+        table = pa.Table.from_pandas(df, preserve_index=False)
+        meta = dict(table.schema.metadata or {})
+        meta[META_KEY] = json.dumps(self.metadata(), sort_keys=True).encode("utf-8")
+        path = self.out / "table.parquet"
+        pq.write_table(table.replace_schema_metadata(meta), path)
+        if csv:
+            df.to_csv(self.out / "table.csv", index=False, float_format="%.17g")
+            (self.out / "table.meta.json").write_text(
+                json.dumps(self.metadata(), indent=2, sort_keys=True) + "\n", encoding="utf-8"
+            )
+        return path
+
+
+def table_metadata(path: Path) -> dict[str, str]:
+    """The metadata a table records (:meth:`TableStore.metadata`)."""
+    meta = pq.read_schema(path).metadata or {}
+    if META_KEY not in meta:
+        raise ConfigError("table", "is not a study's table (no uv_study metadata)", str(path))
+    out: dict[str, str] = json.loads(meta[META_KEY])
+    return out
+
+
+Runner = Callable[[list[list[int]]], Iterator[list[dict[str, Any]]]]
+"""Runs chunks of rows and yields each chunk's rows as it finishes, in any order."""
+
+
+def serial_runner(study: Study) -> Runner:
+    """Run the chunks one after the other in this process."""
+
+    def run(parts: list[list[int]]) -> Iterator[list[dict[str, Any]]]:
+        for part in parts:
+            yield run_chunk(study, part)
+
+    return run
+
+
+def run_serial(study: Study) -> pd.DataFrame:
+    """The whole table, in this process, without a store (for tests and small studies)."""
+    return frame(study, run_chunk(study, range(study.rows)))
+
+
+def run_study(
+    store: TableStore,
+    runner: Runner,
+    *,
+    rows: int,
+    chunk_size: int,
+    progress: Callable[[Progress], None] | None = None,
+) -> tuple[pd.DataFrame, Progress]:
+    """Run the rows below ``rows`` that ``store`` lacks, writing each chunk as it finishes.
+
+    Returns:
+        (the table of rows ``[0, rows)``, the last progress).
+    """
+    done = {i for i in store.done() if i < rows}
+    todo = [i for i in range(rows) if i not in done]
+    start = time.perf_counter()
+    state = Progress(len(done), rows, 0, 0, 0.0)
+    if progress is not None:
+        progress(state)
+    for part in runner(chunks(todo, chunk_size)):
+        store.write_part(part)
+        failed = sum(1 for r in part if r["status"] != "ok")
+        state = Progress(state.done + len(part), rows, state.ran + len(part),
+                         state.failed + failed, time.perf_counter() - start)  # fmt: skip
+        if progress is not None:
+            progress(state)
+    return store.table(rows), state
+
+
+def steps_per_row(study: Study) -> int:
+    """Physics steps of one row (the nominal scenario's)."""
+    return nominal_scenario(study).steps
+
+
+def as_float(values: Any) -> np.ndarray:
+    """A column as float64 (booleans 0/1), for statistics."""
+    return np.asarray(values, dtype=np.float64)
