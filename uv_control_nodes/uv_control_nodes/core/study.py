@@ -346,8 +346,11 @@ def _places(root: Any, tokens: Sequence[str | int | None], path: str, create: bo
                     node[key] = [] if isinstance(tokens[depth + 1], int) else {}
                 nxt.append(node[key])
         level = nxt
-    last = tokens[-1]
-    return [(node, key) for node in level for key in _keys(node, last, path)]
+    out = [(node, key) for node in level for key in _keys(node, tokens[-1], path)]
+    for node, key in out:
+        if not create and isinstance(node, dict) and key not in node:
+            raise ConfigError(path, "not in the file (give it under set first)", MISSING)
+    return out
 
 
 def _keys(node: Any, token: str | int | None, path: str) -> list[Any]:

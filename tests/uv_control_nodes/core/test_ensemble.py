@@ -1,0 +1,183 @@
+"""Running a study (core/ensemble.py, core/cluster.py): rows against single batch runs, failures
+as rows, serial against two Dask workers, resume after an interrupt."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import pytest
+import yaml
+from pandas.testing import assert_frame_equal
+
+from uv_control_nodes.core import ensemble
+from uv_control_nodes.core.closed_loop import run_closed_loop
+from uv_control_nodes.core.cluster import dask_client, dask_runner
+from uv_control_nodes.core.ensemble import TableStore, table_metadata
+from uv_control_nodes.core.hull import box_clearance
+from uv_control_nodes.core.study import Study, load_study, study_from_mapping
+from uv_sim_node.core.errors import ConfigError
+from uv_sim_node.core.scenario import load_scenario
+from uv_sim_node.core.terrain import ProfileTerrain
+from uv_sim_node.core.vehicle import load_vehicle
+
+ORIENTATION = {
+    "scenario": "orientation_step",
+    "samples": 3,
+    "seed": 5,
+    "set": {"duration": 2.0},
+    "vary": {
+        "vehicle.inertia": {"relative": 0.3},
+        "vehicle.thrusters[*].time_constant": {"relative": 0.3},
+        "control.redesign": {"grid": [True, False]},
+    },
+}
+
+
+def _study(tmp_path: Path, data: dict[str, Any], name: str = "study.yaml") -> Study:
+    path = tmp_path / name
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return load_study(path)
+
+
+def _pitch_study(tmp_path: Path) -> Study:
+    """Open loop on mdl6: a pitch moment of 80 N m turns it through 90 deg (a model failure),
+    none leaves it at rest; and a mass drawn around 0 that is sometimes invalid."""
+    scenario = {
+        "vehicle": "mdl6", "duration": 6.0, "dt": 0.01,
+        "initial": {"position": [0, 0, 10]},
+        "inputs": {"body_wrench": [[0.0, 0, 0, 0, 0, 0.0, 0]]},
+    }  # fmt: skip
+    (tmp_path / "pitch.yaml").write_text(yaml.safe_dump(scenario))
+    return _study(tmp_path, {
+        "scenario": "./pitch.yaml", "samples": 6, "seed": 2,
+        "vary": {"inputs.body_wrench[0][5]": {"choice": [0.0, 80.0]},
+                 "vehicle.r_g[0]": {"normal": [0.0, 0.001]}},
+    }, "pitch_study.yaml")  # fmt: skip
+
+
+def test_a_row_is_the_batch_run_of_its_perturbed_scenario(tmp_path: Path) -> None:
+    study = _study(tmp_path, ORIENTATION)
+    table = ensemble.run_serial(study)
+    i = 4
+    scen_file, veh_file = ensemble.sample_files(study, i, tmp_path / "rows")
+    vehicle = yaml.safe_load(veh_file.read_text())
+    nominal = load_vehicle("mdl6")
+    factor = table.loc[i, "vehicle.inertia"]
+    assert vehicle["inertia"] == pytest.approx(list(np.diag(nominal.inertia) * factor), rel=1e-15)
+    scenario = load_scenario(scen_file)
+    assert scenario.seed == table.loc[i, "scenario_seed"]
+    assert scenario.control["redesign"] is bool(table.loc[i, "control.redesign"])
+    result = run_closed_loop(scenario)
+    # the final error from the batch run's own arrays: set point minus the true yaw at the last
+    # controller sample, in degrees
+    k = round(result.sample_t[-1] / scenario.dt)
+    for j, axis in enumerate(("roll", "pitch", "yaw")):
+        expected = math.degrees(result.setpoints[-1, j] - result.states[k, 3 + j])
+        assert table.loc[i, f"final_error_{axis}_deg"] == pytest.approx(expected, abs=1e-12)
+    assert table.loc[i, "redesigns"] == result.status.redesigns
+    assert (table["status"] == "ok").all()
+
+
+def test_failing_samples_are_rows_with_their_reason(tmp_path: Path) -> None:
+    table = ensemble.run_serial(_pitch_study(tmp_path))
+    moment = table["inputs.body_wrench[0][5]"]
+    assert (table.loc[moment == 80.0, "status"] == "model_failure").all()
+    assert table.loc[moment == 80.0, "reason"].str.contains("pitch").all()
+    assert np.isnan(table.loc[moment == 80.0, "final_x_m"]).all()
+    ok = table[moment == 0.0]
+    assert (ok["status"] == "ok").all()
+    assert len(ok) > 0
+    assert np.allclose(ok["final_z_m"], 10.0, atol=1e-9)  # at rest: neutral, no thrust
+
+
+def test_an_invalid_draw_is_a_row_naming_the_field(tmp_path: Path) -> None:
+    data = dict(ORIENTATION, vary={"vehicle.thrusters[0].time_constant": {"normal": [0.0, 1.0]}})
+    data["samples"] = 6
+    table = ensemble.run_serial(_study(tmp_path, data))
+    negative = table["vehicle.thrusters[0].time_constant"] <= 0.0
+    assert negative.any()
+    assert (~negative).any()
+    assert (table.loc[negative, "status"] == "invalid").all()
+    assert table.loc[negative, "reason"].str.contains(r"thrusters\[0\].time_constant").all()
+    assert not table.loc[negative, "reason"].str.contains("/tmp").any()
+
+
+def test_two_dask_workers_give_the_serial_table_bit_for_bit(tmp_path: Path) -> None:
+    study = _pitch_study(tmp_path)
+    serial = ensemble.run_serial(study)
+    store = TableStore(tmp_path / "out", study, "test")
+    with dask_client(2) as client:
+        parallel, last = ensemble.run_study(
+            store, dask_runner(study, client), rows=study.rows, chunk_size=1
+        )
+    assert last.ran == study.rows
+    assert_frame_equal(serial, parallel, check_exact=True)
+    floats = serial.select_dtypes("float64").to_numpy()
+    assert np.array_equal(
+        floats.view(np.uint64), parallel.select_dtypes("float64").to_numpy().view(np.uint64)
+    )
+
+
+def test_an_interrupted_study_resumes_to_the_same_table(tmp_path: Path) -> None:
+    study = _pitch_study(tmp_path)
+    full = ensemble.run_serial(study)
+    store = TableStore(tmp_path / "out", study, "v-test")
+    serial = ensemble.serial_runner(study)
+
+    def interrupted(parts: list[list[int]]) -> Iterator[list[dict[str, Any]]]:
+        it = serial(parts)
+        yield next(it)
+        yield next(it)
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        ensemble.run_study(store, interrupted, rows=study.rows, chunk_size=2)
+    assert store.done() == {0, 1, 2, 3}
+    again = TableStore(tmp_path / "out", study, "v-test")
+    table, last = ensemble.run_study(again, serial, rows=study.rows, chunk_size=2)
+    assert last.ran == 2  # only the missing rows
+    assert_frame_equal(full, table, check_exact=True)
+    path = again.write_table(table, csv=True)
+    meta = table_metadata(path)
+    assert meta["project_version"] == "v-test"
+    assert meta["study_text"] == Path(study.source).read_text()
+    assert meta["study_sha256"] == study.digest
+    assert_frame_equal(pd.read_parquet(path), full, check_exact=True)
+    back = pd.read_csv(tmp_path / "out" / "table.csv", keep_default_na=False, na_values=[""])
+    assert np.array_equal(
+        back["final_x_m"].to_numpy(), full["final_x_m"].to_numpy(), equal_nan=True
+    )
+
+
+def test_a_folder_of_another_study_is_refused(tmp_path: Path) -> None:
+    TableStore(tmp_path / "out", _pitch_study(tmp_path), "v")
+    other = _study(tmp_path, ORIENTATION)
+    with pytest.raises(ConfigError, match="--out: holds the rows of another study"):
+        TableStore(tmp_path / "out", other, "v")
+
+
+def test_the_nominal_sample_is_checked_by_the_scenario_and_vehicle_validators(
+    tmp_path: Path,
+) -> None:
+    bad = dict(ORIENTATION, set={"duration": -1.0})
+    with pytest.raises(ConfigError, match=r"duration: must be > 0 \(got -1.0\)"):
+        ensemble.check_study(study_from_mapping(bad, source="s.yaml"))
+    bad = dict(ORIENTATION, set={"control.poles.zeta": "x"})
+    with pytest.raises(ConfigError, match=r"control.poles.zeta"):
+        ensemble.check_study(study_from_mapping(bad, source="s.yaml"))
+
+
+@pytest.mark.parametrize("theta_deg", [0.0, 20.0, -35.0])
+def test_the_hull_box_clearance_over_a_flat_bottom(theta_deg: float) -> None:
+    terrain = ProfileTerrain(np.array([[-50.0, 30.0], [50.0, 30.0]]))
+    th = math.radians(theta_deg)
+    hl, hh = 0.743, 0.565
+    # the lowest corner of the pitched box is hl |sin| + hh cos below the centre
+    expected = 30.0 - 25.0 - (hl * abs(math.sin(th)) + hh * math.cos(th))
+    assert box_clearance(terrain, 0.0, 25.0, th, hl, hh) == pytest.approx(expected, abs=1e-12)
+    assert box_clearance(terrain, 0.0, 29.9, th, hl, hh) < 0.0  # a corner in the ground
