@@ -2,7 +2,7 @@
 # Run a scenario through the whole node graph, one process per node, as `ros2 run` would.
 #
 #   scripts/run.sh [SCENARIO] [--pacing realtime|sync] [--realtime-factor X] [--duration S]
-#                  [--bag DIR | --record] [--pictures] [--out DIR]
+#                  [--bag DIR | --record] [--pictures] [--out DIR] [--view [--view-port N]]
 #
 # SCENARIO is a shipped name (uv_sim_node/uv_sim_node/data/scenarios/NAME.yaml) or a file; the
 # default is "default". --pacing realtime (the scenario's default unless it says otherwise)
@@ -16,14 +16,16 @@
 # stops last. --pictures (needs --bag or --record) then makes the figures and the two-view
 # display from the bag into OUT/pictures (docs/pictures.md). While it runs, one line shows the
 # sim time, the speed, the mode and the slip (realtime) or the slowest participant (sync): in
-# place on a terminal, at every tenth of the run in a log or a pipe.
+# place on a terminal, at every tenth of the run in a log or a pipe. --view also starts
+# foxglove_view: connect the Foxglove app to ws://localhost:8765 (--view-port N) to watch the
+# run live (README "Watching a run in Foxglove"); it only listens and never slows the world.
 set -euo pipefail
 . "$(dirname "${BASH_SOURCE[0]}")/_common.sh"
 
-usage() { sed -n '2,17p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,20p' "$0" | sed 's/^# \{0,1\}//'; }
 
 scenario="default" bag="" record=0 rtf="" duration="" out="" pacing=""
-positional=0 pictures=0
+positional=0 pictures=0 view_port=""
 # An option's value, or exit 2 naming the option (`${2:?}` would exit 1).
 value() { if [ $# -lt 3 ] || [ -z "$3" ]; then uv_log "error: $1 needs $2"; exit 2; fi; }
 while [ $# -gt 0 ]; do
@@ -32,6 +34,8 @@ while [ $# -gt 0 ]; do
     --bag) value "$1" "a directory" "${2:-}"; bag="$2"; record=1; shift 2 ;;
     --record) record=1; shift ;;
     --pictures) pictures=1; shift ;;
+    --view) view_port="${view_port:-8765}"; shift ;;
+    --view-port) value "$1" "a port number" "${2:-}"; view_port="$2"; shift 2 ;;
     --realtime-factor) value "$1" "a number" "${2:-}"; rtf="$2"; shift 2 ;;
     --pacing) value "$1" "realtime or sync" "${2:-}"; pacing="$2"; shift 2 ;;
     --duration) value "$1" "seconds" "${2:-}"; duration="$2"; shift 2 ;;
@@ -61,6 +65,7 @@ plan_args=("$scenario" --runs "$UV_ROOT/runs")
 [ -n "$out" ] && plan_args+=(--out "$out")
 [ -n "$bag" ] && plan_args+=(--bag "$bag")
 [ "$record" -eq 1 ] && plan_args+=(--record)
+[ -n "$view_port" ] && plan_args+=(--view-port "$view_port")
 plan="$(python -m uv_control_nodes.tools.graph_plan "${plan_args[@]}" 2> >(sed 's/^/[run.sh] /' >&2))" \
   || exit 2
 IFS=$'\t' read -r name source_file control pacing rtf duration out bag <<<"$(head -n 1 <<<"$plan")"
@@ -127,6 +132,7 @@ sim_pid=""
 while IFS=$'\t' read -r -a words; do
   [ "${#words[@]}" -ge 2 ] || continue
   [ "${words[1]}" = "bag_record" ] && uv_log "recording every topic into $bag"
+  [ "${words[1]}" = "foxglove_view" ] && uv_log "live view: open ws://localhost:$view_port in the Foxglove app (layout: docs/foxglove_layout.json)"
   start_node "${words[@]}"
   [ "${words[1]}" = "bag_record" ] && rec_pid="${pids[-1]}"
   [ "${words[1]}" = "simulator" ] && sim_pid="${pids[-1]}"

@@ -24,6 +24,7 @@ setup(
             "batch = uv_sim_node.tools.batch:main",
             "bag_record = uv_sim_node.nodes.entry:bag_record",
             "bag_play = uv_sim_node.nodes.entry:bag_play",
+            "foxglove_view = uv_sim_node.nodes.entry:foxglove_view",
             "bag_info = uv_sim_node.tools.bag_info:main",
             "plot = uv_sim_node.tools.plot:main",
             "two_view = uv_sim_node.tools.two_view:main",

@@ -87,6 +87,21 @@ def test_the_recorder_is_told_every_node_and_the_world_waits_for_it() -> None:
     assert "'/surface/position_fix=3'" in waits, "supervisor, position controller, recorder"
 
 
+def test_the_view_only_listens_it_is_never_waited_for() -> None:
+    """--view: foxglove_view before the simulator, on the given port, with the scenario; not a
+    sync participant, not among the /clock readers the world waits for, not a recorder's node."""
+    scenario = load_scenario("position_step")
+    bare = plan_graph(scenario, pacing="sync", bag="/tmp/bag")
+    plan = plan_graph(scenario, pacing="sync", bag="/tmp/bag", view_port=8766)
+    assert [n.executable for n in plan.nodes][-2:] == ["foxglove_view", "simulator"]
+    view = _params(plan, "foxglove_view")
+    assert view == {"scenario": scenario.source, "port": "8766"}
+    assert plan.participants == bare.participants
+    assert _params(plan, "simulator") == _params(bare, "simulator")
+    assert "foxglove_view" not in _params(plan, "bag_record")["nodes"]
+    assert all(n.executable != "foxglove_view" for n in bare.nodes)
+
+
 @pytest.mark.parametrize(
     ("options", "message"),
     [({"pacing": "fast"}, "--pacing: must be one of realtime, sync"),

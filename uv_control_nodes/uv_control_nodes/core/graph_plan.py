@@ -113,6 +113,7 @@ def plan_graph(
     duration: float | None = None,
     bag: str = "",
     progress_path: str = "",
+    view_port: int | None = None,
 ) -> GraphPlan:
     """The graph that runs ``scenario`` (run.sh's options override the scenario's).
 
@@ -123,6 +124,8 @@ def plan_graph(
         duration: s of sim time, default the scenario's (0: until stopped).
         bag: record every topic into this bag directory ("" none).
         progress_path: the simulator's progress file ("" none).
+        view_port: start the Foxglove view (``foxglove_view``) on this port of 127.0.0.1
+            (None: no view). It only listens: never waited for, never a sync participant.
 
     Raises:
         ConfigError: a bad option or a control mode with no node, naming the value.
@@ -189,6 +192,11 @@ def plan_graph(
         nodes.append(NodeLaunch(SIM, "bag_record", (("path", bag), ("nodes", f"[{graph_nodes}]")),
                                 sim_time=False))  # fmt: skip
         waits.append("/bag_recorder/ready=1")
+    if view_port is not None:
+        if not 0 <= view_port <= 65535:
+            raise ConfigError("--view-port", "must be a port number 0..65535", view_port)
+        nodes.append(NodeLaunch(SIM, "foxglove_view", (("scenario", scenario.source),
+                                                       ("port", str(view_port)))))  # fmt: skip
     sim_params: list[tuple[str, str]] = [
         *common, ("realtime_factor", repr(rtf)), ("duration", repr(run_for)),
         ("wait_for_subscribers", "[" + ", ".join(f"'{w}'" for w in waits) + "]"),

@@ -12,6 +12,7 @@ option (one line naming it).
 from __future__ import annotations
 
 import argparse
+import socket
 import sys
 import time
 from pathlib import Path
@@ -49,7 +50,23 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--record", action="store_true", help="record into OUT/bag")
     parser.add_argument("--out", default="", help="the run's directory")
     parser.add_argument("--runs", default="runs", help="where runs go without --out")
+    parser.add_argument(
+        "--view-port", type=int, default=None, help="start foxglove_view on this port"
+    )
     return parser
+
+
+def _check_free(port: int) -> None:
+    """A taken view port stops the run before anything starts (the view would exit 2 alone)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
+        try:
+            probe.bind(("127.0.0.1", port))
+        except OSError as exc:
+            raise ConfigError(
+                "--view-port", f"cannot serve on 127.0.0.1: {exc.strerror}", port
+            ) from None
+        # Closed at once: the port is free again for foxglove_view (SO_REUSEADDR is not needed
+        # for a socket that never listened).
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -67,7 +84,10 @@ def main(argv: list[str] | None = None) -> int:
             duration=args.duration,
             bag=bag,
             progress_path=str(out / "logs" / "progress"),
+            view_port=args.view_port,
         )
+        if args.view_port:
+            _check_free(args.view_port)
     except ConfigError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

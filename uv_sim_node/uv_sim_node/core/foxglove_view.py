@@ -25,6 +25,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from foxglove import Schema
 from foxglove.messages import (
     ArrowPrimitive,
     Color,
@@ -66,6 +67,7 @@ __all__ = [
     "TERRAIN_TOPIC",
     "TF_TOPIC",
     "ViewModel",
+    "ros2_schema",
     "scene_inputs",
 ]
 
@@ -106,6 +108,20 @@ def scene_inputs(vehicle: VehicleParams) -> dict[str, str]:
         else:
             topics[f"/vehicle/sonar/{spec.name}"] = "sensor_msgs/msg/Range"
     return topics
+
+
+def ros2_schema(store: Any, msgtype: str) -> Schema:
+    """The ``ros2msg`` schema of a ROS message type, as Foxglove reads a ``cdr`` channel.
+
+    The full definition with its dependencies (rosbags' ``generate_msgdef``: the same text a
+    rosbag2 MCAP file carries), so the app decodes the graph's own bytes, relayed untouched.
+
+    Args:
+        store: a rosbags typestore that knows ``msgtype`` (``bags.typestore``, ``ensure_type``).
+        msgtype: ``pkg/msg/Name``.
+    """
+    text, _digest = store.generate_msgdef(msgtype, ros_version=2)
+    return Schema(name=msgtype, encoding="ros2msg", data=text.encode())
 
 
 def timestamp(t_ns: int) -> Timestamp:

@@ -46,3 +46,8 @@ def bag_record() -> int:
 def bag_play() -> int:
     """``bag_play``."""
     return start("uv_sim_node.nodes.bag_player")
+
+
+def foxglove_view() -> int:
+    """``foxglove_view``."""
+    return start("uv_sim_node.nodes.foxglove_view")
