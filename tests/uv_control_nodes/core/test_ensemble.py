@@ -61,7 +61,7 @@ def _pitch_study(tmp_path: Path) -> Study:
 
 
 def test_a_row_is_the_batch_run_of_its_perturbed_scenario(tmp_path: Path) -> None:
-    study = _study(tmp_path, ORIENTATION)
+    study = _study(tmp_path, dict(ORIENTATION, controller_model="true"))
     table = ensemble.run_serial(study)
     i = 4
     scen_file, veh_file = ensemble.sample_files(study, i, tmp_path / "rows")
@@ -181,3 +181,21 @@ def test_the_hull_box_clearance_over_a_flat_bottom(theta_deg: float) -> None:
     expected = 30.0 - 25.0 - (hl * abs(math.sin(th)) + hh * math.cos(th))
     assert box_clearance(terrain, 0.0, 25.0, th, hl, hh) == pytest.approx(expected, abs=1e-12)
     assert box_clearance(terrain, 0.0, 29.9, th, hl, hh) < 0.0  # a corner in the ground
+
+
+def test_with_the_nominal_model_the_controller_designs_on_the_vehicle_file(tmp_path: Path) -> None:
+    study = _study(tmp_path, ORIENTATION)  # controller_model: nominal (the default)
+    known = _study(tmp_path, dict(ORIENTATION, controller_model="true"), "known.yaml")
+    i = 1
+    row = ensemble.run_sample(study, i)
+    factor = row["vehicle.inertia"]
+    assert abs(factor - 1.0) > 0.01
+    scen_file, _ = ensemble.sample_files(study, i, tmp_path / "rows")
+    scenario = load_scenario(scen_file)
+    factory = ensemble.nominal_model_factory("orientation", "mdl6")
+    result = run_closed_loop(scenario, factory)
+    assert result.status.model["yaw"]["J"] == pytest.approx(4.0)  # mdl6's file, not the plant's
+    k = round(result.sample_t[-1] / scenario.dt)
+    expected = math.degrees(result.setpoints[-1, 2] - result.states[k, 5])
+    assert row["final_error_yaw_deg"] == pytest.approx(expected, abs=1e-12)
+    assert row["final_error_yaw_deg"] != ensemble.run_sample(known, i)["final_error_yaw_deg"]

@@ -66,7 +66,8 @@ def test_relative_scales_every_element_by_one_factor_and_absolute_sets_the_value
     })  # fmt: skip
     values = {"vehicle.inertia": 1.25, "vehicle.thrusters[*].time_constant": 0.5,
               "current.velocity_ned[1]": 0.125, "control.poles.wn": 0.9}  # fmt: skip
-    scenario, vehicle = apply_values(study, values, 17)
+    scenario, vehicle, terrain = apply_values(study, values, 17)
+    assert terrain == {}
     assert vehicle["inertia"] == [5.0, 5.0, 5.0]  # mdl6: 4.0 each
     assert [t["time_constant"] for t in vehicle["thrusters"]] == [1.0, 1.0, 1.0, 0.01, 0.01, 0.01]
     assert scenario["current"]["velocity_ned"] == [0.0, 0.125, 0.0]

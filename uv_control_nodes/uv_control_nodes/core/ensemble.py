@@ -21,12 +21,13 @@ project's version and the study file in its metadata.
 
 from __future__ import annotations
 
+import importlib
 import json
 import math
 import tempfile
 import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -36,10 +37,19 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import yaml
 
-from uv_control_nodes.core.closed_loop import control_from_mapping, run_closed_loop
+from uv_control_nodes.core.closed_loop import (
+    EXTERNAL_MODES,
+    ControllerFactory,
+    control_from_mapping,
+    orientation_controller,
+    position_controller,
+    run_closed_loop,
+)
+from uv_control_nodes.core.measurement import BodyController
 from uv_control_nodes.core.run_metrics import closed_loop_metrics, metric_names, open_loop_metrics
 from uv_control_nodes.core.sampling import draw
 from uv_control_nodes.core.study import Study, apply_values
+from uv_sim_node.core.allocation import Allocator
 from uv_sim_node.core.batch import run_open_loop
 from uv_sim_node.core.errors import ConfigError, ModelError, UvError
 from uv_sim_node.core.scenario import Scenario, scenario_from_mapping
@@ -96,7 +106,7 @@ class Progress:
 
 def nominal_scenario(study: Study) -> Scenario:
     """The scenario with ``set`` applied and no variable changed (checked)."""
-    scenario, _ = apply_values(study, {}, None)
+    scenario, _, _ = apply_values(study, {}, None)
     return scenario_from_mapping(scenario, source=study.scenario_path, default_name=study.name)
 
 
@@ -112,22 +122,26 @@ def check_study(study: Study) -> None:
             study made bad.
     """
     for values, seed in (({}, None), (draw(study, 0).values, None)):
-        scenario_map, vehicle_map = apply_values(study, values, seed)
+        scenario_map, vehicle_map, terrain_map = apply_values(study, values, seed)
         with tempfile.TemporaryDirectory() as tmp:
-            scenario = _scenario(study, scenario_map, vehicle_map, Path(tmp), study.source)
+            files = (vehicle_map, terrain_map)
+            scenario = _scenario(study, scenario_map, files, Path(tmp), study.source)
+            if scenario.terrain:
+                load_terrain(scenario.terrain)
             load_vehicle(scenario.vehicle)
             if scenario.control:
                 control_from_mapping(scenario.control, scenario.source)
 
 
 def _scenario(
-    study: Study, scenario_map: dict[str, Any], vehicle_map: dict[str, Any], folder: Path,
-    source: str,
+    study: Study, scenario_map: dict[str, Any], files: tuple[dict[str, Any], dict[str, Any]],
+    folder: Path, source: str,
 ) -> Scenario:  # fmt: skip
-    """The sample's scenario, its vehicle written to ``folder`` (the cores read a file)."""
-    vehicle_file = folder / "vehicle.yaml"
-    vehicle_file.write_text(yaml.safe_dump(vehicle_map, sort_keys=False), encoding="utf-8")
-    scenario_map["vehicle"] = str(vehicle_file)
+    """The sample's scenario, its vehicle (and changed terrain) written to ``folder``.
+
+    The cores read the vehicle and the terrain from files, as ``scripts/batch.sh`` does.
+    """
+    _write_files(scenario_map, files, folder, "")
     try:
         return scenario_from_mapping(
             scenario_map, source=study.scenario_path, default_name=study.name
@@ -156,10 +170,10 @@ def run_sample(study: Study, index: int) -> dict[str, Any]:
         seed = int(study.scenario.get("seed", 0))
     row: dict[str, Any] = {"sample": index, **d.values, "scenario_seed": seed}
     row |= {"status": "ok", "reason": ""}
-    scenario_map, vehicle_map = apply_values(study, d.values, d.scenario_seed)
+    scenario_map, vehicle_map, terrain_map = apply_values(study, d.values, d.scenario_seed)
     with tempfile.TemporaryDirectory() as tmp:
         try:
-            row |= _run(study, scenario_map, vehicle_map, Path(tmp))
+            row |= _run(study, scenario_map, (vehicle_map, terrain_map), Path(tmp))
         except ModelError as exc:
             row |= {"status": "model_failure", "reason": str(exc).replace(tmp, _TMP)}
         except ConfigError as exc:
@@ -170,14 +184,48 @@ def run_sample(study: Study, index: int) -> dict[str, Any]:
 
 
 def _run(
-    study: Study, scenario_map: dict[str, Any], vehicle_map: dict[str, Any], folder: Path
-) -> dict[str, Any]:
-    scenario = _scenario(study, scenario_map, vehicle_map, folder, "")
+    study: Study, scenario_map: dict[str, Any], files: tuple[dict[str, Any], dict[str, Any]],
+    folder: Path,
+) -> dict[str, Any]:  # fmt: skip
+    scenario = _scenario(study, scenario_map, files, folder, "")
     vehicle = load_vehicle(scenario.vehicle)
     terrain = load_terrain(scenario.terrain) if scenario.terrain else None
     if not scenario.control:
         return open_loop_metrics(scenario, run_open_loop(scenario), vehicle, terrain)
-    return closed_loop_metrics(scenario, run_closed_loop(scenario), vehicle, terrain)
+    factory = None
+    if study.nominal_model:
+        nominal = folder / "nominal_vehicle.yaml"
+        _, nominal_map, _ = apply_values(study, {}, None)
+        nominal.write_text(yaml.safe_dump(nominal_map, sort_keys=False), encoding="utf-8")
+        factory = nominal_model_factory(scenario.control_mode, str(nominal))
+    return closed_loop_metrics(scenario, run_closed_loop(scenario, factory), vehicle, terrain)
+
+
+def mode_factory(mode: str) -> ControllerFactory:
+    """The controller factory ``run_closed_loop`` uses for ``mode`` by default."""
+    if mode == "orientation":
+        return orientation_controller
+    if mode == "position":
+        return position_controller
+    module: Any = importlib.import_module(EXTERNAL_MODES[mode])
+    factory: ControllerFactory = module.make_controller
+    return factory
+
+
+def nominal_model_factory(mode: str, nominal_vehicle: str) -> ControllerFactory:
+    """The mode's controller made from ``nominal_vehicle`` (a file) instead of the true one.
+
+    The factories read the vehicle from the scenario's ``vehicle`` and the allocator's
+    parameters; both are given the nominal file here, while the world (and the interpreter,
+    which allocates on the vehicle itself) keeps the true vehicle.
+    """
+    default = mode_factory(mode)
+    params = load_vehicle(nominal_vehicle)
+
+    def make(scenario: Scenario, spec: Any, allocator: Allocator) -> BodyController:
+        return default(replace(scenario, vehicle=nominal_vehicle), spec, Allocator(params))
+
+    return make
 
 
 def run_chunk(study: Study, indices: Sequence[int]) -> list[dict[str, Any]]:
@@ -211,13 +259,12 @@ def sample_files(study: Study, index: int, folder: Path) -> tuple[Path, Path]:
         (scenario file, vehicle file).
     """
     d = draw(study, index)
-    scenario_map, vehicle_map = apply_values(study, d.values, d.scenario_seed)
+    scenario_map, vehicle_map, terrain_map = apply_values(study, d.values, d.scenario_seed)
     folder.mkdir(parents=True, exist_ok=True)
-    vehicle_file = folder / f"sample_{index}_vehicle.yaml"
-    vehicle_file.write_text(yaml.safe_dump(vehicle_map, sort_keys=False), encoding="utf-8")
-    scenario_map["vehicle"] = str(vehicle_file.resolve())
+    _write_files(scenario_map, (vehicle_map, terrain_map), folder.resolve(), f"sample_{index}_")
+    vehicle_file = Path(scenario_map["vehicle"])
     terrain = scenario_map.get("terrain")
-    if isinstance(terrain, str) and terrain:
+    if isinstance(terrain, str) and terrain and not terrain_map:
         # the scenario moves: a terrain path read beside the original stays beside it
         beside = Path(study.scenario_path).parent / terrain
         if ("/" in terrain or terrain.endswith((".yaml", ".yml"))) and beside.is_file():
@@ -225,6 +272,21 @@ def sample_files(study: Study, index: int, folder: Path) -> tuple[Path, Path]:
     scenario_file = folder / f"sample_{index}.yaml"
     scenario_file.write_text(yaml.safe_dump(scenario_map, sort_keys=False), encoding="utf-8")
     return scenario_file, vehicle_file
+
+
+def _write_files(
+    scenario_map: dict[str, Any], files: tuple[dict[str, Any], dict[str, Any]], folder: Path,
+    prefix: str,
+) -> None:  # fmt: skip
+    """Write the vehicle (and a changed terrain) into ``folder``; point the scenario at them."""
+    vehicle_map, terrain_map = files
+    vehicle_file = folder / f"{prefix}vehicle.yaml"
+    vehicle_file.write_text(yaml.safe_dump(vehicle_map, sort_keys=False), encoding="utf-8")
+    scenario_map["vehicle"] = str(vehicle_file)
+    if terrain_map:
+        terrain_file = folder / f"{prefix}terrain.yaml"
+        terrain_file.write_text(yaml.safe_dump(terrain_map, sort_keys=False), encoding="utf-8")
+        scenario_map["terrain"] = str(terrain_file)
 
 
 class TableStore:

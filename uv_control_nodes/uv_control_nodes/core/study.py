@@ -47,6 +47,7 @@ from uv_sim_node.core.config import (
 )
 from uv_sim_node.core.errors import MISSING, ConfigError
 from uv_sim_node.core.scenario import resolve_scenario_path
+from uv_sim_node.core.terrain import terrain_path
 from uv_sim_node.core.vehicle import resolve_vehicle_path
 
 __all__ = [
@@ -59,9 +60,13 @@ __all__ = [
     "study_from_mapping",
 ]
 
-STUDY_KEYS = ("name", "description", "scenario", "samples", "seed", "set", "vary", "seeds")
+STUDY_KEYS = (
+    "name", "description", "scenario", "samples", "seed", "set", "vary", "seeds",
+    "controller_model",
+)  # fmt: skip
 MAX_SAMPLES = 100_000_000  # rows of one table; a bigger study is split (docs/ensemble.md)
 VEHICLE_ROOT = "vehicle"
+TERRAIN_ROOT = "terrain"  # ``terrain.points[2][1]``: the scenario's terrain file
 _SEGMENT = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)((?:\[(?:\d+|\*)\])*)$")
 _INDEX = re.compile(r"\[(\d+|\*)\]")
 
@@ -92,11 +97,6 @@ class Variable:
     params: tuple[Any, ...]
 
     @property
-    def in_vehicle(self) -> bool:
-        """The field is in the vehicle file (``vehicle.`` path) rather than the scenario."""
-        return self.path.startswith(VEHICLE_ROOT + ".")
-
-    @property
     def boolean(self) -> bool:
         """A choice or grid of booleans (``control.redesign``)."""
         return self.kind in (Kind.CHOICE, Kind.GRID) and isinstance(self.params[0], bool)
@@ -114,12 +114,20 @@ class Study:
         scenario: the scenario file's mapping (as read, before any change).
         vehicle_path: the scenario's vehicle file, resolved.
         vehicle: the vehicle file's mapping (as read).
+        terrain_path: the scenario's terrain file when a variable or ``set`` changes it
+            (``terrain.`` paths), else "".
+        terrain: that terrain file's mapping, else {}.
         samples: draws per grid point (rows = samples x grid points).
         seed: the study's seed; sample ``i`` draws from ``SeedSequence(seed, spawn_key=(i,))``.
         fixed: path -> value set in every sample.
         variables: the varied fields, in the file's order.
         vary_seed: the scenario's ``seed`` (the fix's noise, the turbulence, sensor noise) is
             drawn per sample (``seeds: per_sample``, the default) or kept (``seeds: fixed``).
+        nominal_model: the controller is made from the nominal vehicle file (``set`` applied,
+            no variable: ``controller_model: nominal``, the default), so that a varied
+            ``vehicle.`` field is an error of the controller's model, the report's objective
+            4; ``controller_model: true``: the controller is made from the varied vehicle (a
+            different vehicle, known exactly; what ``scripts/batch.sh`` runs).
         description: free text.
     """
 
@@ -130,11 +138,14 @@ class Study:
     scenario: Mapping[str, Any]
     vehicle_path: str
     vehicle: Mapping[str, Any]
+    terrain_path: str
+    terrain: Mapping[str, Any]
     samples: int
     seed: int
     fixed: Mapping[str, Any]
     variables: tuple[Variable, ...]
     vary_seed: bool = True
+    nominal_model: bool = True
     description: str = ""
 
     @property
@@ -197,6 +208,8 @@ def study_from_mapping(
     seeds = get_str(
         data, "seeds", "", source, default="per_sample", choices=("per_sample", "fixed")
     )
+    model = get_str(data, "controller_model", "", source, default="nominal",
+                    choices=("nominal", "true"))  # fmt: skip
     fixed = get_mapping(data, "set", "", source, default={})
     vary = get_mapping(data, "vary", "", source, default={})
     if not vary:
@@ -207,6 +220,11 @@ def study_from_mapping(
             raise ConfigError(f"set.{path_key}", "must be a number, a bool, a string or a list",
                               value, source=source)  # fmt: skip
     variables = tuple(_variable(str(k), v, source) for k, v in vary.items())
+    terrain_file = ""
+    terrain: dict[str, Any] = {}
+    if any(_root(str(k)) == TERRAIN_ROOT for k in (*fixed, *vary)):
+        terrain_file = str(_terrain_path(scenario, scenario_path, source))
+        terrain = load_yaml_mapping(Path(terrain_file), what="terrain file")
     if seeds == "per_sample" and "seed" in vary:
         raise ConfigError("vary.seed", "is drawn per sample; say seeds: fixed to vary it",
                           vary["seed"], source=source)  # fmt: skip
@@ -221,11 +239,14 @@ def study_from_mapping(
         scenario=scenario,
         vehicle_path=str(vehicle_path),
         vehicle=vehicle,
+        terrain_path=terrain_file,
+        terrain=terrain,
         samples=samples,
         seed=seed,
         fixed=dict(fixed),
         variables=variables,
         vary_seed=seeds == "per_sample",
+        nominal_model=model == "nominal",
         description=get_str(data, "description", "", source, default=""),
     )
     _check_reachable(study)
@@ -260,6 +281,30 @@ def _vehicle_path(scenario: Mapping[str, Any], scenario_path: Path, source: str)
     if not path.is_file():
         raise ConfigError("scenario.vehicle", "not an existing file", name, source=source)
     return path
+
+
+def _terrain_path(scenario: Mapping[str, Any], scenario_path: Path, source: str) -> Path:
+    """The scenario's terrain file (a relative path read beside the scenario, as it does)."""
+    name = scenario.get("terrain")
+    if not isinstance(name, str) or not name.strip():
+        raise ConfigError("vary", "terrain. paths need a scenario with a terrain", name,
+                          source=source)  # fmt: skip
+    beside = scenario_path.parent / name
+    if ("/" in name or name.endswith((".yaml", ".yml"))) and beside.is_file():
+        return beside
+    try:
+        path = terrain_path(name)
+    except ConfigError as exc:
+        raise ConfigError("scenario.terrain", exc.problem, name, source=source) from None
+    if not path.is_file():
+        raise ConfigError("scenario.terrain", "not an existing file", name, source=source)
+    return path
+
+
+def _root(path: str) -> str:
+    """Which file a path is in: ``vehicle``, ``terrain`` or "" (the scenario)."""
+    head = path.split(".", 1)[0]
+    return head if head in (VEHICLE_ROOT, TERRAIN_ROOT) and "." in path else ""
 
 
 def _variable(path: str, spec: Any, source: str) -> Variable:
@@ -312,8 +357,10 @@ def _check_path(path: str, section: str, source: str) -> None:
         raise ConfigError(f"{section}.{path}", "must be a dotted path such as "
                           "control.poles.wn or vehicle.thrusters[*].time_constant",
                           path, source=source)  # fmt: skip
-    if parts[0] == VEHICLE_ROOT and len(parts) == 1:
-        raise ConfigError(f"{section}.{path}", "names no field of the vehicle", path, source=source)
+    if parts[0] in (VEHICLE_ROOT, TERRAIN_ROOT) and len(parts) == 1:
+        raise ConfigError(f"{section}.{path}", f"names no field of the {parts[0]} file "
+                          f"(the scenario's {parts[0]} itself is set under set)", path,
+                          source=source)  # fmt: skip
 
 
 def _tokens(path: str) -> list[str | int | None]:
@@ -380,7 +427,7 @@ def _scaled(value: Any, factor: float, path: str) -> Any:
 
 def apply_values(
     study: Study, values: Mapping[str, Any], scenario_seed: int | None
-) -> tuple[dict[str, Any], dict[str, Any]]:
+) -> tuple[dict[str, Any], dict[str, Any], dict[str, Any]]:
     """The scenario and vehicle mappings of one sample.
 
     Args:
@@ -389,29 +436,30 @@ def apply_values(
         scenario_seed: the scenario's ``seed`` in this sample (None: the file's).
 
     Returns:
-        (scenario mapping, vehicle mapping), deep copies of the files with ``set`` and
-        ``values`` applied.
+        (scenario mapping, vehicle mapping, terrain mapping), deep copies of the files with
+        ``set`` and ``values`` applied (the terrain {} when the study changes none of it).
 
     Raises:
         ConfigError: a path that does not reach a field.
     """
     scenario = copy.deepcopy(dict(study.scenario))
     vehicle = copy.deepcopy(dict(study.vehicle))
-    roots = {False: scenario, True: vehicle}
+    terrain = copy.deepcopy(dict(study.terrain))
+    roots = {"": scenario, VEHICLE_ROOT: vehicle, TERRAIN_ROOT: terrain}
     changes = [(p, v, False) for p, v in study.fixed.items()]
     relative = {v.path for v in study.variables if v.kind is Kind.RELATIVE}
     changes += [(p, v, p in relative) for p, v in values.items()]
     for path, value, is_factor in changes:
-        in_vehicle = path.startswith(VEHICLE_ROOT + ".")
-        tokens = _tokens(path)[1:] if in_vehicle else _tokens(path)
-        for node, key in _places(roots[in_vehicle], tokens, path, create=not is_factor):
+        root = _root(path)
+        tokens = _tokens(path)[1:] if root else _tokens(path)
+        for node, key in _places(roots[root], tokens, path, create=not is_factor):
             if is_factor:
                 node[key] = _scaled(node[key], float(value), path)
             else:
                 node[key] = copy.deepcopy(value)
     if scenario_seed is not None:
         scenario["seed"] = int(scenario_seed)
-    return scenario, vehicle
+    return scenario, vehicle, terrain
 
 
 def _check_reachable(study: Study) -> None:
