@@ -26,6 +26,7 @@ setup(
             "bag_play = uv_sim_node.nodes.entry:bag_play",
             "foxglove_view = uv_sim_node.nodes.entry:foxglove_view",
             "bag_info = uv_sim_node.tools.bag_info:main",
+            "foxglove_export = uv_sim_node.tools.foxglove_export:main",
             "plot = uv_sim_node.tools.plot:main",
             "two_view = uv_sim_node.tools.two_view:main",
         ],
