@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from uv_control_nodes.core.axis_model import DesignError
-from uv_control_nodes.core.closed_loop import ClosedLoopResult
+from uv_control_nodes.core.closed_loop import ClosedLoopResult, control_from_mapping
 from uv_control_nodes.core.hull import hull_clearances
 from uv_control_nodes.core.step_response import step_metrics
 from uv_sim_node.core.batch import BatchResult
@@ -108,7 +108,7 @@ def closed_loop_metrics(
         switches = result.log.get("switchings", np.zeros(0))
         minutes = (result.sample_t[-1] - result.sample_t[0]) / 60.0 if len(switches) > 1 else 0.0
         count = float(switches[-1] - switches[0]) if len(switches) > 1 else 0.0
-        out["switchings_per_minute"] = count / minutes if minutes > 0.0 else 0.0
+        out["switchings_per_minute"] = float(count / minutes) if minutes > 0.0 else 0.0
     out["reason"] = result.status.reason
     return out
 
@@ -180,7 +180,11 @@ def _rms_clearance_error(
     rows = np.arange(0, len(states), every)
     k = np.searchsorted(result.sample_t, rows * scenario.dt, side="right") - 1
     wanted = result.setpoints[np.maximum(k, 0), 0]
-    ok = (k >= 0) & np.isfinite(wanted) & np.isfinite(clearance)
+    # Before (or without) a scheduled set point the section's own distance is held.
+    config = control_from_mapping(scenario.control, scenario.source)
+    held = getattr(config, "distance", None)
+    wanted = np.where(np.isfinite(wanted), wanted, math.nan if held is None else float(held))
+    ok = np.isfinite(wanted) & np.isfinite(clearance)
     if not np.any(ok):
         return math.nan
     return float(np.sqrt(np.mean((clearance[ok] - wanted[ok]) ** 2)))

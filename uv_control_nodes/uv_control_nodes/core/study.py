@@ -60,6 +60,7 @@ __all__ = [
     "study_from_mapping",
 ]
 
+STUDY_DIR = Path(__file__).resolve().parent.parent / "data" / "studies"
 STUDY_KEYS = (
     "name", "description", "scenario", "samples", "seed", "set", "vary", "seeds",
     "controller_model",
@@ -172,15 +173,24 @@ class Study:
         return hashlib.sha256(self.text.encode("utf-8")).hexdigest()
 
 
+def shipped_studies() -> list[str]:
+    """Names of the studies that ship with the package (``redesign_mdl6``, ...)."""
+    return sorted(p.stem for p in STUDY_DIR.glob("*.yaml"))
+
+
 def load_study(path_text: str | Path) -> Study:
-    """Read and validate a study file.
+    """Read and validate a study file, or a shipped study by name.
 
     Raises:
         ConfigError: the first bad field, named with its value and the file.
     """
     path = Path(path_text)
+    shipped = STUDY_DIR / f"{path_text}.yaml"
+    if not path.is_file() and "/" not in str(path_text) and shipped.is_file():
+        path = shipped
     if not path.is_file():
-        raise ConfigError("study", "no such file", str(path_text))
+        raise ConfigError("study", f"no such file or shipped study; shipped: "
+                          f"{', '.join(shipped_studies())}", str(path_text))  # fmt: skip
     data = load_yaml_mapping(path, what="study file")
     return study_from_mapping(
         data, source=str(path), text=path.read_text(encoding="utf-8"), default_name=path.stem
