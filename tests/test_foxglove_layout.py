@@ -51,10 +51,11 @@ def _field_exists(msgtype: str, path: str) -> bool:
         name, index = re.fullmatch(r"(\w+)(\[\d+\])?", part).groups()  # type: ignore[union-attr]
         if not current:  # a part after a leaf
             return False
-        fields = dict(fielddefs[current][1])
+        fields: dict[str, Any] = dict(fielddefs[current][1])
         if name not in fields:
             return False
-        kind, detail = fields[name]
+        entry: Any = fields[name]
+        kind, detail = entry
         if index:
             if int(kind) not in (3, 4):  # ARRAY, SEQUENCE
                 return False
