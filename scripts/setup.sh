@@ -44,6 +44,20 @@ if ! command -v tmux >/dev/null; then
   fi
 fi
 
+# Chromium opens the Foxglove view from a real browser in its test (tests/graph/
+# test_foxglove_browser.py); nothing else needs it: without it set-up goes on, that test skips.
+if ! command -v chromium >/dev/null; then
+  as_root=""
+  [ "$(id -u)" -eq 0 ] || as_root="sudo -n"
+  uv_log "installing chromium (apt-get${as_root:+ with $as_root}) for the Foxglove view's browser test"
+  if ! { command -v apt-get >/dev/null && $as_root apt-get update -qq &&
+    $as_root env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends \
+      chromium; } >/dev/null 2>&1; then
+    uv_log "warning: chromium is missing and could not be installed (needs apt-get as root or" \
+      "password-less sudo); the Foxglove view's browser test will skip: install chromium by hand"
+  fi
+fi
+
 if [ ! -x "$UV_VENV/bin/python" ]; then
   uv_log "creating venv $UV_VENV with $PYTHON"
   "$PYTHON" -m venv "$UV_VENV"
