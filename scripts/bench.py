@@ -6,6 +6,7 @@ Not a test: numbers depend on the machine; the README quotes a run on the projec
 from __future__ import annotations
 
 import argparse
+import asyncio
 import os
 import signal
 import subprocess
@@ -313,10 +314,214 @@ def bench_sync_graph(duration: float, floor: float) -> None:
     )
 
 
+def bench_ensemble(quick: bool) -> None:
+    """Ensemble throughput (docs/ensemble.md) in vehicle-steps/s at dt = 0.01 s, serial and on a
+    LocalCluster of every core, next to one batch run of the same scenario in this process."""
+    import yaml  # noqa: PLC0415
+
+    from uv_control_nodes.core import ensemble  # noqa: PLC0415
+    from uv_control_nodes.core.closed_loop import run_closed_loop  # noqa: PLC0415
+    from uv_control_nodes.core.cluster import dask_client, dask_runner  # noqa: PLC0415
+    from uv_control_nodes.core.study import load_study  # noqa: PLC0415
+
+    cores = os.cpu_count() or 1
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        open_loop = {
+            "vehicle": "rcv150", "duration": 60.0, "dt": DT,
+            "initial": {"position": [0, 0, 10]}, "current": {"velocity_ned": [0.2, 0.0, 0.0]},
+            "inputs": {"body_wrench": [[0.0, 200.0, 0, 0, 0, 0, 0], [30.0, 0, 0, 0, 0, 0, 0]]},
+        }  # fmt: skip
+        (folder / "open_loop.yaml").write_text(yaml.safe_dump(open_loop))
+        studies = {
+            "open loop rcv150 60 s": {
+                "scenario": "./open_loop.yaml", "samples": 8 if quick else 24, "seed": 1,
+                "vary": {"vehicle.drag_quadratic": {"relative": 0.3},
+                         "vehicle.mass": {"relative": 0.1}},
+            },
+            "closed loop position_step 60 s": {
+                "scenario": "position_step", "samples": 4 if quick else 8, "seed": 1,
+                "set": {"duration": 60.0},
+                "vary": {"vehicle.inertia": {"relative": 0.3},
+                         "vehicle.drag_quadratic": {"relative": 0.3}},
+            },
+        }  # fmt: skip
+        for label, data in studies.items():
+            path = folder / f"{len(label)}.yaml"
+            path.write_text(yaml.safe_dump(data))
+            study = load_study(path)
+            scenario = ensemble.nominal_scenario(study)
+            run = run_open_loop if not scenario.control else run_closed_loop
+            run(scenario)  # warm up
+            start = time.perf_counter()
+            run(scenario)
+            single = time.perf_counter() - start
+            print(f"  {label}: one batch run {scenario.steps / single:9.3g} steps/s "
+                  f"({scenario.duration / single:5.0f}x real time)")  # fmt: skip
+            for workers in (0, cores):
+                store = ensemble.TableStore(folder / f"out-{len(label)}-{workers}", study, "bench")
+                start = time.perf_counter()
+                if workers == 0:
+                    runner = ensemble.serial_runner(study)
+                    ensemble.run_study(store, runner, rows=study.rows, chunk_size=4)
+                else:
+                    with dask_client(workers) as client:
+                        begun = time.perf_counter()  # the cluster's start, reported apart
+                        ensemble.run_study(
+                            store,
+                            dask_runner(study, client),
+                            rows=study.rows,
+                            chunk_size=max(1, study.rows // (4 * workers)),
+                        )
+                        end = time.perf_counter()
+                wall = time.perf_counter() - start
+                steps = study.rows * scenario.steps
+                where = "serial   " if workers == 0 else f"{workers} workers"
+                extra = "" if workers == 0 else (
+                    f"; {steps / (end - begun):9.3g} without the cluster's "
+                    f"{begun - start:.1f} s start")  # fmt: skip
+                print(f"    ensemble {where} {study.rows:3d} rows: {steps / wall:9.3g} "
+                      f"vehicle-steps/s ({study.rows * scenario.duration / wall:5.0f}x real "
+                      f"time){extra}")  # fmt: skip
+
+
+VIEW_TOPICS = ("/view/scene", "/view/tf", "/view/terrain", "/sim/state", "/vehicle/imu")
+
+
+def _view_pid(port: int, timeout: float = 30.0) -> int:
+    """The pid of the foxglove_view that run.sh started on ``port`` (read from /proc)."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        for entry in Path("/proc").iterdir():
+            if not entry.name.isdigit():
+                continue
+            try:
+                cmd = (entry / "cmdline").read_bytes().split(b"\0")
+            except OSError:
+                continue
+            if any(c.endswith(b"/foxglove_view") for c in cmd) and f"port:={port}".encode() in cmd:
+                return int(entry.name)
+        time.sleep(0.1)
+    raise RuntimeError(f"no foxglove_view on port {port}")
+
+
+def _cpu_seconds(pid: int) -> float:
+    """User + system CPU seconds of a process so far."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+async def _watch_view(port: int, counts: dict[str, int], window: list[float]) -> None:
+    """A Foxglove client: subscribe to VIEW_TOPICS, count message frames until the server
+    closes (the run's end); ``window`` gets the wall times of the first and last frame."""
+    import json  # noqa: PLC0415
+
+    import websockets  # noqa: PLC0415
+
+    url = f"ws://127.0.0.1:{port}"
+    end = time.monotonic() + 30.0
+    while True:
+        try:
+            ws = await websockets.connect(url, subprotocols=["foxglove.sdk.v1"])  # type: ignore[list-item]
+            break
+        except OSError:
+            if time.monotonic() > end:
+                raise
+            await asyncio.sleep(0.1)
+    topic_of: dict[int, str] = {}
+    try:
+        async for frame in ws:
+            if isinstance(frame, bytes):
+                if frame[0] == 1:
+                    topic = topic_of[int.from_bytes(frame[1:5], "little")]
+                    counts[topic] = counts.get(topic, 0) + 1
+                    now = time.monotonic()
+                    if not window:
+                        window.append(now)
+                    window[1:] = [now]
+                continue
+            msg = json.loads(frame)
+            if msg.get("op") != "advertise":
+                continue
+            subs = []
+            for ch in msg["channels"]:
+                if ch["topic"] in VIEW_TOPICS and ch["topic"] not in topic_of.values():
+                    topic_of[len(topic_of) + 1] = ch["topic"]
+                    subs.append({"id": len(topic_of), "channelId": ch["id"]})
+            if subs:
+                await ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
+    except websockets.ConnectionClosed:
+        pass
+
+
+def _run_with_view(
+    args: list[str], port: int, watch: bool
+) -> tuple[float, dict[str, int], float, str]:
+    """run.sh ARGS --view-port PORT; (viewer CPU s per wall s while watched or running,
+    messages per topic, seconds watched, the simulator's final line)."""
+    out = Path(tempfile.mkdtemp(prefix="uv-bench-view-"))
+    cmd = ["bash", str(ROOT / "scripts" / "run.sh"), *args, "--view-port", str(port), "--out",
+           str(out / "run")]  # fmt: skip
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    pid = _view_pid(port)
+    counts: dict[str, int] = {}
+    window: list[float] = []
+    cpu0, t0 = _cpu_seconds(pid), time.monotonic()
+    if watch:
+        asyncio.run(_watch_view(port, counts, window))
+    cpu1, t1 = _cpu_seconds(pid) if Path(f"/proc/{pid}").exists() else cpu0, time.monotonic()
+    if not watch:
+        # No client: sample the viewer's CPU while the run goes on.
+        while proc.poll() is None and Path(f"/proc/{pid}").exists():
+            try:
+                cpu1, t1 = _cpu_seconds(pid), time.monotonic()
+            except OSError:
+                break
+            time.sleep(0.2)
+    proc.wait()
+    log = (out / "run" / "logs" / "simulator.log").read_text(errors="replace")
+    line = next((x for x in log.splitlines() if "scenario finished" in x), "(no final line)")
+    watched = window[-1] - window[0] if len(window) >= 2 else 0.0
+    return (cpu1 - cpu0) / max(t1 - t0, 1e-9), counts, watched, line.split("deg; ")[-1]
+
+
+def bench_view(duration: float) -> None:
+    """foxglove_view (issue 11): with a client at 10x real time, the scene updates and relayed
+    messages per second and the viewer's CPU; with none, its CPU; and the world's speed in
+    sync with a watched view."""
+    port = 8790
+    rt = ["default", "--pacing", "realtime", "--realtime-factor", "10", "--duration",
+          str(duration)]  # fmt: skip
+    cpu, counts, watched, sim = _run_with_view(rt, port, watch=True)
+    rates = ", ".join(f"{t} {n / max(watched, 1e-9):.0f}/s" for t, n in sorted(counts.items()))
+    print(f"  default at 10x, realtime, a client on {len(counts)} channels: {rates}; "
+          f"viewer CPU {100 * cpu:.0f}% of a core; world: {sim}")  # fmt: skip
+    cpu, _counts, _watched, sim = _run_with_view(rt, port + 1, watch=False)
+    print(f"  the same with no client: viewer CPU {100 * cpu:.1f}% of a core; world: {sim}")
+    sync = ["position_step", "--pacing", "sync", "--realtime-factor", "0", "--duration",
+            str(duration)]  # fmt: skip
+    cpu, counts, watched, sim = _run_with_view(sync, port + 2, watch=True)
+    scene = counts.get("/view/scene", 0) / max(watched, 1e-9)
+    print(f"  position_step in sync as fast as it goes, a client watching: {sim}; scene "
+          f"{scene:.0f}/s, viewer CPU {100 * cpu:.0f}% of a core")  # fmt: skip
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--quick", action="store_true", help="shorter runs")
+    parser.add_argument("--ensemble", action="store_true", help="only the ensemble lines")
+    parser.add_argument("--view", action="store_true", help="only the Foxglove view's lines")
     args = parser.parse_args()
+    if args.view:
+        print(f"machine: {os.cpu_count()} cores, python {sys.version.split()[0]}")
+        print('Foxglove view (foxglove_view; README "Watching a run in Foxglove"):')
+        bench_view(30.0 if args.quick else 60.0)
+        return 0
+    if args.ensemble:
+        print(f"machine: {os.cpu_count()} cores, python {sys.version.split()[0]}")
+        print("ensemble (docs/ensemble.md; goals: open loop >= 2e6, closed loop >= 3e5 steps/s):")
+        bench_ensemble(args.quick)
+        return 0
     seconds = 0.3 if args.quick else 1.0
     print(f"machine: {os.cpu_count()} cores, python {sys.version.split()[0]}")
     print("physics (in-process, numba-compiled RK4):")
@@ -329,11 +534,16 @@ def main() -> int:
     # floor): orientation_step at >= 500x real time on the project's 2-core VM.
     print("closed loop (in-process, no DDS; target >= 500x real time):")
     bench_closed_loop()
+    # Issue 10's goals on a 2-core machine: open loop >= 2e6, closed loop >= 3e5 vehicle-steps/s.
+    print("ensemble (docs/ensemble.md; goals: open loop >= 2e6, closed loop >= 3e5 steps/s):")
+    bench_ensemble(args.quick)
     print("graph latency (tether, 3 processes over Fast DDS on loopback):")
     bench_graph(200 if args.quick else 1000)
     print("synchronous graph (docs/sync.md):")
     floor = lockstep_floor(1000 if args.quick else 3000)
     bench_sync_graph(60.0 if args.quick else 300.0, floor)
+    print('Foxglove view (foxglove_view; README "Watching a run in Foxglove"):')
+    bench_view(30.0 if args.quick else 60.0)
     return 0
 
 

@@ -72,7 +72,10 @@ __all__ = [
 
 STATUSES = ("ok", "model_failure", "invalid", "error")
 META_KEY = b"uv_study"
-_TMP = "<sample>"  # a failing sample's temporary folder, as its reason shows it
+_TMP = "<sample>"
+_DUMPER: Any = getattr(
+    yaml, "CSafeDumper", yaml.SafeDumper
+)  # a failing sample's temporary folder, as its reason shows it
 
 
 @dataclass(frozen=True)
@@ -162,8 +165,21 @@ def columns(study: Study) -> list[tuple[str, str]]:
     return out
 
 
-def run_sample(study: Study, index: int) -> dict[str, Any]:
-    """Row ``index`` of the study: the drawn values, the status, the reason, the figures."""
+def _dump(data: Any) -> str:
+    """YAML text of a mapping (libyaml's emitter when PyYAML has it: ~10x faster)."""
+    text: str = yaml.dump(data, Dumper=_DUMPER, sort_keys=False)
+    return text
+
+
+def run_sample(study: Study, index: int, shared: Path | None = None) -> dict[str, Any]:
+    """Row ``index`` of the study: the drawn values, the status, the reason, the figures.
+
+    Args:
+        study: the study.
+        index: the row.
+        shared: a folder for what every row of a chunk reads (the nominal vehicle file),
+            written once; None: the row's own temporary folder.
+    """
     d = draw(study, index)
     seed = d.scenario_seed
     if seed is None:
@@ -173,7 +189,7 @@ def run_sample(study: Study, index: int) -> dict[str, Any]:
     scenario_map, vehicle_map, terrain_map = apply_values(study, d.values, d.scenario_seed)
     with tempfile.TemporaryDirectory() as tmp:
         try:
-            row |= _run(study, scenario_map, (vehicle_map, terrain_map), Path(tmp))
+            row |= _run(study, scenario_map, (vehicle_map, terrain_map), Path(tmp), shared)
         except ModelError as exc:
             row |= {"status": "model_failure", "reason": str(exc).replace(tmp, _TMP)}
         except ConfigError as exc:
@@ -185,7 +201,7 @@ def run_sample(study: Study, index: int) -> dict[str, Any]:
 
 def _run(
     study: Study, scenario_map: dict[str, Any], files: tuple[dict[str, Any], dict[str, Any]],
-    folder: Path,
+    folder: Path, shared: Path | None,
 ) -> dict[str, Any]:  # fmt: skip
     scenario = _scenario(study, scenario_map, files, folder, "")
     vehicle = load_vehicle(scenario.vehicle)
@@ -194,9 +210,10 @@ def _run(
         return open_loop_metrics(scenario, run_open_loop(scenario), vehicle, terrain)
     factory = None
     if study.nominal_model:
-        nominal = folder / "nominal_vehicle.yaml"
-        _, nominal_map, _ = apply_values(study, {}, None)
-        nominal.write_text(yaml.safe_dump(nominal_map, sort_keys=False), encoding="utf-8")
+        nominal = (folder if shared is None else shared) / "nominal_vehicle.yaml"
+        if not nominal.is_file():
+            _, nominal_map, _ = apply_values(study, {}, None)
+            nominal.write_text(_dump(nominal_map), encoding="utf-8")
         factory = nominal_model_factory(scenario.control_mode, str(nominal))
     return closed_loop_metrics(scenario, run_closed_loop(scenario, factory), vehicle, terrain)
 
@@ -230,7 +247,11 @@ def nominal_model_factory(mode: str, nominal_vehicle: str) -> ControllerFactory:
 
 def run_chunk(study: Study, indices: Sequence[int]) -> list[dict[str, Any]]:
     """The rows ``indices`` of the study, in order (a Dask task runs one chunk)."""
-    return [run_sample(study, int(i)) for i in indices]
+    with tempfile.TemporaryDirectory() as shared:
+        rows = [run_sample(study, int(i), Path(shared)) for i in indices]
+    for row in rows:  # a failing row's reason may name the shared folder
+        row["reason"] = str(row["reason"]).replace(shared, _TMP)
+    return rows
 
 
 def chunks(indices: Sequence[int], size: int) -> list[list[int]]:
@@ -270,7 +291,7 @@ def sample_files(study: Study, index: int, folder: Path) -> tuple[Path, Path]:
         if ("/" in terrain or terrain.endswith((".yaml", ".yml"))) and beside.is_file():
             scenario_map["terrain"] = str(beside.resolve())
     scenario_file = folder / f"sample_{index}.yaml"
-    scenario_file.write_text(yaml.safe_dump(scenario_map, sort_keys=False), encoding="utf-8")
+    scenario_file.write_text(_dump(scenario_map), encoding="utf-8")
     return scenario_file, vehicle_file
 
 
@@ -281,11 +302,11 @@ def _write_files(
     """Write the vehicle (and a changed terrain) into ``folder``; point the scenario at them."""
     vehicle_map, terrain_map = files
     vehicle_file = folder / f"{prefix}vehicle.yaml"
-    vehicle_file.write_text(yaml.safe_dump(vehicle_map, sort_keys=False), encoding="utf-8")
+    vehicle_file.write_text(_dump(vehicle_map), encoding="utf-8")
     scenario_map["vehicle"] = str(vehicle_file)
     if terrain_map:
         terrain_file = folder / f"{prefix}terrain.yaml"
-        terrain_file.write_text(yaml.safe_dump(terrain_map, sort_keys=False), encoding="utf-8")
+        terrain_file.write_text(_dump(terrain_map), encoding="utf-8")
         scenario_map["terrain"] = str(terrain_file)
 
 
