@@ -28,8 +28,8 @@ __all__ = ["dask_client", "dask_runner"]
 def dask_client(workers: int, scheduler: str = "") -> Iterator[Any]:
     """A Dask client: of a ``LocalCluster`` of ``workers`` processes, or of ``scheduler``.
 
-    The local cluster has one thread per worker (the runs hold the GIL) and no dashboard, and
-    is stopped when the block ends (Ctrl-C too).
+    The local cluster has one thread per worker (the runs hold the GIL) and its dashboard on
+    a free port, and is stopped when the block ends (Ctrl-C too).
 
     Raises:
         ConfigError: the scheduler cannot be reached (``--scheduler`` and the address).
@@ -48,7 +48,7 @@ def dask_client(workers: int, scheduler: str = "") -> Iterator[Any]:
         n_workers=workers,
         threads_per_worker=1,
         processes=True,
-        dashboard_address=None,
+        dashboard_address=":0",  # a free port: 8787 may be another cluster's
         silence_logs=logging.ERROR,
     )
     with cluster, Client(cluster) as client:
