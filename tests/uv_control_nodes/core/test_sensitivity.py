@@ -8,7 +8,13 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from uv_control_nodes.core.sensitivity import failed, influential, rank_correlations, summary
+from uv_control_nodes.core.sensitivity import (
+    by_grid,
+    failed,
+    influential,
+    rank_correlations,
+    summary,
+)
 
 
 def _table() -> pd.DataFrame:
@@ -54,3 +60,13 @@ def test_rows_that_did_not_run_are_left_out_and_failures_include_contact() -> No
 
 def test_the_failure_region_is_drawn_in_the_inputs_that_cause_the_failures() -> None:
     assert influential(_table(), ["a", "b", "c"], ["cubic", "falling"])[0] == "c"
+
+
+def test_per_grid_point_quantiles() -> None:
+    df = pd.DataFrame({
+        "g": [True] * 5 + [False] * 5, "status": ["ok"] * 9 + ["invalid"],
+        "y": [1.0, 2.0, 3.0, 4.0, 5.0, 10.0, 20.0, 30.0, 40.0, math.nan],
+    })  # fmt: skip
+    q = by_grid(df, ["g"], ["y"])
+    assert q.loc[True, ("y", 0.5)] == 3.0
+    assert q.loc[False, ("y", 0.5)] == 25.0  # the invalid row is left out

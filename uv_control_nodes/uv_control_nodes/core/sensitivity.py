@@ -27,7 +27,7 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-__all__ = ["failed", "influential", "rank_correlations", "summary"]
+__all__ = ["by_grid", "failed", "influential", "rank_correlations", "summary"]
 
 
 def ran(df: pd.DataFrame) -> pd.DataFrame:
@@ -88,3 +88,10 @@ def influential(df: pd.DataFrame, inputs: Sequence[str], figures: Sequence[str])
     else:
         score = rank_correlations(df, inputs, figures).abs().mean(axis=1)
     return list(score.fillna(0.0).sort_values(ascending=False, kind="stable").index[:2])
+
+
+def by_grid(df: pd.DataFrame, grids: Sequence[str], figures: Sequence[str]) -> pd.DataFrame:
+    """Per grid point: the median and the 5 and 95 % points of each figure (rows that ran)."""
+    done = ran(df)
+    q = done.groupby(list(grids))[list(figures)].quantile([0.05, 0.5, 0.95])
+    return q.unstack(level=-1)

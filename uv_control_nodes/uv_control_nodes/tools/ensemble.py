@@ -26,7 +26,7 @@ from uv_control_nodes.core import ensemble
 from uv_control_nodes.core.cluster import dask_client, dask_runner
 from uv_control_nodes.core.ensemble import Progress, TableStore
 from uv_control_nodes.core.ensemble_pictures import write_pictures
-from uv_control_nodes.core.sensitivity import failed, rank_correlations, summary
+from uv_control_nodes.core.sensitivity import by_grid, failed, rank_correlations, summary
 from uv_control_nodes.core.study import MAX_SAMPLES, Study, load_study
 from uv_sim_node.core.errors import ConfigError, UvError
 
@@ -121,6 +121,11 @@ def _report(study: Study, df: pd.DataFrame, out: Path, pictures: bool) -> None:
     print(f"study {study.name}: {len(df)} rows, " + ", ".join(f"{k} {v}" for k, v in counts.items())
           + f"; failed or contact: {int(failed(df).sum())}")  # fmt: skip
     print(summary(df, figures).to_string(float_format=lambda v: f"{v:.4g}"))
+    grids = [v.path for v in study.grid]
+    if grids and (df["status"] == "ok").any():
+        print("\nper grid point: 5 %, median, 95 % of the rows that ran")
+        table = by_grid(df, grids, figures).T
+        print(table.to_string(float_format=lambda v: f"{v:.4g}"))
     corr = rank_correlations(df, inputs, figures)
     print("\nSpearman rank correlation (rows: inputs, columns: figures)")
     print(corr.T.to_string(float_format=lambda v: f"{v:+.2f}"))
