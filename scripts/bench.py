@@ -455,34 +455,46 @@ async def _watch_view(port: int, counts: dict[str, int], window: list[float]) ->
 
 
 def _run_with_view(
-    args: list[str], port: int, watch: bool
+    args: list[str], port: int | None, watch: bool
 ) -> tuple[float, dict[str, int], float, str]:
-    """run.sh ARGS --view-port PORT; (viewer CPU s per wall s while watched or running,
-    messages per topic, seconds watched, the simulator's final line)."""
+    """run.sh ARGS --view-port PORT (None: no view); (viewer CPU s per wall s, from its start
+    to the run's end, messages per topic, seconds watched, the simulator's final words)."""
     out = Path(tempfile.mkdtemp(prefix="uv-bench-view-"))
-    cmd = ["bash", str(ROOT / "scripts" / "run.sh"), *args, "--view-port", str(port), "--out",
-           str(out / "run")]  # fmt: skip
+    view = [] if port is None else ["--view-port", str(port)]
+    cmd = ["bash", str(ROOT / "scripts" / "run.sh"), *args, *view, "--out", str(out / "run")]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    pid = _view_pid(port)
     counts: dict[str, int] = {}
     window: list[float] = []
-    cpu0, t0 = _cpu_seconds(pid), time.monotonic()
-    if watch:
-        asyncio.run(_watch_view(port, counts, window))
-    cpu1, t1 = _cpu_seconds(pid) if Path(f"/proc/{pid}").exists() else cpu0, time.monotonic()
-    if not watch:
-        # No client: sample the viewer's CPU while the run goes on.
-        while proc.poll() is None and Path(f"/proc/{pid}").exists():
+    cpu = 0.0
+    if port is not None:
+        pid = _view_pid(port)
+        view_log = out / "run" / "logs" / "foxglove_view.log"
+        # Measured from when the node is made (imports and files are start-up, not its cost).
+        while proc.poll() is None and "serving ws://" not in _text(view_log):
+            time.sleep(0.05)
+        cpu0, t0 = _cpu_seconds(pid), time.monotonic()
+        cpu1, t1 = cpu0, t0
+        if watch:
+            asyncio.run(_watch_view(port, counts, window))
+        while proc.poll() is None:
             try:
                 cpu1, t1 = _cpu_seconds(pid), time.monotonic()
             except OSError:
                 break
-            time.sleep(0.2)
+            time.sleep(0.1)
+        cpu = (cpu1 - cpu0) / max(t1 - t0, 1e-9)
     proc.wait()
-    log = (out / "run" / "logs" / "simulator.log").read_text(errors="replace")
+    log = _text(out / "run" / "logs" / "simulator.log")
     line = next((x for x in log.splitlines() if "scenario finished" in x), "(no final line)")
     watched = window[-1] - window[0] if len(window) >= 2 else 0.0
-    return (cpu1 - cpu0) / max(t1 - t0, 1e-9), counts, watched, line.split("deg; ")[-1]
+    return cpu, counts, watched, line.split("deg; ")[-1]
+
+
+def _text(path: Path) -> str:
+    try:
+        return path.read_text(errors="replace")
+    except OSError:
+        return ""
 
 
 def bench_view(duration: float) -> None:
@@ -504,6 +516,8 @@ def bench_view(duration: float) -> None:
     scene = counts.get("/view/scene", 0) / max(watched, 1e-9)
     print(f"  position_step in sync as fast as it goes, a client watching: {sim}; scene "
           f"{scene:.0f}/s, viewer CPU {100 * cpu:.0f}% of a core")  # fmt: skip
+    _cpu, _counts, _watched, sim = _run_with_view(sync, None, watch=False)
+    print(f"  the same without the view: {sim}")
 
 
 def main() -> int:
