@@ -42,7 +42,8 @@ def _ns(stamp: Any) -> int:
 
 def _start_view(graph: Graph, *params: str) -> int:
     """Start foxglove_view on a free port; the port it logs."""
-    graph.start("uv_sim_node", "foxglove_view", f"scenario:={SCENARIO}", "port:=0", *params)
+    graph.start("uv_sim_node", "foxglove_view", f"scenario:={SCENARIO}", "port:=0", *params,
+                sim_time=False)  # fmt: skip
     end = time.monotonic() + 30.0
     while time.monotonic() < end:
         found = re.search(r"serving ws://127\.0\.0\.1:(\d+)", graph.log("foxglove_view"))
@@ -90,7 +91,10 @@ def test_a_client_sees_the_ground_truth(graph: Graph) -> None:
                               thrust=[600.0, -300.0, 200.0, 0.0], angle=[0.0] * 4)  # fmt: skip
     pub.publish(command)
     graph.spin_for(1.0)
-    assert not _view_subscribes(graph, "/sim/state"), "nobody watches: no subscription"
+    graph_topics = [name for name, _types in graph.observer().get_topic_names_and_types()]
+    assert "/sim/state" in graph_topics
+    watched = [t for t in graph_topics if _view_subscribes(graph, t)]
+    assert not watched, f"nobody watches, yet the view subscribes to {watched}"
 
     topics = [SCENE, TF, TERRAIN, "/sim/state", "/vehicle/sonar/C"]
     got = watch(f"ws://127.0.0.1:{port}", topics, 20.0,

@@ -96,6 +96,7 @@ def test_the_view_only_listens_it_is_never_waited_for() -> None:
     assert [n.executable for n in plan.nodes][-2:] == ["foxglove_view", "simulator"]
     view = _params(plan, "foxglove_view")
     assert view == {"scenario": scenario.source, "port": "8766"}
+    assert not next(n for n in plan.nodes if n.executable == "foxglove_view").sim_time
     assert plan.participants == bare.participants
     assert _params(plan, "simulator") == _params(bare, "simulator")
     assert "foxglove_view" not in _params(plan, "bag_record")["nodes"]

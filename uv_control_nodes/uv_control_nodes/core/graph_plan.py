@@ -195,8 +195,11 @@ def plan_graph(
     if view_port is not None:
         if not 0 <= view_port <= 65535:
             raise ConfigError("--view-port", "must be a port number 0..65535", view_port)
+        # Not on sim time: it stamps with the messages' own stamps, and a time source would
+        # subscribe to /clock with nobody watching.
         nodes.append(NodeLaunch(SIM, "foxglove_view", (("scenario", scenario.source),
-                                                       ("port", str(view_port)))))  # fmt: skip
+                                                       ("port", str(view_port))),
+                                sim_time=False))  # fmt: skip
     sim_params: list[tuple[str, str]] = [
         *common, ("realtime_factor", repr(rtf)), ("duration", repr(run_for)),
         ("wait_for_subscribers", "[" + ", ".join(f"'{w}'" for w in waits) + "]"),
