@@ -210,13 +210,23 @@ def scenario_terrain_depth(x: float) -> float:
     return float(np.interp(x, points[:, 0], points[:, 1]))
 
 
-def test_a_taken_port_is_one_line_and_exit_2(graph: Graph) -> None:
-    """A port already in use: one line naming the port, exit code 2, no traceback."""
+@pytest.mark.parametrize(
+    ("param", "line"),
+    [("port:=TAKEN", "port: cannot serve on 127.0.0.1:TAKEN: Address already in use"),
+     ("port:=70000", "port: must be <= 65535 (got 70000)"),
+     ("host:=nonsense.invalid", "host: cannot serve on nonsense.invalid:8765"),
+     ("scene_rate:=0", "scene_rate: must be > 0 (got 0")],
+)  # fmt: skip
+def test_a_taken_port_or_a_bad_parameter_is_one_line_and_exit_2(
+    graph: Graph, param: str, line: str
+) -> None:
+    """A port in use, or a bad parameter: one line naming it, exit code 2, no traceback."""
     with socket.socket() as taken:
         taken.bind(("127.0.0.1", 0))
         taken.listen()
-        port = taken.getsockname()[1]
-        graph.start("uv_sim_node", "foxglove_view", f"scenario:={SCENARIO}", f"port:={port}")
+        port = str(taken.getsockname()[1])
+        graph.start("uv_sim_node", "foxglove_view", f"scenario:={SCENARIO}",
+                    param.replace("TAKEN", port), sim_time=False)  # fmt: skip
         proc = graph.procs.pop("foxglove_view")
         try:
             code = proc.wait(timeout=30)
@@ -225,5 +235,5 @@ def test_a_taken_port_is_one_line_and_exit_2(graph: Graph) -> None:
             raise
     log = graph.log("foxglove_view")
     assert code == 2, log
-    assert f"foxglove_view: error: port: cannot serve on 127.0.0.1:{port}" in log
+    assert f"foxglove_view: error: {line.replace('TAKEN', port)}" in log
     assert "Traceback" not in log

@@ -108,7 +108,11 @@ class FoxgloveViewNode(Node):
                 supported_encodings=["cdr"], context=self.fox,
             )  # fmt: skip
         except RuntimeError as exc:
-            raise ConfigError("port", f"cannot serve on {host}:{port}: {exc}", port) from None
+            # The SDK says "Failed to bind port: <the OS's reason>"; a port in use is the
+            # port's fault, anything else (no such name, not this machine's address) the host's.
+            reason = str(exc).split(": ", 2)[-1]
+            field, value = ("port", port) if "in use" in reason else ("host", host)
+            raise ConfigError(field, f"cannot serve on {host}:{port}: {reason}", value) from None
         self.relays: dict[str, foxglove.Channel] = {}
         self.relay_subs: dict[str, Any] = {}
         self.skipped: set[str] = set()
