@@ -43,9 +43,12 @@ def _leaves(node: Any) -> list[str]:
     return _leaves(node["first"]) + _leaves(node["second"])
 
 
+FIELDDEFS = typestore().fielddefs
+
+
 def _field_exists(msgtype: str, path: str) -> bool:
     """``a.b[2].c`` names a field of ``msgtype`` (an index only on an array or sequence)."""
-    fielddefs = typestore().fielddefs
+    fielddefs = FIELDDEFS
     current = msgtype
     for part in path.split("."):
         name, index = re.fullmatch(r"(\w+)(\[\d+\])?", part).groups()  # type: ignore[union-attr]
