@@ -1,14 +1,18 @@
 """``scripts/ensemble.sh``: one line and exit 2 for a bad study, the table, summary and
-pictures of a small study in this process."""
+pictures of a small study in this process, SIGTERM and resume."""
 
 from __future__ import annotations
 
+import signal
 import subprocess
+import time
 from pathlib import Path
 
 import pandas as pd
 
+from uv_control_nodes.core import ensemble
 from uv_control_nodes.core.ensemble import table_metadata
+from uv_control_nodes.core.study import load_study
 
 ROOT = Path(__file__).resolve().parents[3]
 
@@ -52,3 +56,32 @@ def test_a_small_study_writes_its_table_summary_and_pictures(tmp_path: Path) -> 
     assert (out / "hist_rms_error_deg.png").is_file()
     assert (out / "tornado_rms_error_deg.png").is_file()
     assert (out / "failure_region.png").is_file()
+
+
+def test_sigterm_keeps_the_rows_and_the_same_command_resumes(tmp_path: Path) -> None:
+    study = tmp_path / "long.yaml"
+    study.write_text(
+        "scenario: orientation_step\nsamples: 40\nseed: 4\nset: {duration: 4.0}\n"
+        "vary:\n  vehicle.inertia: {relative: 0.3}\n"
+    )
+    out = tmp_path / "out"
+    args = [str(study), "--out", str(out), "--workers", "0", "--chunk-size", "2", "--no-pictures"]
+    proc = subprocess.Popen(
+        ["bash", str(ROOT / "scripts" / "ensemble.sh"), *args],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    deadline = time.monotonic() + 120
+    while len(list((out / "parts").glob("*.parquet"))) < 2 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "interrupted; the rows written are kept" in err
+    kept = len(list((out / "parts").glob("*.parquet")))
+    assert 2 <= kept < 20
+    done = _run(*args)
+    assert done.returncode == 0, done.stderr
+    assert f"{40 - 2 * kept} rows run" in done.stderr
+    resumed = pd.read_parquet(out / "table.parquet")
+    fresh = ensemble.run_serial(load_study(study))
+    pd.testing.assert_frame_equal(resumed, fresh, check_exact=True)

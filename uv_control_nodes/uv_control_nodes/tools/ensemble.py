@@ -6,7 +6,7 @@
 Writes ``OUT/table.parquet`` (``table.csv`` with ``--csv``), the summary on stdout, pictures
 in ``OUT/``. Runs on a Dask ``LocalCluster`` of ``--workers`` processes (default: every core)
 that it starts and stops, on ``--scheduler``'s cluster, or in this process with
-``--workers 0``. Ctrl-C stops it keeping the rows written; the same command resumes.
+``--workers 0``. Ctrl-C (or SIGTERM) stops it keeping the rows written; the same command resumes.
 Exit codes: 0 done (failed rows included), 2 a bad study or argument (one line), 130
 interrupted. ``scripts/ensemble.sh`` runs it.
 """
@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import subprocess
 import sys
 import time
@@ -174,8 +175,18 @@ def run(argv: list[str]) -> int:
     return 0
 
 
+def _interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Entry point: errors become one line and an exit code, never a traceback."""
+    """Entry point: errors become one line and an exit code, never a traceback.
+
+    SIGTERM stops the study as Ctrl-C does (and SIGINT does so in a background job too, where
+    the shell would have it ignored): the rows written are kept.
+    """
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, _interrupt)
     try:
         return run(sys.argv[1:] if argv is None else argv)
     except ConfigError as exc:
