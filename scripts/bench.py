@@ -328,20 +328,19 @@ def bench_ensemble(quick: bool) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         open_loop = {
-            "vehicle": "rcv150", "duration": 60.0, "dt": DT,
+            "vehicle": "rcv150", "duration": 300.0, "dt": DT,
             "initial": {"position": [0, 0, 10]}, "current": {"velocity_ned": [0.2, 0.0, 0.0]},
             "inputs": {"body_wrench": [[0.0, 200.0, 0, 0, 0, 0, 0], [30.0, 0, 0, 0, 0, 0, 0]]},
         }  # fmt: skip
         (folder / "open_loop.yaml").write_text(yaml.safe_dump(open_loop))
         studies = {
-            "open loop rcv150 60 s": {
+            "open loop rcv150 300 s": {
                 "scenario": "./open_loop.yaml", "samples": 8 if quick else 24, "seed": 1,
                 "vary": {"vehicle.drag_quadratic": {"relative": 0.3},
                          "vehicle.mass": {"relative": 0.1}},
             },
-            "closed loop position_step 60 s": {
+            "closed loop position_step 300 s": {
                 "scenario": "position_step", "samples": 4 if quick else 8, "seed": 1,
-                "set": {"duration": 60.0},
                 "vary": {"vehicle.inertia": {"relative": 0.3},
                          "vehicle.drag_quadratic": {"relative": 0.3}},
             },
@@ -385,6 +384,7 @@ def bench_ensemble(quick: bool) -> None:
                       f"time){extra}")  # fmt: skip
 
 
+SPANS: dict[str, list[int]] = {}  # the last watched run's first and last log time per topic
 VIEW_TOPICS = ("/view/scene", "/view/tf", "/view/terrain", "/sim/state", "/vehicle/imu")
 
 
@@ -411,9 +411,12 @@ def _cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
-async def _watch_view(port: int, counts: dict[str, int], window: list[float]) -> None:
+async def _watch_view(
+    port: int, counts: dict[str, int], window: list[float], spans: dict[str, list[int]]
+) -> None:
     """A Foxglove client: subscribe to VIEW_TOPICS, count message frames until the server
-    closes (the run's end); ``window`` gets the wall times of the first and last frame."""
+    closes (the run's end); ``window`` gets the wall times of the first and last frame,
+    ``spans`` the first and last log time (sim ns) per topic."""
     import json  # noqa: PLC0415
 
     import websockets  # noqa: PLC0415
@@ -435,6 +438,8 @@ async def _watch_view(port: int, counts: dict[str, int], window: list[float]) ->
                 if frame[0] == 1:
                     topic = topic_of[int.from_bytes(frame[1:5], "little")]
                     counts[topic] = counts.get(topic, 0) + 1
+                    log_time = int.from_bytes(frame[5:13], "little")
+                    spans.setdefault(topic, [log_time, log_time])[1] = log_time
                     now = time.monotonic()
                     if not window:
                         window.append(now)
@@ -475,7 +480,7 @@ def _run_with_view(
         cpu0, t0 = _cpu_seconds(pid), time.monotonic()
         cpu1, t1 = cpu0, t0
         if watch:
-            asyncio.run(_watch_view(port, counts, window))
+            asyncio.run(_watch_view(port, counts, window, SPANS))
         while proc.poll() is None:
             try:
                 cpu1, t1 = _cpu_seconds(pid), time.monotonic()
@@ -504,10 +509,17 @@ def bench_view(duration: float) -> None:
     port = 8790
     rt = ["default", "--pacing", "realtime", "--realtime-factor", "10", "--duration",
           str(duration)]  # fmt: skip
+    SPANS.clear()
     cpu, counts, watched, sim = _run_with_view(rt, port, watch=True)
     rates = ", ".join(f"{t} {n / max(watched, 1e-9):.0f}/s" for t, n in sorted(counts.items()))
     print(f"  default at 10x, realtime, a client on {len(counts)} channels: {rates}; "
           f"viewer CPU {100 * cpu:.0f}% of a core; world: {sim}")  # fmt: skip
+    first, last = SPANS.get("/view/tf", [0, 0])
+    made = round((last - first) * 1e-9 * 50.0) + 1  # /sim/state at the default 50 Hz
+    print(
+        f"    transforms: {counts.get('/view/tf', 0)} of the {made} states the world made "
+        f"while watched; relayed /sim/state: {counts.get('/sim/state', 0)}"
+    )
     cpu, _counts, _watched, sim = _run_with_view(rt, port + 1, watch=False)
     print(f"  the same with no client: viewer CPU {100 * cpu:.1f}% of a core; world: {sim}")
     sync = ["position_step", "--pacing", "sync", "--realtime-factor", "0", "--duration",

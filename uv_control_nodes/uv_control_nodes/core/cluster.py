@@ -29,7 +29,8 @@ def dask_client(workers: int, scheduler: str = "") -> Iterator[Any]:
     """A Dask client: of a ``LocalCluster`` of ``workers`` processes, or of ``scheduler``.
 
     The local cluster has one thread per worker (the runs hold the GIL) and its dashboard on
-    a free port, and is stopped when the block ends (Ctrl-C too).
+    a free port; its workers load the cores and the compiled kernels (:func:`warm_up`) before
+    the client is handed over; it is stopped when the block ends (Ctrl-C too).
 
     Raises:
         ConfigError: the scheduler cannot be reached (``--scheduler`` and the address).
@@ -52,7 +53,16 @@ def dask_client(workers: int, scheduler: str = "") -> Iterator[Any]:
         silence_logs=logging.ERROR,
     )
     with cluster, Client(cluster) as client:
+        client.run(warm_up)
         yield client
+
+
+def warm_up() -> None:
+    """Load the cores and numba's compiled kernels in a worker before its first task."""
+    from uv_control_nodes.core import ensemble  # noqa: F401, PLC0415
+    from uv_sim_node.core.simulation import warm_up as warm_kernels  # noqa: PLC0415
+
+    warm_kernels()
 
 
 def dask_runner(study: Study, client: Any) -> Runner:

@@ -31,7 +31,6 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
@@ -54,7 +53,7 @@ from uv_sim_node.core.batch import run_open_loop
 from uv_sim_node.core.errors import ConfigError, ModelError, UvError
 from uv_sim_node.core.scenario import Scenario, scenario_from_mapping
 from uv_sim_node.core.terrain import load_terrain
-from uv_sim_node.core.vehicle import load_vehicle
+from uv_sim_node.core.vehicle import load_vehicle, parse_vehicle
 
 __all__ = [
     "STATUSES",
@@ -204,7 +203,7 @@ def _run(
     folder: Path, shared: Path | None,
 ) -> dict[str, Any]:  # fmt: skip
     scenario = _scenario(study, scenario_map, files, folder, "")
-    vehicle = load_vehicle(scenario.vehicle)
+    vehicle = parse_vehicle(files[0], source=scenario.vehicle)  # what the file written holds
     terrain = load_terrain(scenario.terrain) if scenario.terrain else None
     if not scenario.control:
         return open_loop_metrics(scenario, run_open_loop(scenario), vehicle, terrain)
@@ -451,8 +450,3 @@ def run_study(
 def steps_per_row(study: Study) -> int:
     """Physics steps of one row (the nominal scenario's)."""
     return nominal_scenario(study).steps
-
-
-def as_float(values: Any) -> np.ndarray:
-    """A column as float64 (booleans 0/1), for statistics."""
-    return np.asarray(values, dtype=np.float64)
