@@ -6,6 +6,7 @@ slope estimate) or to read what the relay did (the vertical command, the switchi
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 
@@ -123,3 +124,56 @@ def measure_run(scenario: Scenario, result: ClosedLoopResult) -> AlvinMetrics:
         realtime_factor=result.realtime_factor,
         end_x=float(result.states[-1, 0]),
     )
+
+
+@dataclass(frozen=True)
+class LevelStretch:
+    """Samples over one level segment once the servo has had ``settle`` sweep periods to settle.
+
+    Args:
+        x0, x1: m, the segment.
+        t0, t1: s, from when the sonars have seen nothing but this segment for ``settle`` sweep
+            periods (the fits look one period back, ``period * u`` behind the bow, and the
+            sweep up to its trusted 12.2 m ahead, at -20 deg) to when a beam first reaches
+            past its end.
+        samples: indices into the run's samples.
+    """
+
+    x0: float
+    x1: float
+    t0: float
+    t1: float
+    samples: np.ndarray
+
+
+def level_stretches(
+    scenario: Scenario, result: ClosedLoopResult, settle: float = 8.0
+) -> list[LevelStretch]:
+    """Every level segment of the run's terrain long enough to judge rest on (issue 12).
+
+    Args:
+        settle: sweep periods from when the sonars see only the segment to the judging.
+    """
+    terrain = load_terrain(scenario.terrain)
+    vehicle = load_vehicle(scenario.vehicle)
+    bow = next(s for s in vehicle.sonars if s.name == "sweep").position[0]
+    period = float(scenario.control.get("sweep", {}).get("period", 6.0))
+    every = round(result.sample_t[1] / scenario.dt) if len(result.sample_t) > 1 else 1
+    t = result.sample_t
+    x = result.states[::every][: len(t), 0]
+    u = float(np.median(result.states[:, 3]))
+    pts = terrain.points
+    out = []
+    for (xa, za), (xb, zb) in itertools.pairwise(pts):
+        if za != zb:
+            continue
+        seen = (x + bow - (period + 1.0) * u - 1.0 >= xa) & (x + bow + 13.0 <= xb)
+        idx = np.nonzero(seen)[0]
+        if idx.size == 0:
+            continue
+        t0, t1 = float(t[idx[0]]) + settle * period, float(t[idx[-1]])
+        if t1 - t0 < 20.0:
+            continue
+        k = idx[(t[idx] >= t0) & (t[idx] <= t1)]
+        out.append(LevelStretch(float(xa), float(xb), t0, t1, k))
+    return out

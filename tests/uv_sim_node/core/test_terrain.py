@@ -300,7 +300,9 @@ def test_shipped_terrains_load_with_their_lengths() -> None:
         ter = load_terrain(name)
         length = ter.x_range[1] - ter.x_range[0]
         assert ter.description
-        if name.startswith("alvin_"):
+        if name == "alvin_rough_level":  # 600 m of alvin_rough, then 400 m level
+            assert length == pytest.approx(1000.0), name
+        elif name.startswith("alvin_"):
             assert 1150.0 <= length <= 1250.0, name
         else:
             assert 100.0 <= length <= 300.0, name

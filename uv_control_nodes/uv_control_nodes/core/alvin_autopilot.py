@@ -55,7 +55,8 @@ The ``control`` section (defaults shown)::
       clearance_margin: 2.0       # m, trouble when the fitted clearance is below
       sonar_timeout: 10.0         # s
       yaw: {kp: 2000.0, kd: 20000.0}   # N m/rad, N m s/rad
-      predict_stop: true          # the relay on the range where full thrust stops the motion
+      predict_stop: true          # corrections that end at rest (rest_manoeuvre); false: the
+                                  # report's relay on the range alone
       aim_offset: wanted          # or fitted: the literal reading (drifts into the bottom)
       noise: {euler_deg: 0.0, rates_deg_s: 0.0}
       setpoints: [[t, range_m, speed_m_s], ...]
@@ -79,6 +80,7 @@ from uv_control_nodes.core import control_section as section
 from uv_control_nodes.core.alvin_servo import BangBangServo
 from uv_control_nodes.core.design import MIN_SAMPLE_TIME
 from uv_control_nodes.core.measurement import ControllerStatus, Measurement, SonarEcho
+from uv_control_nodes.core.rest_manoeuvre import HeaveModel, Phase, RestManoeuvre
 from uv_control_nodes.core.tang import (
     BandSettings,
     LineFit,
@@ -147,8 +149,10 @@ class AlvinConfig:
         sonar_timeout: s, trouble when no valid track echo or no fit for this long.
         yaw_kp: N m/rad.
         yaw_kd: N m s/rad.
-        predict_stop: the relay acts on the range at which full thrust would stop the
-            relative heave motion (``AlvinAutopilot._stopping_error``), not the range now.
+        predict_stop: the relay starts a correction on the range at which full thrust would
+            stop the relative heave motion (``AlvinAutopilot._stopping_error``) and the
+            correction ends at rest (``rest_manoeuvre``); false: the report's relay on the
+            range alone.
         aim_offset: ``wanted``: MATH aims with the offset the fitted line has at the wanted
             clearance (the default); ``fitted``: with the fitted offset C itself (a literal
             reading of the report, kept to show why it is not the default: the clearance is
@@ -456,7 +460,6 @@ class AlvinAutopilot:
         self._demand = np.zeros(6)
         self._z_mount = float(self.sweep_spec.position[2])
         self._zdot = 0.0
-        self._braking = False
         self._last_sweep_t: float | None = None
         mass_z = float(vehicle.mass + vehicle.added_mass[2])
         self._decel_range = self._heave / mass_z / math.sin(config.grazing)
@@ -464,6 +467,24 @@ class AlvinAutopilot:
             (t.time_constant for t in vehicle.thrusters if abs(t.direction[2]) > 0.5),
             default=0.0,
         )
+        self.heave_model = HeaveModel(
+            mass=mass_z,
+            drag_down=float(vehicle.drag_quadratic[2]),
+            drag_up=float(vehicle.drag_quadratic_negative[2]),
+            net_weight=float(vehicle.weight - vehicle.buoyancy),
+            force=self._heave,
+            lag=self._heave_tau,
+            sample_time=config.sample_time,
+        )
+        self.manoeuvre = RestManoeuvre(self.servo, self.heave_model)
+        # rad: the slope one sweep can resolve, the range quantum over the sweep's footprint
+        # (its top beam at the trusted range): 0.1 m / 11.5 m = 0.5 deg for ALVIN.
+        top = config.sweep.amplitude / 2.0 - config.sweep.offset
+        footprint = self._trusted * max(math.cos(top), 0.1)
+        self._level_slope = self.track_spec.resolution / footprint
+        self._w = 0.0  # m/s, the sonar's vertical speed (NED) at the sample
+        self._error_est: float | None = None  # m, range error now, carried between pings
+        self._ping_error: tuple[float, float] | None = None  # (t, error) of a new trusted ping
 
     # -- the BodyController protocol --------------------------------------------------------
 
@@ -511,13 +532,20 @@ class AlvinAutopilot:
             self._last_valid_track_t = t
             self._last_fit_t = t
         dt = self._advance_model(t)
+        thrust_before = self.manoeuvre.thrust
+        self.manoeuvre.advance_thrust(dt)
         pitch = float(m.euler[1])
         depth = float(m.depth) + self._z_mount * math.cos(pitch)  # the sonar's depth
         if dt > 0.0 and self._history:
             # Heave rate from the pressure sensor's depth, lightly filtered (0.3 s).
             raw = (depth - self._history[-1][1]) / dt
             self._zdot += (raw - self._zdot) * (1.0 - math.exp(-dt / 0.3))
+            # The speed now: the mean over the last sample plus half a sample of the model's
+            # acceleration (second order; the manoeuvre's vernier needs ~1e-4 m/s).
+            mid_thrust = 0.5 * (thrust_before + self.manoeuvre.thrust)
+            self._w = raw + 0.5 * dt * self.heave_model.acceleration(raw, mid_thrust)
         self._history.append((t, depth, self._x_hat))
+        self._carry_error(t, dt)
         # A ping stamped at or before the last one taken is a repeat (the graph's simulator
         # repeats its sensors while it holds the world at t = 0): it is not a new sweep step.
         for echo in m.sonars.get(SWEEP_SONAR, ()):
@@ -527,6 +555,14 @@ class AlvinAutopilot:
         for echo in m.sonars.get(TRACK_SONAR, ()):
             if self._last_track is None or echo.t > self._last_track.t:
                 self._on_track_ping(echo)
+        if self.config.predict_stop and self._error_est is not None:
+            slope, gain = self._rest_line()
+            if slope == 0.0 and self.servo.state == 0:
+                sign = self.manoeuvre.drifts_out(self._error_est, self._w, gain)
+                if sign:
+                    self.manoeuvre.start(sign)
+            if self.manoeuvre.phase is not Phase.REST:
+                self.manoeuvre.step(self._error_est, self._w, self._rest_speed(slope), gain)
         self._check_trouble(t)
         x_force = self._surge_thrust(self.speed)
         z_force = self.servo.state * self._heave
@@ -701,25 +737,54 @@ class AlvinAutopilot:
         # Beyond the trusted range, or no echo within reach: the bottom is farther than wanted.
         # An echo from inside the minimum range: far too close (go up).
         far = max(self.servo.dead_zone, self._trusted - self.wanted_range)
-        if echo.trusted:
-            now_error = echo.range - self.wanted_range
-            error = now_error + self._stopping_error()
-        elif not echo.valid and echo.range <= self.track_spec.min_range:
-            now_error = error = -far
-        else:
-            now_error = error = far
-        before = self.servo.state
-        state = self.servo.update(error)
-        if not self.config.predict_stop or state == 0:
+        if not echo.trusted:
+            # No range to come to rest on: the relay alone, on "farther" or "too close".
+            self.manoeuvre.abort()
+            self._error_est = None
+            close = not echo.valid and echo.range <= self.track_spec.min_range
+            self.servo.update(-far if close else far)
             return
-        # Thrust +1 (down) drives the range rate negative: it brakes when the rate is > 0.
-        rate = self.range_rate()
-        if state != before:
-            self._braking = state * rate > 0.0
-        elif self._braking and state * rate <= 0.0 and abs(now_error) < self.servo.dead_zone:
-            # The braked motion has stopped inside the dead zone: off, rather than push on
-            # into the next swing (the relative heave is nearly undamped).
-            self.servo.stop()
+        now_error = echo.range - self.wanted_range
+        self._ping_error = (echo.t, now_error)
+        if not self.config.predict_stop:
+            self.servo.update(now_error)  # the report's relay, on the range alone
+            return
+        if self.manoeuvre.phase is Phase.REST:
+            # The relay starts a correction on the range at which full thrust would stop the
+            # motion; the manoeuvre then brings the vehicle to rest (rest_manoeuvre).
+            state = self.servo.decide(now_error + self._stopping_error())
+            if state != 0:
+                self._error_est = now_error
+                self.manoeuvre.start(state)
+
+    def _carry_error(self, t: float, dt: float) -> None:
+        """Carry the range error to ``t``: from a new ping, else on by the motion since."""
+        slope, gain = self._rest_line()
+        rate = -gain * (self._w - self._rest_speed(slope))  # m/s of range error
+        if self._ping_error is not None:
+            t_ping, error = self._ping_error
+            self._ping_error = None
+            self._error_est = error + rate * max(t - t_ping, 0.0)
+        elif self._error_est is not None:
+            self._error_est += rate * dt
+
+    def _rest_line(self) -> tuple[float, float]:
+        """(slope rad, gain): the bottom line rest is relative to, and d(range)/d(depth).
+
+        A fitted slope within what one sweep resolves (the range quantum over the sweep's
+        footprint, 0.5 deg for ALVIN) or within three standard errors counts as level: the
+        fits of a level bottom scatter by up to ~0.3 deg, which times the speed would be a
+        vertical speed to chase of ~3e-3 m/s, thirty times the manoeuvre's tolerance.
+        """
+        fit = self.fit
+        slope = 0.0
+        if fit is not None and abs(fit.slope) > max(3.0 * fit.slope_error, self._level_slope):
+            slope = fit.slope
+        return slope, math.cos(slope) / math.sin(self.config.grazing)
+
+    def _rest_speed(self, slope: float) -> float:
+        """m/s (NED), the vertical speed that keeps the clearance to the line: -u tan(alpha)."""
+        return -self._u_hat * math.tan(slope)
 
     def range_rate(self) -> float:
         """m/s, the track range's rate from the vehicle's motion against the fitted line.

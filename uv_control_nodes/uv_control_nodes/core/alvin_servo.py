@@ -81,10 +81,16 @@ class BangBangServo:
         self._dead_zone = dead_zone
         self._hysteresis = hysteresis
 
-    def stop(self) -> None:
-        """Switch off now (a switching if it was on): the caller's rest rule."""
-        if self._state != 0:
-            self._state = 0
+    def force(self, state: int) -> None:
+        """Set the output (-1, 0, +1) from outside the relay (a switching if it changes).
+
+        The correction that brings the vehicle to rest (``rest_manoeuvre``) drives the output
+        once the relay has started it.
+        """
+        if state not in (-1, 0, 1):
+            raise ServoError(f"servo output must be -1, 0 or +1, got {state!r}")
+        if state != self._state:
+            self._state = state
             self._switchings += 1
 
     def update(self, error: float) -> int:
@@ -98,6 +104,18 @@ class BangBangServo:
 
         Raises:
             ServoError: a non-finite error (never NaN to a thruster).
+        """
+        new = self.decide(error)
+        if new != self._state:
+            self._switchings += 1
+            self._state = new
+        return new
+
+    def decide(self, error: float) -> int:
+        """The output :meth:`update` would give for ``error``, without taking it.
+
+        Raises:
+            ServoError: a non-finite error.
         """
         if not math.isfinite(error):
             raise ServoError(f"range error must be finite, got {error!r}")
@@ -115,7 +133,4 @@ class BangBangServo:
             new = -1
         else:
             new = 0
-        if new != self._state:
-            self._switchings += 1
-            self._state = new
         return new

@@ -78,6 +78,8 @@ class LineFit:
         points: the number of echoes fitted.
         residual: m, RMS perpendicular distance of the echoes from the line.
         vertical: the points lie on a vertical line.
+        slope_error: rad, the standard error of ``slope`` (least squares: the residuals'
+            scatter over the echoes' spread along the line); 0 for a wall or a perfect fit.
     """
 
     slope: float
@@ -87,6 +89,7 @@ class LineFit:
     points: int
     residual: float
     vertical: bool
+    slope_error: float = 0.0
 
     @property
     def clearance(self) -> float:
@@ -183,7 +186,11 @@ def fit_line(x: Sequence[float] | FloatArray, y: Sequence[float] | FloatArray) -
     normal = offset * c
     dist = -X * s + Y * c - normal  # perpendicular distances of the points from the line
     residual = math.sqrt(float(dist @ dist) / n)
-    return LineFit(slope, tan_slope, offset, normal, n, residual, False)
+    # Standard error of the least-squares slope (e.g. Draper and Smith, ch. 1.4): var(tan) =
+    # s_y^2 / Sxx with the vertical residuals dist / cos(alpha), and d(alpha) = cos^2 d(tan).
+    dof = max(n - 2, 1)
+    slope_error = math.sqrt(float(dist @ dist) / dof / sxx) * c
+    return LineFit(slope, tan_slope, offset, normal, n, residual, False, slope_error)
 
 
 def track_angle(slope: float, normal_offset: float, wanted_range: float) -> TrackAim:
