@@ -12,6 +12,7 @@ import numpy as np
 import pandas as pd
 import pytest
 import yaml
+from dask.distributed import LocalCluster
 from pandas.testing import assert_frame_equal
 
 from uv_control_nodes.core import ensemble
@@ -199,3 +200,25 @@ def test_with_the_nominal_model_the_controller_designs_on_the_vehicle_file(tmp_p
     expected = math.degrees(result.setpoints[-1, 2] - result.states[k, 5])
     assert row["final_error_yaw_deg"] == pytest.approx(expected, abs=1e-12)
     assert row["final_error_yaw_deg"] != ensemble.run_sample(known, i)["final_error_yaw_deg"]
+
+
+def test_a_scheduler_address_runs_the_study_on_that_cluster(tmp_path: Path) -> None:
+    study = _pitch_study(tmp_path)
+    serial = ensemble.run_serial(study)
+    # the user's cluster, started by the test
+    with LocalCluster(n_workers=1, threads_per_worker=1, dashboard_address=":0") as cluster:
+        store = TableStore(tmp_path / "out", study, "test")
+        with dask_client(0, cluster.scheduler_address) as client:
+            table, _ = ensemble.run_study(
+                store, dask_runner(study, client), rows=study.rows, chunk_size=3
+            )
+            assert len(client.scheduler_info()["workers"]) == 1
+    assert_frame_equal(serial, table, check_exact=True)
+
+
+def test_an_unreachable_scheduler_is_an_error_naming_it() -> None:
+    with (
+        pytest.raises(ConfigError, match=r"--scheduler: cannot connect"),
+        dask_client(0, "tcp://127.0.0.1:9", timeout="1s"),
+    ):
+        pass

@@ -25,12 +25,17 @@ __all__ = ["dask_client", "dask_runner"]
 
 
 @contextmanager
-def dask_client(workers: int, scheduler: str = "") -> Iterator[Any]:
+def dask_client(workers: int, scheduler: str = "", timeout: str = "10s") -> Iterator[Any]:
     """A Dask client: of a ``LocalCluster`` of ``workers`` processes, or of ``scheduler``.
 
     The local cluster has one thread per worker (the runs hold the GIL) and its dashboard on
     a free port; its workers load the cores and the compiled kernels (:func:`warm_up`) before
     the client is handed over; it is stopped when the block ends (Ctrl-C too).
+
+    Args:
+        workers: local worker processes (without ``scheduler``).
+        scheduler: a running scheduler's address (``tcp://host:8786``), or "" for local.
+        timeout: how long to try to reach ``scheduler`` (Dask's duration string).
 
     Raises:
         ConfigError: the scheduler cannot be reached (``--scheduler`` and the address).
@@ -39,7 +44,7 @@ def dask_client(workers: int, scheduler: str = "") -> Iterator[Any]:
 
     if scheduler:
         try:
-            client = Client(scheduler, timeout="10s")
+            client = Client(scheduler, timeout=timeout)
         except (OSError, TimeoutError) as exc:
             raise ConfigError("--scheduler", f"cannot connect: {exc}", scheduler) from None
         with client:
