@@ -99,7 +99,9 @@ def test_failing_samples_are_rows_with_their_reason(tmp_path: Path) -> None:
 def test_an_invalid_draw_is_a_row_naming_the_field(tmp_path: Path) -> None:
     data = dict(ORIENTATION, vary={"vehicle.thrusters[0].time_constant": {"normal": [0.0, 1.0]}})
     data["samples"] = 6
-    table = ensemble.run_serial(_study(tmp_path, data))
+    study = _study(tmp_path, data)
+    ensemble.check_study(study)  # the draws are not the study's errors: the study runs
+    table = ensemble.run_serial(study)
     negative = table["vehicle.thrusters[0].time_constant"] <= 0.0
     assert negative.any()
     assert (~negative).any()

@@ -115,24 +115,24 @@ def nominal_scenario(study: Study) -> Scenario:
 def check_study(study: Study) -> None:
     """Check that the nominal sample is a valid run, as far as it can be without running it.
 
-    The scenario with ``set`` applied goes through the scenario's, the vehicle's and the
-    control section's own validation; so do the changed files of the first row's draw
-    (a bad path or a value of the wrong type shows here, not as a table of failures).
+    The scenario with ``set`` applied (and no variable changed) goes through the scenario's,
+    the vehicle's, the terrain's and the control section's own validation, so that a bad
+    ``set`` stops the study before it starts. A draw that makes a bad file is not checked
+    here: that row is an ``invalid`` row of the table.
 
     Raises:
-        ConfigError: naming the study's field, or the scenario's or vehicle's field that the
-            study made bad.
+        ConfigError: naming the scenario's, vehicle's or control section's field the study's
+            ``set`` made bad.
     """
-    for values, seed in (({}, None), (draw(study, 0).values, None)):
-        scenario_map, vehicle_map, terrain_map = apply_values(study, values, seed)
-        with tempfile.TemporaryDirectory() as tmp:
-            files = (vehicle_map, terrain_map)
-            scenario = _scenario(study, scenario_map, files, Path(tmp), study.source)
-            if scenario.terrain:
-                load_terrain(scenario.terrain)
-            load_vehicle(scenario.vehicle)
-            if scenario.control:
-                control_from_mapping(scenario.control, scenario.source)
+    scenario_map, vehicle_map, terrain_map = apply_values(study, {}, None)
+    with tempfile.TemporaryDirectory() as tmp:
+        files = (vehicle_map, terrain_map)
+        scenario = _scenario(study, scenario_map, files, Path(tmp), study.source)
+        if scenario.terrain:
+            load_terrain(scenario.terrain)
+        load_vehicle(scenario.vehicle)
+        if scenario.control:
+            control_from_mapping(scenario.control, scenario.source)
 
 
 def _scenario(
