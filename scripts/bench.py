@@ -384,7 +384,7 @@ def bench_ensemble(quick: bool) -> None:
                       f"time){extra}")  # fmt: skip
 
 
-SPANS: dict[str, list[int]] = {}  # the last watched run's first and last log time per topic
+SPANS: dict[str, list[int]] = {}  # the last watched run's log times per topic
 VIEW_TOPICS = ("/view/scene", "/view/tf", "/view/terrain", "/sim/state", "/vehicle/imu")
 
 
@@ -416,7 +416,7 @@ async def _watch_view(
 ) -> None:
     """A Foxglove client: subscribe to VIEW_TOPICS, count message frames until the server
     closes (the run's end); ``window`` gets the wall times of the first and last frame,
-    ``spans`` the first and last log time (sim ns) per topic."""
+    ``spans`` the log times (sim ns) per topic; all from the world's start (t > 0)."""
     import json  # noqa: PLC0415
 
     import websockets  # noqa: PLC0415
@@ -437,9 +437,11 @@ async def _watch_view(
             if isinstance(frame, bytes):
                 if frame[0] == 1:
                     topic = topic_of[int.from_bytes(frame[1:5], "little")]
-                    counts[topic] = counts.get(topic, 0) + 1
                     log_time = int.from_bytes(frame[5:13], "little")
-                    spans.setdefault(topic, [log_time, log_time])[1] = log_time
+                    if log_time == 0:
+                        continue  # the world held at t = 0 until the graph listened
+                    counts[topic] = counts.get(topic, 0) + 1
+                    spans.setdefault(topic, []).append(log_time)
                     now = time.monotonic()
                     if not window:
                         window.append(now)
@@ -514,11 +516,16 @@ def bench_view(duration: float) -> None:
     rates = ", ".join(f"{t} {n / max(watched, 1e-9):.0f}/s" for t, n in sorted(counts.items()))
     print(f"  default at 10x, realtime, a client on {len(counts)} channels: {rates}; "
           f"viewer CPU {100 * cpu:.0f}% of a core; world: {sim}")  # fmt: skip
-    first, last = SPANS.get("/view/tf", [0, 0])
-    made = round((last - first) * 1e-9 * 50.0) + 1  # /sim/state at the default 50 Hz
+    stamps = SPANS.get("/view/tf", [0])
+    relayed = SPANS.get("/sim/state", [0])
+    made = round((max(stamps) - min(stamps)) * 1e-9 * 50.0) + 1  # /sim/state at 50 Hz
+    # A relayed topic starts at its channel's advertisement, up to discovery_period (1 s of
+    # wall time) after the topic appeared; its log times are the newest /clock's.
+    since = round((max(relayed) - min(relayed)) * 1e-9 * 50.0) + 1
     print(
-        f"    transforms: {counts.get('/view/tf', 0)} of the {made} states the world made "
-        f"while watched; relayed /sim/state: {counts.get('/sim/state', 0)}"
+        f"    transforms at {len(set(stamps))} of the {made} state stamps the world made "
+        f"while watched; relayed /sim/state: {len(relayed)} of the ~{since} made since its "
+        f"channel was advertised"
     )
     cpu, _counts, _watched, sim = _run_with_view(rt, port + 1, watch=False)
     print(f"  the same with no client: viewer CPU {100 * cpu:.1f}% of a core; world: {sim}")
