@@ -3,8 +3,10 @@
 Row ``i`` is the batch run (:func:`~uv_sim_node.core.batch.run_open_loop` or
 :func:`~uv_control_nodes.core.closed_loop.run_closed_loop`, the cores ``scripts/batch.sh``
 runs) of the study's scenario with draw ``i``'s values (:mod:`~uv_control_nodes.core.sampling`)
-applied to the scenario and its vehicle file (:func:`~uv_control_nodes.core.study.apply_values`),
-measured by :mod:`~uv_control_nodes.core.run_metrics`. A row depends only on the study and
+applied to the scenario, its vehicle file and its terrain file
+(:func:`~uv_control_nodes.core.study.apply_values`; the controller made from the nominal vehicle
+file unless the study says ``controller_model: true``), measured by
+:mod:`~uv_control_nodes.core.run_metrics`. A row depends only on the study and
 ``i``: the serial table and the table of any number of workers are equal bit for bit.
 
 A run that fails is a row too: ``status`` says how (``model_failure``: the model could not go
@@ -58,15 +60,23 @@ from uv_sim_node.core.vehicle import load_vehicle, parse_vehicle
 __all__ = [
     "STATUSES",
     "Progress",
+    "Runner",
     "TableStore",
     "check_study",
     "chunks",
     "columns",
     "frame",
+    "mode_factory",
+    "nominal_model_factory",
+    "nominal_scenario",
     "run_chunk",
     "run_sample",
     "run_serial",
+    "run_study",
     "sample_files",
+    "serial_runner",
+    "steps_per_row",
+    "table_metadata",
 ]
 
 STATUSES = ("ok", "model_failure", "invalid", "error")
