@@ -195,6 +195,9 @@ def test_view_model_messages_decode_to_the_pose_hull_and_beams() -> None:
     again = model.scene()
     assert again is not None
     assert {e["id"] for e in _decode(SceneUpdate, again)["entities"]} == set(entities) | {"track"}
+    without = model.scene(track=False)
+    assert without is not None
+    assert {e["id"] for e in _decode(SceneUpdate, without)["entities"]} == set(entities)
 
 
 def test_terrain_update_is_the_terrain_file() -> None:

@@ -119,6 +119,9 @@ def test_the_scene_is_the_runs_ground_truth(exported: tuple[Path, Mcap]) -> None
         assert_allclose(Rotation.from_quat(quat).as_matrix(), expected, atol=1e-12)
     scenes = _decoded(mcap, "/view/scene")
     assert [t for t, _m in scenes] == list(range(0, DURATION, 100_000_000))
+    # The growing track once a second of sim time (at t = 0 it is a single point: none).
+    tracks = [t for t, m in scenes if any(e["id"] == "track" for e in m["entities"])]
+    assert tracks == [1_000_000_000]
     terrain = load_terrain("gentle_slope")
     echoes = 0
     for _t, scene in scenes[1:]:  # the first scene comes before the first pings' beams

@@ -320,8 +320,14 @@ class ViewModel:
         )
         return FrameTransforms(transforms=[fixed, body])
 
-    def scene(self) -> SceneUpdate | None:
-        """The vehicle's entities at the newest pose (None before the first state)."""
+    def scene(self, *, track: bool = True) -> SceneUpdate | None:
+        """The vehicle's entities at the newest pose (None before the first state).
+
+        Args:
+            track: include the track. It is the one entity that grows (up to
+                ``track_points`` points, ~30 B each), so callers send it less often; the app
+                keeps an entity until a new one of its id comes.
+        """
         if self.pose is None:
             return None
         stamp = timestamp(self.pose.t_ns)
@@ -352,8 +358,8 @@ class ViewModel:
             entities.append(
                 SceneEntity(timestamp=timestamp(t), frame_id=BASE, id=f"beam/{name}", lines=[line])
             )
-        if len(self.track.points) >= 2:
-            track = LinePrimitive(
+        if track and len(self.track.points) >= 2:
+            path = LinePrimitive(
                 type=LinePrimitiveLineType.LineStrip,
                 pose=_pose(),
                 thickness=0.05,
@@ -361,7 +367,7 @@ class ViewModel:
                 color=TRACK_COLOR,
             )
             entities.append(
-                SceneEntity(timestamp=stamp, frame_id=MAP_NED, id="track", lines=[track])
+                SceneEntity(timestamp=stamp, frame_id=MAP_NED, id="track", lines=[path])
             )
         entities += [entity for _t, entity in self.setpoints.values()]
         return SceneUpdate(entities=entities)

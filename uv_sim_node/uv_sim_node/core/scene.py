@@ -55,7 +55,7 @@ class SceneParams:
     terrain_half_width: float = 15.0
     arrow_length: float = 1.0
     track_spacing: float = 0.2
-    track_points: int = 4000
+    track_points: int = 2000
 
     def __post_init__(self) -> None:
         """Check every field (one line naming it)."""

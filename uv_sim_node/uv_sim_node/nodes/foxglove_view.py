@@ -60,6 +60,7 @@ from uv_sim_node.nodes.link import message_class
 from uv_sim_node.nodes.shell import declare_float, declare_int, declare_scenario, run_node, spin
 
 HOUSEKEEPING = 0.1  # s wall between checks of who watches what
+TRACK_PERIOD = 1.0  # s wall between two tracks in the scene (it grows; the app keeps the last)
 EXCLUDE = ("/sync/*", "/parameter_events")  # bookkeeping: nothing to plot
 
 
@@ -120,6 +121,7 @@ class FoxgloveViewNode(Node):
         self.clock_sub: Any = None
         self.sim_ns = 0
         self.next_scene = 0.0
+        self.next_track = 0.0
         self.next_housekeeping = 0.0
         self.next_discovery = 0.0
         self.scenes = 0
@@ -230,7 +232,10 @@ class FoxgloveViewNode(Node):
         now = time.monotonic()
         if now >= self.next_scene and self.scene_ch.has_sinks():
             self.next_scene = now + self.scene_period
-            update = self.model.scene()
+            track = now >= self.next_track
+            if track:
+                self.next_track = now + TRACK_PERIOD
+            update = self.model.scene(track=track)
             if update is not None:
                 self.scene_ch.log(update, log_time=t_ns)
                 self.scenes += 1

@@ -4,7 +4,8 @@ Writes one MCAP file for the Foxglove app: every topic of the bag, its CDR bytes
 with its ``ros2msg`` schema and its bag time (what plots read, as from the bag itself), plus
 the view's own channels made from the bag's ``/sim/state``, sonars and set points by the same
 core as the live node (``core/foxglove_view.py``): ``/view/tf`` at every state,
-``/view/scene`` every ``--scene-period`` s of sim time, ``/view/terrain`` at the start and
+``/view/scene`` every ``--scene-period`` s of sim time (the track in it once a second),
+``/view/terrain`` at the start and
 every ``--terrain-period`` s (so that a seek anywhere in the file finds it). Opened with the
 shipped layout (docs/foxglove_layout.json) it shows the same two views and plots as a live
 run. A bag does not carry its scenario: ``--scenario`` gives the vehicle and the terrain.
@@ -37,6 +38,8 @@ from uv_sim_node.core.scene import SceneParams
 from uv_sim_node.core.stamps import stamp_ns
 from uv_sim_node.core.terrain import load_terrain
 from uv_sim_node.core.vehicle import load_vehicle
+
+TRACK_NS = 1_000_000_000  # ns of sim time between two tracks in the scene
 
 
 class _OneLineParser(argparse.ArgumentParser):
@@ -92,7 +95,7 @@ def export(bag: Path, out: Path, args: argparse.Namespace) -> tuple[int, int]:
                 types[name] = info.msgtype
                 channels[name] = foxglove.Channel(name, schema=ros2_schema(store, info.msgtype),
                                                   message_encoding="cdr", context=fox)  # fmt: skip
-        next_scene = next_terrain = -1
+        next_scene = next_terrain = next_track = -1
         for topic, t_ns, data in reader.messages(list(channels)):
             channels[topic].log(data, log_time=t_ns)
             relayed += 1
@@ -112,7 +115,10 @@ def export(bag: Path, out: Path, args: argparse.Namespace) -> tuple[int, int]:
                     terrain_ch.log(update, log_time=stamp)
             if stamp >= next_scene:
                 next_scene = stamp + scene_ns
-                scene = model.scene()
+                track = stamp >= next_track
+                if track:  # the growing track once a second of sim time, not in every scene
+                    next_track = stamp + TRACK_NS
+                scene = model.scene(track=track)
                 if scene is not None:
                     scene_ch.log(scene, log_time=stamp)
                     scenes += 1
