@@ -55,6 +55,8 @@ async def _watch(url: str, topics: list[str], seconds: float, until: Any) -> Rec
                 frame = await asyncio.wait_for(ws.recv(), timeout=0.2)
             except TimeoutError:
                 continue
+            except websockets.ConnectionClosed:
+                break  # the server stopped (the run's end): what came is what the client saw
             if isinstance(frame, bytes):
                 if frame[0] == MESSAGE_DATA:
                     sub, log_time = struct.unpack_from("<IQ", frame, 1)
