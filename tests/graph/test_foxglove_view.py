@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import re
+import signal
 import socket
 import subprocess
 import time
@@ -200,6 +201,12 @@ def test_a_client_sees_the_ground_truth(graph: Graph) -> None:
 
     # Nobody watches again: the subscriptions go.
     assert graph.spin_until(lambda: not _view_subscribes(graph, "/sim/state"), 5.0)
+    # And it stops like every node: within 2 s of SIGINT, exit 0 (test_stop.py's rule).
+    view = graph.procs["foxglove_view"]
+    sent = time.monotonic()
+    view.send_signal(signal.SIGINT)
+    assert view.wait(timeout=10) == 0
+    assert time.monotonic() - sent < 2.0
 
 
 def scenario_terrain_depth(x: float) -> float:
