@@ -82,12 +82,19 @@ def test_a_row_does_not_depend_on_the_study_size_and_the_grid_is_a_full_factoria
     small, big = _study(vary, samples=2), _study(vary, samples=5)
     assert small.rows == 12
     assert big.rows == 30
-    for i in range(2):  # grid point 0: draws 0 and 1 are the same in both studies
+    for i in range(small.rows):  # raising samples appends rows: the first 12 are the same
         assert draw(small, i) == draw(big, i)
-    points = [(d.values["control.redesign"], d.values["control.poles.wn"])
-              for d in (draw(big, i) for i in range(big.rows))]  # fmt: skip
+    rows = [draw(big, i) for i in range(big.rows)]
+    points = [(d.values["control.redesign"], d.values["control.poles.wn"]) for d in rows]
     assert sorted(set(points)) == sorted((r, w) for r in (True, False) for w in (0.5, 0.7, 0.9))
     assert all(points.count(p) == 5 for p in set(points))
+    # every grid point sees the same draws (and the same scenario seed): a paired comparison
+    for d in range(5):
+        same = [r for r in rows if r.draw == d]
+        assert len(same) == 6
+        assert len({r.values["vehicle.mass"] for r in same}) == 1
+        assert len({r.scenario_seed for r in same}) == 1
+    assert len({r.values["vehicle.mass"] for r in rows}) == 5
     with pytest.raises(ConfigError, match=r"sample: must be in \[0, 30\)"):
         draw(big, 30)
 

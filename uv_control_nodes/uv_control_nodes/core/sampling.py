@@ -1,13 +1,15 @@
 """Drawing a study's samples: the values of sample ``i``, from its own seed.
 
-Sample ``i`` draws from ``numpy.random.default_rng(SeedSequence(study.seed, spawn_key=(i,)))``,
-which is the ``i``-th child of ``SeedSequence(study.seed).spawn`` (numpy's documented way to
-make independent streams): a row depends only on the study and its index, never on how many
-workers ran the study, in which order, or how many samples the study has (raising ``samples``
-keeps the rows already drawn).
+Row ``i`` is draw ``d = i // G`` at grid point ``g = i % G`` (``G`` the points of the full
+factorial over the grids, the last grid varying fastest). Draw ``d`` takes its values from
+``numpy.random.default_rng(SeedSequence(study.seed, spawn_key=(d,)))``, the ``d``-th child of
+``SeedSequence(study.seed).spawn`` (numpy's documented way to make independent streams).
 
-Rows are numbered grid point by grid point: row ``i`` is draw ``i`` at grid point
-``i // samples`` (the grids' values in a full factorial, the last grid varying fastest).
+So a row depends only on the study and its index, never on how many workers ran the study, in
+which order, or how many samples it has (raising ``samples`` appends rows and keeps those
+already drawn); and every grid point sees the same draws, the same scenario seed included
+(common random numbers: the grid's settings are compared on the same vehicles and the same
+noise, a paired comparison).
 
 References:
     NumPy, "Parallel random number generation" (SeedSequence spawning).
@@ -35,11 +37,15 @@ class Draw:
 
     Args:
         index: the row, from 0.
+        draw: the draw, ``index // grid points``.
+        point: the grid point, ``index % grid points``.
         values: path -> value, in the study's order (the factor of a ``relative`` variable).
         scenario_seed: the scenario's ``seed`` in this row (None: the file's own).
     """
 
     index: int
+    draw: int
+    point: int
     values: dict[str, Any]
     scenario_seed: int | None
 
@@ -57,8 +63,9 @@ def draw(study: Study, index: int) -> Draw:
     """
     if not 0 <= index < study.rows:
         raise ConfigError("sample", f"must be in [0, {study.rows})", index, source=study.source)
-    rng = sample_rng(study.seed, index)
-    point = _grid_point(study, index // study.samples)
+    d, g = divmod(index, study.grid_points)
+    rng = sample_rng(study.seed, d)
+    point = _grid_point(study, g)
     values: dict[str, Any] = {}
     for v in study.variables:
         # Every variable draws from the stream, grids too (a fixed number of draws per
@@ -67,7 +74,7 @@ def draw(study: Study, index: int) -> Draw:
         if v.kind is Kind.GRID:
             rng.random()
     seed = int(rng.integers(0, SEED_LIMIT)) if study.vary_seed else None
-    return Draw(index=index, values=values, scenario_seed=seed)
+    return Draw(index=index, draw=d, point=g, values=values, scenario_seed=seed)
 
 
 def _one(v: Variable, rng: np.random.Generator) -> Any:
