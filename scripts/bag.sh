@@ -10,7 +10,7 @@
 # info prints the summary (exit 1 for a missing, unfinished or corrupt bag); record records
 # every topic of the graph on this ROS_DOMAIN_ID; play publishes the bag (and /clock from it)
 # paced on the wall clock; foxglove writes the bag with the live view's scene and transforms
-# into one MCAP file for the Foxglove app (README "Watching a run in Foxglove"). Exit code 2
+# into one MCAP file for the Foxglove app (docs/foxglove.md). Exit code 2
 # for a bad argument.
 set -euo pipefail
 . "$(dirname "${BASH_SOURCE[0]}")/_common.sh"

@@ -547,7 +547,7 @@ def main() -> int:
     args = parser.parse_args()
     if args.view:
         print(f"machine: {os.cpu_count()} cores, python {sys.version.split()[0]}")
-        print('Foxglove view (foxglove_view; README "Watching a run in Foxglove"):')
+        print("Foxglove view (foxglove_view; docs/foxglove.md):")
         bench_view(30.0 if args.quick else 60.0)
         return 0
     if args.ensemble:
@@ -575,7 +575,7 @@ def main() -> int:
     print("synchronous graph (docs/sync.md):")
     floor = lockstep_floor(1000 if args.quick else 3000)
     bench_sync_graph(60.0 if args.quick else 300.0, floor)
-    print('Foxglove view (foxglove_view; README "Watching a run in Foxglove"):')
+    print("Foxglove view (foxglove_view; docs/foxglove.md):")
     bench_view(30.0 if args.quick else 60.0)
     return 0
 

@@ -18,7 +18,7 @@
 # sim time, the speed, the mode and the slip (realtime) or the slowest participant (sync): in
 # place on a terminal, at every tenth of the run in a log or a pipe. --view also starts
 # foxglove_view: connect the Foxglove app to ws://localhost:8765 (--view-port N) to watch the
-# run live (README "Watching a run in Foxglove"); it only listens and never slows the world.
+# run live (docs/foxglove.md); it only listens and is never waited for.
 set -euo pipefail
 . "$(dirname "${BASH_SOURCE[0]}")/_common.sh"
 
