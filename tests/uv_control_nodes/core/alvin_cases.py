@@ -147,7 +147,7 @@ class LevelStretch:
 
 
 def level_stretches(
-    scenario: Scenario, result: ClosedLoopResult, settle: float = 8.0
+    scenario: Scenario, result: ClosedLoopResult, settle: float = 4.0
 ) -> list[LevelStretch]:
     """Every level segment of the run's terrain long enough to judge rest on (issue 12).
 

@@ -20,7 +20,7 @@ autopilot's estimates. The criteria and their reasons (docs/alvin_autopilot.md):
 * **Switchings**: 0 on the level bottom (started at the wanted clearance); elsewhere at most
   9 per minute (one push-off-brake-off correction, 4 switchings, per ~27 s); the hysteresis
   must lower the report's relay's (against the same run with H = 0); and on every level
-  stretch the servo comes to rest (zero switchings from 48 s after the sonars see only it).
+  stretch the servo comes to rest (zero switchings from 24 s after the sonars see only it).
 """
 
 from __future__ import annotations
@@ -172,11 +172,11 @@ REST_RUNS = {"alvin_ridge": 2, "alvin_ramps": 5, "alvin_rough_level": 1}
 
 @pytest.mark.parametrize("name", list(REST_RUNS))
 def test_the_servo_comes_to_rest_on_every_level_stretch(name: str) -> None:
-    """Once the sonars have seen only a level bottom for eight sweep periods (48 s): zero
+    """Once the sonars have seen only a level bottom for four sweep periods (24 s): zero
     switchings to the end of the stretch and the range inside the dead zone, after any
     feature (the report's relay alone hunts there for the rest of the run: 5.85 a minute
-    after the ridge). Measured: the last switching 8-19 s after the sonars see only the level
-    bottom, 46 s on one ramps flat (docs/alvin_autopilot.md: the issue's 12 s is not met).
+    after the ridge). Measured: the last switching 5-19 s after the sonars see only the level
+    bottom (docs/alvin_autopilot.md: the issue's 12 s is met on two of six stretches).
     """
     scenario = load_scenario(name)
     result = run_closed_loop(scenario)

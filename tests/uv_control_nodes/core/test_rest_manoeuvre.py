@@ -70,6 +70,33 @@ def test_a_correction_ends_at_rest_inside_the_window(error: float) -> None:
     assert manoeuvre.servo.switchings == 4
 
 
+@pytest.mark.parametrize("w", [0.003, -0.01, 0.03])
+def test_a_drift_near_the_centre_runs_up_first_and_ends_at_rest(w: float) -> None:
+    """From the centre there is no room to reach the vernier's speed and stop inside the
+    window: the correction first runs up away from the far edge, then ends at rest (one
+    more switching: run-up, push, off, brake, off)."""
+    servo = BangBangServo(0.55, 0.40)
+    manoeuvre = RestManoeuvre(servo, ALVIN)
+    gain = 1.0 / math.sin(math.radians(45.0))
+    sign = manoeuvre.drifts_out(0.0, w, gain)
+    assert sign == (-1 if w > 0 else 1)
+    manoeuvre.start(sign)
+    error, thrust, phases = 0.0, 0.0, set()
+    for _ in range(1200):
+        if manoeuvre.phase is not Phase.REST:
+            manoeuvre.step(error, w, 0.0, gain)
+            phases.add(manoeuvre.phase)
+        w1, thrust, z = ALVIN.advance(w, thrust, servo.state * ALVIN.force, ALVIN.sample_time)
+        error -= gain * z
+        w = w1
+        manoeuvre.advance_thrust(ALVIN.sample_time)
+    assert Phase.RUNUP in phases
+    assert manoeuvre.phase is Phase.REST
+    assert abs(w) <= manoeuvre.tolerance
+    assert abs(error) <= manoeuvre.window
+    assert servo.switchings == 5
+
+
 def test_a_relay_that_only_switches_off_would_leave_the_push_speed() -> None:
     """The reference the manoeuvre improves on: a push of the same length with no brake
     leaves its whole speed (the limit cycle's cause), here > 10x the tolerance."""

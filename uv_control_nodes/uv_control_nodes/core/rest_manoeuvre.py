@@ -159,6 +159,7 @@ class Phase(enum.Enum):
     """Where the manoeuvre is."""
 
     REST = "rest"
+    RUNUP = "runup"
     PUSH = "push"
     COAST = "coast"
     BRAKE = "brake"
@@ -206,6 +207,7 @@ class RestManoeuvre:
         self._brake_left = 0
         self._thrust = 0.0
         self._output = 0
+        self._runup_checked = False
 
     @property
     def thrust(self) -> float:
@@ -223,6 +225,7 @@ class RestManoeuvre:
             raise ServoError(f"a correction's sign must be -1 or +1, got {sign!r}")
         self.phase = Phase.PUSH
         self._sign = sign
+        self._runup_checked = False
 
     def abort(self) -> None:
         """Give the output back to the relay (no trusted range): the phase is REST."""
@@ -241,7 +244,9 @@ class RestManoeuvre:
         that would carry the range error beyond the window within :data:`REST_HORIZON`, and
         is more than three tolerances (a vernier's remainder is not chased), starts a push
         toward the centre from the side it drifts to: +1 (down) or -1 (up). Outside the window
-        already, the push is toward the centre.
+        already, the push is toward the centre. Near the centre the correction first runs up
+        away from the far edge (:meth:`step`): there a push could not reach the vernier's speed
+        and still stop inside the window.
         """
         if self.phase is not Phase.REST:
             return 0
@@ -250,13 +255,29 @@ class RestManoeuvre:
         if abs(w) <= 3.0 * self.tolerance:
             return 0
         if abs(error) > self.window:  # already out of the window: back toward the centre
-            return 1 if error > 0.0 else -1
-        k = self.model.drag_rate(w)
-        drift = w * REST_HORIZON if k <= 0.0 else math.log1p(k * abs(w) * REST_HORIZON) / k
-        future = error - gain * math.copysign(drift, w)
-        if abs(future) <= self.window:
-            return 0
-        return 1 if future > 0.0 else -1
+            sign = 1 if error > 0.0 else -1
+        else:
+            k = self.model.drag_rate(w)
+            drift = w * REST_HORIZON if k <= 0.0 else math.log1p(k * abs(w) * REST_HORIZON) / k
+            future = error - gain * math.copysign(drift, w)
+            if abs(future) <= self.window:
+                return 0
+            sign = 1 if future > 0.0 else -1
+        return sign
+
+    def run_length(self, sign: int, gain: float) -> float:
+        """m of depth a correction toward ``sign`` needs to end inside the window at rest.
+
+        Push to the vernier's speed v and brake again (``v^2 / a``), and coast one quantum's
+        worth of drag loss between (``q / (k v)``).
+        """
+        m = self.model
+        k = m.drag_rate(float(sign))
+        width = 2.0 * self.window / max(gain, 1e-6)
+        if k <= 0.0 or width <= 0.0:
+            return 0.0
+        v = CRUISE_MARGIN * m.quantum / (k * width)
+        return v * v * m.mass / m.force + m.quantum / (k * v)
 
     def settled(self, w: float) -> tuple[float, float]:
         """(m/s, m down): the speed once the thrust in the props' lag has acted, and the way.
@@ -318,6 +339,12 @@ class RestManoeuvre:
             if not math.isfinite(value):
                 raise ServoError(f"manoeuvre {name} must be finite, got {value!r}")
         self._output = self.servo.state
+        if self.phase is Phase.PUSH and not self._runup_checked:
+            self._runup_checked = True
+            if self._room(error, w, w_target, gain) < self.run_length(self._sign, gain):
+                self.phase = Phase.RUNUP
+        if self.phase is Phase.RUNUP:
+            self._runup(error, w, w_target, gain)
         if self.phase is Phase.PUSH:
             self._push(error, w, w_target, gain)
         if self.phase is Phase.COAST:
@@ -326,6 +353,23 @@ class RestManoeuvre:
             self._brake()
         self.servo.force(self._output)
         return self._output
+
+    def _room(self, error: float, w: float, w_target: float, gain: float) -> float:
+        """m of depth to the window's far edge from where a push toward the centre turns round."""
+        s = self._sign
+        rel = s * (self.settled(w)[0] - w_target)
+        turn = 0.5 * rel * rel * self.model.mass / self.model.force if rel < 0.0 else 0.0
+        return (s * error + self.window) / max(gain, 1e-6) + turn
+
+    def _runup(self, error: float, w: float, w_target: float, gain: float) -> None:
+        # Too close to the far edge for a whole correction (a drift near the centre): first
+        # away from it, until turning round would leave room for the push, coast and brake.
+        if self._room(error, w, w_target, gain) >= CRUISE_MARGIN * self.run_length(
+            self._sign, gain
+        ):
+            self.phase = Phase.PUSH
+        else:
+            self._set(-self._sign)
 
     def _push(self, error: float, w: float, w_target: float, gain: float) -> None:
         s = self._sign
