@@ -141,12 +141,26 @@ class FoxgloveViewNode(Node):
         if now >= self.next_discovery:
             self.next_discovery = now + self.discovery_period
             self._discover()
+        relays = self._follow_relays()
+        scene = self._follow_scene()
+        self._follow_clock(scene or relays or self.terrain_ch.has_sinks())
+        if self.listener.terrain_due:
+            self.listener.terrain_due = False
+            self._send_terrain()
+        return False
+
+    def _follow_relays(self) -> bool:
+        """A raw subscription per relayed topic while a client watches it; True if any."""
         for topic, channel in self.relays.items():
             watched = channel.has_sinks()
             if watched and topic not in self.relay_subs:
                 self._relay(topic, channel)
             elif not watched and topic in self.relay_subs:
                 self.destroy_subscription(self.relay_subs.pop(topic))
+        return bool(self.relay_subs)
+
+    def _follow_scene(self) -> bool:
+        """The scene's inputs subscribed while the scene or the transforms are watched."""
         scene = self.scene_ch.has_sinks() or self.tf_ch.has_sinks()
         if scene and not self.scene_subs:
             self._subscribe_scene()
@@ -154,18 +168,20 @@ class FoxgloveViewNode(Node):
             for sub in self.scene_subs:
                 self.destroy_subscription(sub)
             self.scene_subs = []
-        watched_any = scene or bool(self.relay_subs) or self.terrain_ch.has_sinks()
-        if watched_any and self.clock_sub is None:
+        return scene
+
+    def _follow_clock(self, watched: bool) -> None:
+        """/clock (the server's time and the relays' log times) while anything is watched."""
+        if watched and self.clock_sub is None:
             self.clock_sub = self.create_subscription(Clock, "/clock", self._on_clock, 1)
-        elif not watched_any and self.clock_sub is not None:
+        elif not watched and self.clock_sub is not None:
             self.destroy_subscription(self.clock_sub)
             self.clock_sub = None
-        if self.listener.terrain_due:
-            self.listener.terrain_due = False
-            update = self.model.terrain_update(self.sim_ns)
-            if update is not None:
-                self.terrain_ch.log(update, log_time=self.sim_ns)
-        return False
+
+    def _send_terrain(self) -> None:
+        update = self.model.terrain_update(self.sim_ns)
+        if update is not None:
+            self.terrain_ch.log(update, log_time=self.sim_ns)
 
     def _discover(self) -> None:
         """A Foxglove channel for every published topic of the graph not seen yet."""
@@ -210,9 +226,7 @@ class FoxgloveViewNode(Node):
             self.scene_subs.append(
                 self.create_subscription(message_class(msgtype), topic, callback, self._qos(topic))
             )
-        update = self.model.terrain_update(self.sim_ns)
-        if update is not None:
-            self.terrain_ch.log(update, log_time=self.sim_ns)
+        self._send_terrain()
 
     # -- callbacks: translate, call the core, log ---------------------------------------------
 
