@@ -25,7 +25,7 @@ from sensor_msgs.msg import Range
 
 from tests.foxglove_proto import decode, read_descriptor_set, stamp_ns
 from tests.graph.foxglove_client import SUBPROTOCOL, Received, watch
-from tests.graph.harness import QOS, Graph
+from tests.graph.harness import QOS, ROOT, Graph, isolated_env
 from uv_msgs.msg import ThrusterCommand, VehicleState
 from uv_sim_node.core.bags import typestore
 from uv_sim_node.core.scenario import load_scenario
@@ -244,3 +244,37 @@ def test_a_taken_port_or_a_bad_parameter_is_one_line_and_exit_2(
     assert code == 2, log
     assert f"foxglove_view: error: {line.replace('TAKEN', port)}" in log
     assert "Traceback" not in log
+
+
+def test_run_sh_view_serves_the_run_and_never_holds_it(tmp_path: Path) -> None:
+    """``run.sh --view`` in sync: the view serves the run's scene while the run goes on to its
+    end (the world never waits for it), and every node, the view too, stops cleanly."""
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    args = ["bash", str(ROOT / "scripts" / "run.sh"), "default", "--pacing", "sync",
+            "--realtime-factor", "2", "--duration", "4", "--view-port", str(port),
+            "--out", str(tmp_path / "run")]  # fmt: skip
+    run = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                           env=isolated_env(), text=True)  # fmt: skip
+    try:
+        got = Received()
+        end = time.monotonic() + 60.0
+        while time.monotonic() < end and run.poll() is None and not got.server_info:
+            try:
+                got = watch(f"ws://127.0.0.1:{port}", [SCENE, "/sim/state"], 30.0)
+            except OSError:
+                time.sleep(0.2)  # not serving yet
+        _out, err = run.communicate(timeout=60)
+    finally:
+        if run.poll() is None:
+            run.kill()
+    assert run.returncode == 0, err[-3000:]
+    assert f"live view: open ws://localhost:{port}" in err
+    assert "done: every node stopped cleanly" in err
+    assert got.server_info.get("name") == "uv-sim foxglove_view"
+    scenes = _decoded(got, SCENE)
+    assert scenes, "scene updates while the run went on"
+    assert max(stamp_ns(u["entities"][0]) for _t, u in scenes) > 0
+    log = (tmp_path / "run" / "logs" / "simulator.log").read_text()
+    assert "scenario finished at t=4.000 s" in log
