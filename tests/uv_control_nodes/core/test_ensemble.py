@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterator
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -224,3 +225,15 @@ def test_an_unreachable_scheduler_is_an_error_naming_it() -> None:
         dask_client(0, "tcp://127.0.0.1:9", timeout="1s"),
     ):
         pass
+
+
+def test_raising_samples_runs_only_the_new_rows_of_the_same_table(tmp_path: Path) -> None:
+    study = _study(tmp_path, dict(ORIENTATION, samples=2))  # 2 draws x 2 grid points
+    bigger = replace(study, samples=3)
+    store = TableStore(tmp_path / "out", study, "v")
+    first, _ = ensemble.run_study(store, ensemble.serial_runner(study), rows=4, chunk_size=1)
+    store = TableStore(tmp_path / "out", bigger, "v")
+    table, last = ensemble.run_study(store, ensemble.serial_runner(bigger), rows=6, chunk_size=1)
+    assert last.ran == 2
+    assert_frame_equal(table, ensemble.run_serial(bigger), check_exact=True)
+    assert_frame_equal(table.head(4), first, check_exact=True)
