@@ -212,3 +212,37 @@ def test_terrain_update_is_the_terrain_file() -> None:
     xz = [[p.get("x", 0.0), p.get("z", 0.0)] for p in pts[0::2]]
     assert_allclose(xz, _file("terrains", "step_up")["points"], atol=1e-12)
     assert ViewModel(load_vehicle("rcv150"), None).terrain_update() is None
+
+
+def test_set_point_markers_sit_where_the_set_points_say() -> None:
+    """A position set point is a sphere at the point; a bottom-following distance and an
+    ALVIN wanted range are a line that far above the bottom under the vehicle (the terrain
+    file's depth there); an attitude set point an arrow at the vehicle along that attitude."""
+    model = ViewModel(load_vehicle("rcv150"), load_terrain("gentle_slope"))
+    model.feed("/sim/state", _state(2_000_000_000, [60.0, 1.0, 20.0], [0.0, 0.0, 0.0], [0.0] * 4))
+    header = SimpleNamespace(stamp=_stamp(2_000_000_000))
+    point = SimpleNamespace(x=70.0, y=-2.0, z=15.0)
+    model.feed("/surface/position/setpoint", SimpleNamespace(header=header, point=point))
+    vector = SimpleNamespace(x=3.0, y=0.5, z=0.0)
+    model.feed("/surface/bottom_follow/setpoint", SimpleNamespace(header=header, vector=vector))
+    model.feed("/surface/alvin_autopilot/setpoint", SimpleNamespace(data=[10.0, 0.5]))
+    attitude = SimpleNamespace(x=0.0, y=0.0, z=0.5)
+    model.feed("/surface/orientation/setpoint", SimpleNamespace(header=header, vector=attitude))
+    update = model.scene()
+    assert update is not None
+    entities = {e["id"]: e for e in _decode(SceneUpdate, update)["entities"]}
+    sphere = entities["setpoint/position"]["spheres"][0]["pose"]["position"]
+    assert [sphere.get(k, 0.0) for k in "xyz"] == [70.0, -2.0, 15.0]
+    points = np.array(_file("terrains", "gentle_slope")["points"], dtype=float)
+    for kind, wanted in (("bottom_follow", 3.0), ("alvin_autopilot", 10.0)):
+        entity = entities[f"setpoint/{kind}"]
+        assert entity["frame_id"] == "map_ned"
+        for p in entity["lines"][0]["points"]:
+            bottom = float(np.interp(p["x"], points[:, 0], points[:, 1]))
+            assert p["z"] == pytest.approx(bottom - wanted, abs=1e-9)
+            assert p["y"] == 1.0
+    arrow = entities["setpoint/orientation"]["arrows"][0]["pose"]
+    q = arrow["orientation"]
+    heading = Rotation.from_quat([q.get(k, 0.0) for k in "xyzw"]).apply([1.0, 0.0, 0.0])
+    assert_allclose(heading, [math.cos(0.5), math.sin(0.5), 0.0], atol=1e-12)
+    assert [arrow["position"].get(k, 0.0) for k in "xyz"] == [60.0, 1.0, 20.0]
