@@ -246,3 +246,27 @@ def test_set_point_markers_sit_where_the_set_points_say() -> None:
     heading = Rotation.from_quat([q.get(k, 0.0) for k in "xyzw"]).apply([1.0, 0.0, 0.0])
     assert_allclose(heading, [math.cos(0.5), math.sin(0.5), 0.0], atol=1e-12)
     assert [arrow["position"].get(k, 0.0) for k in "xyz"] == [60.0, 1.0, 20.0]
+
+
+def test_a_steered_beam_is_drawn_at_its_pings_angle() -> None:
+    """ALVIN's steerable sonars: the beam leaves the mount at the ping's angle (nose-up, FRD z
+    down) to the reported range when valid, to max range when not."""
+    vehicle = load_vehicle("alvin")
+    model = ViewModel(vehicle, load_terrain("alvin_flat"))
+    model.feed("/sim/state", _state(1_000_000_000, [10.0, 0.0, 30.0], [0.0, 0.0, 0.0], [0.0] * 3))
+    sweep = next(s for s in vehicle.sonars if s.steerable)
+    header = SimpleNamespace(stamp=_stamp(1_000_000_000))
+    for valid, reported, length in ((True, 12.0, 12.0), (False, sweep.max_range, sweep.max_range)):
+        ping = SimpleNamespace(header=header, sonar=sweep.name, angle=-1.0, range=reported,
+                               max_range=sweep.max_range, valid=valid, trusted=True)  # fmt: skip
+        model.feed(f"/vehicle/sonar_ping/{sweep.name}", ping)
+        update = model.scene()
+        assert update is not None
+        entities = {e["id"]: e for e in _decode(SceneUpdate, update)["entities"]}
+        start, end = (
+            np.array([p.get(k, 0.0) for k in "xyz"])
+            for p in entities[f"beam/{sweep.name}"]["lines"][0]["points"]
+        )
+        assert_allclose(start, sweep.position, atol=1e-12)
+        assert_allclose(end - start, length * np.array([math.cos(-1.0), 0.0, math.sin(1.0)]),
+                        atol=1e-9)  # fmt: skip
