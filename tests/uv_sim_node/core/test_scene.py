@@ -270,3 +270,19 @@ def test_a_steered_beam_is_drawn_at_its_pings_angle() -> None:
         assert_allclose(start, sweep.position, atol=1e-12)
         assert_allclose(end - start, length * np.array([math.cos(-1.0), 0.0, math.sin(1.0)]),
                         atol=1e-9)  # fmt: skip
+
+
+def test_the_supervisors_state_is_a_label_above_the_hull() -> None:
+    """The mode, the fallback's reason and a lost link, in a text that follows the hull."""
+    model = ViewModel(load_vehicle("rcv150"), None)
+    model.feed("/sim/state", _state(0, [0.0, 0.0, 5.0], [0.0, 0.0, 0.0], [0.0] * 4))
+    status = SimpleNamespace(mode="manual", last_fallback_reason="link lost", link_ok=False)
+    model.feed("/surface/supervisor/status", status)
+    update = model.scene()
+    assert update is not None
+    entities = {e["id"]: e for e in _decode(SceneUpdate, update)["entities"]}
+    label = entities["supervisor"]
+    assert label["frame_id"] == "base_link_frd"
+    assert label["frame_locked"]
+    assert label["texts"][0]["text"] == "manual (fallback: link lost) link down"
+    assert label["texts"][0]["pose"]["position"]["z"] < 0.0  # above the hull: FRD z is down

@@ -40,6 +40,7 @@ from foxglove.messages import (
     SceneEntity,
     SceneUpdate,
     SpherePrimitive,
+    TextPrimitive,
     Timestamp,
     TriangleListPrimitive,
     Vector3,
@@ -69,6 +70,7 @@ __all__ = [
     "ViewModel",
     "ros2_schema",
     "scene_inputs",
+    "supervisor_label",
 ]
 
 MAP, MAP_NED, BASE = "map", "map_ned", "base_link_frd"
@@ -80,6 +82,7 @@ TF_TOPIC = "/view/tf"
 """foxglove.FrameTransforms: map -> map_ned (fixed) and map_ned -> base_link_frd (per state)."""
 
 STATE = "/sim/state"
+SUPERVISOR = "/surface/supervisor/status"
 SETPOINTS = {
     "/surface/position/setpoint": "geometry_msgs/msg/PointStamped",
     "/surface/orientation/setpoint": "geometry_msgs/msg/Vector3Stamped",
@@ -97,11 +100,16 @@ ECHO_COLOR = Color(r=0.1, g=0.9, b=0.2, a=1.0)
 NO_ECHO_COLOR = Color(r=0.9, g=0.1, b=0.1, a=1.0)
 TRACK_COLOR = Color(r=0.2, g=0.8, b=1.0, a=1.0)
 SETPOINT_COLOR = Color(r=1.0, g=0.2, b=1.0, a=0.9)
+LABEL_COLOR = Color(r=1.0, g=1.0, b=1.0, a=1.0)
 
 
 def scene_inputs(vehicle: VehicleParams) -> dict[str, str]:
     """The graph topics the scene is made from, with their types (``pkg/msg/Name``)."""
-    topics = {STATE: "uv_msgs/msg/VehicleState", **SETPOINTS}
+    topics = {
+        STATE: "uv_msgs/msg/VehicleState",
+        SUPERVISOR: "uv_msgs/msg/SupervisorStatus",
+        **SETPOINTS,
+    }
     for spec in vehicle.sonars:
         if spec.steerable:
             topics[f"/vehicle/sonar_ping/{spec.name}"] = "uv_msgs/msg/SonarPing"
@@ -122,6 +130,20 @@ def ros2_schema(store: Any, msgtype: str) -> Schema:
     """
     text, _digest = store.generate_msgdef(msgtype, ros_version=2)
     return Schema(name=msgtype, encoding="ros2msg", data=text.encode())
+
+
+def supervisor_label(mode: str, fallback: str, link_ok: bool) -> str:
+    """The supervisor's state as the scene's label.
+
+    The mode, the last fallback's reason and the link when it is down, e.g. ``position`` or
+    ``manual (fallback: link lost) link down``.
+    """
+    label = str(mode)
+    if fallback:
+        label += f" (fallback: {fallback})"
+    if not link_ok:
+        label += " link down"
+    return label
 
 
 def timestamp(t_ns: int) -> Timestamp:
@@ -196,6 +218,7 @@ class ViewModel:
         self.pose: _Pose | None = None
         self.beams: dict[str, tuple[int, BeamLine]] = {}
         self.setpoints: dict[str, tuple[int, SceneEntity]] = {}
+        self.label = ""
         self._sonars: dict[str, SonarSpec] = {}
         for spec in vehicle.sonars:
             kind = "sonar_ping" if spec.steerable else "sonar"
@@ -212,6 +235,8 @@ class ViewModel:
         spec = self._sonars.get(topic)
         if spec is not None:
             self._on_sonar(spec, msg)
+        elif topic == SUPERVISOR:
+            self.label = supervisor_label(msg.mode, msg.last_fallback_reason, msg.link_ok)
         elif topic in SETPOINTS:
             self._on_setpoint(topic, msg)
         return False
@@ -370,6 +395,14 @@ class ViewModel:
                 SceneEntity(timestamp=stamp, frame_id=MAP_NED, id="track", lines=[path])
             )
         entities += [entity for _t, entity in self.setpoints.values()]
+        if self.label:
+            # Above the hull (FRD z is down), facing the camera, the size of the hull's height.
+            above = (0.0, 0.0, -self.hull.size[2])
+            size = 0.4 * self.hull.size[2]
+            text = TextPrimitive(pose=_pose(above), billboard=True, font_size=size,
+                                 color=LABEL_COLOR, text=self.label)  # fmt: skip
+            entities.append(SceneEntity(timestamp=stamp, frame_id=BASE, id="supervisor",
+                                        frame_locked=True, texts=[text]))  # fmt: skip
         return SceneUpdate(entities=entities)
 
     def _arrows(self) -> list[ArrowPrimitive]:
