@@ -13,6 +13,7 @@ import sys
 import numpy as np
 
 from uv_control_nodes.core.closed_loop import ClosedLoopResult, mode_of, run_closed_loop
+from uv_control_nodes.core.run_summary import closed_loop_summary
 from uv_sim_node.core.batch import BatchResult, extra_columns, run_open_loop
 from uv_sim_node.core.scenario import Scenario
 from uv_sim_node.core.terrain import load_terrain
@@ -36,6 +37,7 @@ def run_any(scenario: Scenario) -> BatchResult:
         states=result.states,
         thrust=result.thrust,
         columns=closed_loop_columns(scenario, result),
+        summary=closed_loop_summary(scenario, result),
     )
 
 

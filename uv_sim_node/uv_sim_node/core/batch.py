@@ -38,12 +38,15 @@ class BatchResult:
         columns: further CSV columns after the state, name -> (n+1,), in order (the thrust
             per thruster ``thrust_<name>``, set points ``sp_<axis>``, ``altitude``, the
             controller's logged values: see :func:`extra_columns`).
+        summary: the run's figures for ``batch``'s summary and ``OUT.summary.json`` (errors by
+            mode, effort per thruster); empty: batch makes the effort part itself.
     """
 
     t: FloatArray
     states: FloatArray
     thrust: FloatArray
     columns: Mapping[str, FloatArray] = field(default_factory=dict)
+    summary: Mapping[str, Any] = field(default_factory=dict)
 
 
 def run_open_loop(scenario: Scenario, *, command_delay_steps: int = 0) -> BatchResult:

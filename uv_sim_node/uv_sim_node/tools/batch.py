@@ -1,6 +1,7 @@
 """``batch``: run a scenario in-process (no DDS), describe a vehicle, check a scenario.
 
-    batch SCENARIO --csv OUT            simulate and write the trajectory
+    batch SCENARIO --csv OUT            simulate and write the trajectory (and OUT's summary,
+                                        OUT.summary.json: errors by mode, effort per thruster)
     batch --describe-vehicle NAME|FILE  print the resolved SI parameters as JSON
     batch --check SCENARIO              validate and print the scenario's summary as JSON
 
@@ -15,10 +16,12 @@ import argparse
 import json
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
+from typing import Any
 
 from uv_sim_node.core.batch import BatchResult, run_open_loop, write_csv
+from uv_sim_node.core.effort import thruster_effort
 from uv_sim_node.core.errors import MISSING, ConfigError, ModelError, UvError
 from uv_sim_node.core.scenario import Scenario, load_scenario
 from uv_sim_node.core.simulation import simulation_from_scenario
@@ -63,6 +66,46 @@ def _summary(scenario_name: str) -> dict[str, object]:
 Runner = Callable[[Scenario], BatchResult]
 
 
+def run_summary(scenario: Scenario, result: BatchResult) -> dict[str, Any]:
+    """The runner's summary, or (open loop) the scenario and the effort per thruster."""
+    if result.summary:
+        return dict(result.summary)
+    thrusters = load_vehicle(scenario.vehicle).thrusters
+    return {
+        "scenario": scenario.name,
+        "mode": "open_loop",
+        "duration": float(result.t[-1]),
+        "errors": {},
+        "effort": [e.as_dict() for e in thruster_effort(result.t, result.thrust, thrusters)],
+    }
+
+
+def summary_lines(summary: Mapping[str, Any]) -> list[str]:
+    """The summary as batch prints it: the errors on one line, then a line per thruster."""
+    lines = []
+    parts = []
+    for name, value in summary.get("errors", {}).items():
+        if isinstance(value, Mapping):
+            unit = "deg" if summary.get("mode") == "orientation" else "m"
+            parts.append(f"{name} final {value['final']:+.3g} rms {value['rms']:.3g} {unit}")
+        else:
+            parts.append(f"{name} {value:.3g}")
+    if parts:
+        lines.append("errors: " + "; ".join(parts))
+    for e in summary.get("effort", []):
+        lines.append(
+            f"effort {e['name']}: {e['abs_integral']:.4g} N s (mean {e['mean_abs']:.3g} N), "
+            f"{e['square_integral']:.4g} N^2 s, {e['reversals_per_minute']:.2f} reversals/min, "
+            f"saturated {e['saturated_time']:.1f} s"
+        )
+    return lines
+
+
+def summary_path(csv_path: Path) -> Path:
+    """``OUT.csv`` -> ``OUT.summary.json`` (the run's summary beside its CSV)."""
+    return csv_path.with_name(csv_path.stem + ".summary.json")
+
+
 def open_loop_only(scenario: Scenario) -> BatchResult:
     """This package's runner: open loop; a ``control`` section belongs to uv_control_nodes.
 
@@ -99,9 +142,11 @@ def run(argv: list[str], runner: Runner = open_loop_only) -> int:
     wall = time.perf_counter()
     result = runner(scenario)
     wall = time.perf_counter() - wall
+    summary = run_summary(scenario, result)
     if args.csv:
         try:
             write_csv(result, args.csv)
+            summary_path(args.csv).write_text(json.dumps(summary, indent=2) + "\n")
         except OSError as exc:
             raise ConfigError("--csv", f"cannot write: {exc.strerror}", str(args.csv)) from None
     final = result.states[-1]
@@ -116,6 +161,8 @@ def run(argv: list[str], runner: Runner = open_loop_only) -> int:
         + (f"; wrote {args.csv}" if args.csv else ""),
         file=sys.stderr,
     )
+    for line in summary_lines(summary):
+        print(f"batch: {line}", file=sys.stderr)
     return 0
 
 

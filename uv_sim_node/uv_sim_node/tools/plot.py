@@ -13,6 +13,8 @@ parts are left out. Files (those the run has data for):
     velocity.png    body velocities u, v, w and rates p, q, r
     clearance.png   distance to the bottom: nearest, straight below, sonar ranges
     thrusters.png   thrust per thruster (N and % of its limit), commanded and actual
+    effort.png      effort per thruster over time: the running integral of |thrust| (N s) and
+                    of thrust^2 (N^2 s), reversals and time saturated in the legend
     demand.png      the body wrench demanded of the thrusters
     modes.png       the supervisor's mode timeline with the fallback reasons
 
@@ -37,6 +39,7 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
+from uv_sim_node.core.effort import cumulative_abs, thruster_effort
 from uv_sim_node.core.errors import ConfigError, UvError
 from uv_sim_node.core.run_data import RunData, Series, load_run
 from uv_sim_node.core.scenario import load_scenario
@@ -286,6 +289,39 @@ def thrusters_figure(run: RunData, ctx: Context) -> Figure | None:
     return fig
 
 
+def effort_figure(run: RunData, ctx: Context) -> Figure | None:
+    """Effort over time per thruster (``core.effort``): the running integrals of |thrust| and
+    of thrust^2, and in the legend the reversals per minute and the time saturated (with the
+    vehicle, for the limits); None without actual thrust or with fewer than two samples."""
+    series = run.thrust
+    if series is None or len(series) < 2:
+        return None
+    t, values = series.t, series.values
+    fig, axes = _figure(2)
+    cum = cumulative_abs(t, values)
+    cum_sq = cumulative_abs(t, values**2)
+    specs = {} if ctx.vehicle is None else {x.name: x for x in ctx.vehicle.thrusters}
+    k = _thin(len(series))
+    for i, name in enumerate(series.names):
+        label = name
+        if name in specs:
+            (e,) = thruster_effort(t, values[:, [i]], [specs[name]])
+            label = (
+                f"{name}: {e.abs_integral:.3g} N s, {e.reversals_per_minute:.2f} rev/min, "
+                f"sat {e.saturated_time:.0f} s"
+            )
+        axes[0].plot(t[k], cum[k, i], lw=1.2, label=label)
+        axes[1].plot(t[k], cum_sq[k, i], lw=1.2)
+    axes[0].set_ylabel("integral |thrust| (N s)")
+    axes[1].set_ylabel("integral thrust^2 (N^2 s)")
+    axes[1].set_xlabel("t (s)")
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+    axes[0].legend(loc="best", fontsize="small")
+    _title(fig, run, ctx, "effort")
+    return fig
+
+
 def demand_figure(run: RunData, ctx: Context) -> Figure | None:
     """The body wrench demanded of the thrusters: forces and moments; None without it."""
     if run.demand is None:
@@ -349,6 +385,7 @@ FIGURES: tuple[tuple[str, Callable[[RunData, Context], Figure | None]], ...] = (
     ("velocity", velocity_figure),
     ("clearance", clearance_figure),
     ("thrusters", thrusters_figure),
+    ("effort", effort_figure),
     ("demand", demand_figure),
     ("modes", modes_figure),
 )
