@@ -12,6 +12,7 @@ from __future__ import annotations
 import asyncio
 import base64
 import json
+import re
 import struct
 import time
 from dataclasses import dataclass, field
@@ -20,7 +21,10 @@ from typing import Any
 import websockets
 from websockets.typing import Subprotocol
 
+from tests.graph.harness import Graph
+
 SUBPROTOCOL = "foxglove.sdk.v1"
+SCENARIO = "bottom_follow_slope"  # the RCV-150 over a slope: four fixed sonars, one looking back
 MESSAGE_DATA, TIME = 0x01, 0x02
 
 
@@ -84,3 +88,19 @@ def watch(url: str, topics: list[str], seconds: float, until: Any = lambda _got:
     """Connect, subscribe to ``topics`` as they are advertised, collect for ``seconds`` (wall)
     or until ``until(received)``."""
     return asyncio.run(_watch(url, topics, seconds, until))
+
+
+def start_view(graph: Graph, *params: str) -> int:
+    """Start foxglove_view on a free port; the port it logs."""
+    graph.start("uv_sim_node", "foxglove_view", f"scenario:={SCENARIO}", "port:=0", *params,
+                sim_time=False)  # fmt: skip
+    end = time.monotonic() + 30.0
+    while time.monotonic() < end:
+        found = re.search(r"serving ws://127\.0\.0\.1:(\d+)", graph.log("foxglove_view"))
+        if found:
+            return int(found[1])
+        graph.check_alive()
+        time.sleep(0.1)
+    raise AssertionError(
+        "foxglove_view did not say where it serves:\n" + graph.log("foxglove_view")
+    )

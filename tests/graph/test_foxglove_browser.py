@@ -21,8 +21,8 @@ from urllib.parse import parse_qs, urlparse
 
 import pytest
 
+from tests.graph.foxglove_client import SCENARIO, start_view
 from tests.graph.harness import Graph
-from tests.graph.test_foxglove_view import SCENARIO, _start_view
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
@@ -95,7 +95,7 @@ def test_headless_chromium_receives_the_scene_and_a_plotted_channel(
     assert CHROMIUM is not None
     graph.start("uv_sim_node", "simulator", f"scenario:={SCENARIO}", "duration:=0.0",
                 "realtime_factor:=2.0", sim_time=False)  # fmt: skip
-    port = _start_view(graph)
+    port = start_view(graph)
     results: list[dict[str, str]] = []
     http = _serve(PAGE % {"port": port}, results)
     profile = tmp_path / "chromium-profile"

@@ -9,7 +9,6 @@ sonars) and with the terrain and vehicle files.
 from __future__ import annotations
 
 import math
-import re
 import signal
 import socket
 import subprocess
@@ -24,7 +23,7 @@ from scipy.spatial.transform import Rotation
 from sensor_msgs.msg import Range
 
 from tests.foxglove_proto import decode, read_descriptor_set, stamp_ns
-from tests.graph.foxglove_client import SUBPROTOCOL, Received, watch
+from tests.graph.foxglove_client import SCENARIO, SUBPROTOCOL, Received, start_view, watch
 from tests.graph.harness import QOS, ROOT, Graph, isolated_env
 from uv_msgs.msg import ThrusterCommand, VehicleState
 from uv_sim_node.core.bags import typestore
@@ -33,28 +32,11 @@ from uv_sim_node.core.vehicle import load_vehicle
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 DATA = Path(__file__).resolve().parents[2] / "uv_sim_node" / "uv_sim_node" / "data"
-SCENARIO = "bottom_follow_slope"  # the RCV-150 over a slope: four fixed sonars, one looking back
 SCENE, TF, TERRAIN = "/view/scene", "/view/tf", "/view/terrain"
 
 
 def _ns(stamp: Any) -> int:
     return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
-
-
-def _start_view(graph: Graph, *params: str) -> int:
-    """Start foxglove_view on a free port; the port it logs."""
-    graph.start("uv_sim_node", "foxglove_view", f"scenario:={SCENARIO}", "port:=0", *params,
-                sim_time=False)  # fmt: skip
-    end = time.monotonic() + 30.0
-    while time.monotonic() < end:
-        found = re.search(r"serving ws://127\.0\.0\.1:(\d+)", graph.log("foxglove_view"))
-        if found:
-            return int(found[1])
-        graph.check_alive()
-        time.sleep(0.1)
-    raise AssertionError(
-        "foxglove_view did not say where it serves:\n" + graph.log("foxglove_view")
-    )
 
 
 def _view_subscribes(graph: Graph, topic: str) -> bool:
@@ -83,7 +65,7 @@ def test_a_client_sees_the_ground_truth(graph: Graph) -> None:
     ranges = {s.name: graph.collect(Range, f"/vehicle/sonar/{s.name}") for s in vehicle.sonars}
     graph.start("uv_sim_node", "simulator", f"scenario:={SCENARIO}", "duration:=0.0",
                 "realtime_factor:=2.0", sim_time=False)  # fmt: skip
-    port = _start_view(graph)
+    port = start_view(graph)
     # Thrust to see: the simulator holds the last command it got (the watchdog is the
     # interpreter's, not running here).
     pub = graph.observer().create_publisher(ThrusterCommand, "/vehicle/thruster_command", QOS)
