@@ -32,8 +32,10 @@ from typing import Any
 import numpy as np
 import pytest
 from alvin_cases import BEAM_REACH, CORNER_MARGIN, AlvinMetrics, level_stretches, measure_run
+from effort_cases import check_effort
 
 from uv_control_nodes.core.closed_loop import ClosedLoopResult, run_closed_loop
+from uv_control_nodes.core.run_summary import closed_loop_summary
 from uv_sim_node.core.scenario import Scenario, load_scenario
 from uv_sim_node.core.terrain import load_terrain
 
@@ -165,6 +167,14 @@ def test_switchings_per_minute(name: str) -> None:
         assert 0.0 < m.switchings_per_minute <= MAX_SWITCHINGS_PER_MINUTE, _report(name, m)
 
 
+# Measured 2026-12-17 (test_effort_bounds.py's margins): the vertical props' (port = starboard)
+# integral |T| N s, T^2 N^2 s, reversals/min, saturated s (bang-bang: saturated when on).
+ALVIN_EFFORT = {
+    "alvin_ridge": {"port_control": (38438.0, 10220929, 0.55, 64.08)},
+    "alvin_ramps": {"port_control": (82140.0, 21527806, 1.69, 111.08)},
+    "alvin_rough_level": {"port_control": (66755.4, 17214616, 2.37, 69.48)},
+}
+
 # The whole runs: every level stretch after a feature (issue 12). The numbers of stretches are
 # the terrains' (ridge: before and after it; ramps: the five flats; rough_level: the last 400 m).
 REST_RUNS = {"alvin_ridge": 2, "alvin_ramps": 5, "alvin_rough_level": 1}
@@ -180,6 +190,7 @@ def test_the_servo_comes_to_rest_on_every_level_stretch(name: str) -> None:
     """
     scenario = load_scenario(name)
     result = run_closed_loop(scenario)
+    check_effort(closed_loop_summary(scenario, result), ALVIN_EFFORT[name])
     stretches = level_stretches(scenario, result)
     assert len(stretches) == REST_RUNS[name], [(s.x0, s.x1) for s in stretches]
     log = result.log

@@ -11,6 +11,7 @@ from matplotlib.colors import to_rgb
 from matplotlib.figure import Figure
 from numpy.testing import assert_array_equal
 from PIL import Image
+from scipy.integrate import cumulative_trapezoid
 
 from tests.uv_sim_node.pictures_data import ALVIN_SCENARIO, alvin_csv, graph_bag
 from uv_sim_node.core.batch import run_open_loop
@@ -77,7 +78,9 @@ def test_plots_of_a_batch_csv(
     assert code == 0
     printed = capsys.readouterr().out.split()
     names = [Path(p).stem for p in printed]
-    assert names == ["attitude", "position", "track", "velocity", "clearance", "thrusters", "modes"]
+    assert names == [
+        "attitude", "position", "track", "velocity", "clearance", "thrusters", "effort", "modes",
+    ]  # fmt: skip
     pictures = {}
     for path in map(Path, printed):
         assert path.parent == out
@@ -124,7 +127,8 @@ def test_plots_of_a_bag(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> N
     assert plot.main([str(bag), "--out", str(out)]) == 0
     names = [Path(p).stem for p in capsys.readouterr().out.split()]
     assert names == [
-        "attitude", "position", "track", "velocity", "clearance", "thrusters", "demand", "modes",
+        "attitude", "position", "track", "velocity", "clearance", "thrusters", "effort", "demand",
+        "modes",
     ]  # fmt: skip
     assert_drawn(out / "modes.png", (1000, int((1.2 + 0.6 * 2) * plot.DPI)))
     assert_drawn(out / "thrusters.png", (1000, 750))
@@ -133,6 +137,25 @@ def test_plots_of_a_bag(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> N
     by_hand = np.column_stack([2.0 * t, np.ones_like(t), 20.0 + t])
     position = plot.position_figure(load_run(bag), plot.Context())
     assert_curves_at(out / "position.png", position, t, by_hand)
+
+
+def test_effort_curves_are_the_running_integrals_of_the_thrust(csv_run: Path) -> None:
+    """effort.png's curves are the running integrals of |T| and T^2 per thruster (scipy's
+    cumulative trapezoid of the CSV's thrust columns), labelled with the run's effort."""
+    run = load_run(csv_run)
+    assert run.thrust is not None
+    fig = plot.effort_figure(run, plot.context_for(str(ALVIN_SCENARIO)))
+    assert fig is not None
+    t, thrust = run.thrust.t, run.thrust.values
+    k = np.arange(len(t))[plot._thin(len(t))]
+    upper, lower = fig.axes[0].get_lines(), fig.axes[1].get_lines()
+    assert len(upper) == len(lower) == thrust.shape[1]
+    for i, (up, low) in enumerate(zip(upper, lower, strict=True)):
+        by_hand = cumulative_trapezoid(np.abs(thrust[:, i]), t, initial=0.0)
+        squared = cumulative_trapezoid(thrust[:, i] ** 2, t, initial=0.0)
+        assert np.allclose(up.get_ydata(), by_hand[k], rtol=1e-9, atol=1e-9)
+        assert np.allclose(low.get_ydata(), squared[k], rtol=1e-9, atol=1e-6)
+        assert up.get_label().startswith(f"{run.thrust.names[i]}: {by_hand[-1]:.3g} N s")
 
 
 def test_modes_follow_the_supervisor(tmp_path: Path) -> None:
