@@ -36,8 +36,10 @@ from effort_cases import check_effort
 
 from uv_control_nodes.core.closed_loop import ClosedLoopResult, run_closed_loop
 from uv_control_nodes.core.run_summary import closed_loop_summary
+from uv_sim_node.core.effort import thruster_effort
 from uv_sim_node.core.scenario import Scenario, load_scenario
 from uv_sim_node.core.terrain import load_terrain
+from uv_sim_node.core.vehicle import load_vehicle
 
 GRAZING = math.radians(45.0)
 WANTED = 10.5  # m, the scenarios' wanted track range
@@ -200,6 +202,12 @@ def test_the_servo_comes_to_rest_on_every_level_stretch(name: str) -> None:
         err = np.abs(log["track_range"][k] - log["wanted_range"][k])
         where = f"x {s.x0:.0f}-{s.x1:.0f} m, t {s.t0:.0f}-{s.t1:.0f} s"
         assert switched == 0.0, f"{where}: {switched:.0f} switchings"
+        # At rest the vertical props spend nothing (ALVIN is neutral: holding needs 0 N), but
+        # for the tail of the props' lag decaying from the last correction (~1e-9 N s).
+        vehicle = load_vehicle(scenario.vehicle)
+        for e in thruster_effort(result.t, result.thrust, vehicle.thrusters, (s.t0, s.t1)):
+            if e.name != "stern":
+                assert e.abs_integral < 1e-3, f"{where}: {e.name} spent {e.abs_integral:.3g} N s"
         assert np.all(err < log["dead_zone"][k]), f"{where}: |range error| up to {err.max():.2f} m"
 
 

@@ -7,8 +7,15 @@ import math
 import numpy as np
 import pytest
 
-from uv_sim_node.core.effort import EffortError, cumulative_abs, reversals, thruster_effort
-from uv_sim_node.core.vehicle import ThrusterSpec
+from uv_sim_node.core.effort import (
+    EffortError,
+    cumulative_abs,
+    holding_thrust,
+    holding_wrench,
+    reversals,
+    thruster_effort,
+)
+from uv_sim_node.core.vehicle import ThrusterSpec, load_vehicle
 
 SPEC = ThrusterSpec(
     name="A",
@@ -90,3 +97,23 @@ def test_bad_arrays_are_refused_by_what_is_wrong() -> None:
         thruster_effort(t[::-1], np.zeros((t.size, 1)), [SPEC])
     with pytest.raises(EffortError, match="window"):
         thruster_effort(t, np.zeros((t.size, 1)), [SPEC], window=(5.0, 6.0))
+
+
+def test_the_holding_wrench_is_the_net_buoyancy_and_the_drag() -> None:
+    """RCV-150 level at rest: Z = B - W (it floats up, the thrusters push down), nothing else
+    with its CB above its CG; at a steady 0.5 m/s ahead, X is the surge drag C u|u| + D u."""
+    rcv = load_vehicle("rcv150")
+    still = np.zeros(12)
+    still[2] = 10.0
+    w = holding_wrench(rcv, still, np.zeros(3))
+    assert w[2] == pytest.approx(rcv.buoyancy - rcv.weight, rel=1e-9)
+    assert np.allclose(w[[0, 1, 3, 4, 5]], 0.0, atol=1e-9)
+    moving = still.copy()
+    moving[6] = 0.5
+    x = holding_wrench(rcv, moving, np.zeros(3))[0]
+    drag = rcv.drag_quadratic[0] * 0.25 + rcv.drag_linear[0] * 0.5
+    assert x == pytest.approx(drag, rel=1e-9)
+    thrust = holding_thrust(rcv, still, np.zeros(3))
+    assert float(thrust @ np.array([t.unit_wrench[2] for t in rcv.thrusters])) == pytest.approx(
+        w[2], rel=1e-6
+    )

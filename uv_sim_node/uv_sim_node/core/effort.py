@@ -27,9 +27,11 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from uv_sim_node.core.allocation import Allocator
+from uv_sim_node.core.dynamics import RigidBodyModel, mass_matrix
 from uv_sim_node.core.errors import UvError
 from uv_sim_node.core.types import FloatArray
-from uv_sim_node.core.vehicle import ThrusterSpec
+from uv_sim_node.core.vehicle import ThrusterSpec, VehicleParams
 
 #: Fraction of a thruster's limit its thrust must pass on the other side to count a reversal.
 REVERSAL_BAND = 0.01
@@ -152,3 +154,24 @@ def cumulative_abs(t: FloatArray, thrust: FloatArray) -> FloatArray:
         a = a[:, None]
     steps = 0.5 * (a[1:] + a[:-1]) * np.diff(t)[:, None]
     return np.vstack([np.zeros((1, a.shape[1])), np.cumsum(steps, axis=0)])
+
+
+def holding_wrench(params: VehicleParams, state: FloatArray, current_ned: FloatArray) -> FloatArray:
+    """N, N m: the body wrench that keeps the vehicle in ``state`` (its pose and body velocity).
+
+    ``M nu_dot = tau + f(x)`` (DESIGN §3: restoring, drag of the relative flow, Coriolis), so
+    the wrench of no acceleration is ``tau* = -M nu_dot(tau = 0)``: against the net buoyancy
+    and its moments at a hold (velocity 0), plus the drag of the current or of a steady speed.
+    """
+    model = RigidBodyModel(params)
+    x_dot = model.derivatives(np.asarray(state, dtype=np.float64), np.zeros(6), current_ned)
+    return np.asarray(-(mass_matrix(params) @ x_dot[6:12]), dtype=np.float64)
+
+
+def holding_thrust(params: VehicleParams, state: FloatArray, current_ned: FloatArray) -> FloatArray:
+    """N per thruster: the allocator's thrusts for :func:`holding_wrench`.
+
+    Only the actuated axes: on a passive one the vehicle finds its own balance.
+    """
+    wrench = holding_wrench(params, state, current_ned)
+    return np.asarray(Allocator(params).allocate(wrench).thrust, dtype=np.float64)
