@@ -233,6 +233,26 @@ def test_manual_holds_zero_and_modes_are_accepted_or_refused(graph: Graph) -> No
         np.testing.assert_allclose(fake.wrench(m), [0, 0, b_minus_w, 0, 0, 0], atol=1e-6)
 
 
+def test_only_allowed_requesters_are_served(graph: Graph) -> None:
+    """allowed_requesters: a stranger's mode request and set point are refused by name and the
+    mode stays; a listed requester is served (the wheels' DDS has no security plugins)."""
+    fake = _start_supervisor(graph, "allowed_requesters:=[console,teleop]")
+    fake.orientation_cmd = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0]
+    fake.until(lambda: False, 0.8)  # the supervisor discovers the controller's publisher
+    refused = fake.mode("orientation", requester="intruder")
+    assert not refused.accepted
+    assert "requester 'intruder' is not allowed" in refused.reason
+    assert refused.mode == "manual"
+    req = SetSetpoint.Request()
+    req.mode, req.values, req.requester = "orientation", [0.0, 0.0, 0.5], "intruder"
+    answer = fake.call(fake.set_setpoint, req)
+    assert not answer.accepted
+    assert "not allowed" in answer.reason
+    assert fake.controller_answers == []  # never forwarded
+    answer = fake.mode("orientation", requester="console")
+    assert answer.accepted, answer.reason
+
+
 def test_sensor_invalid_and_silent_controller_fall_back(graph: Graph) -> None:
     """A controller going quiet, then the attitude (the IMU's quaternion) NaN for longer than
     sensor_timeout: manual each time, with the reason."""

@@ -473,3 +473,26 @@ def test_control_section_defaults_only_when_asked() -> None:
         control_section(None, "orientation", "s.yaml", False)
     assert control_section(own, "orientation", "s.yaml", True) == ({"mode": "orientation"}, False)
     assert control_section({}, "position", "s.yaml", True) == ({"mode": "position"}, False)
+
+
+def test_only_the_allowed_requesters_may_switch_modes_or_send_set_points(
+    rcv150: Capabilities,
+) -> None:
+    """With ``allowed_requesters`` a stranger's request is refused by name and changes
+    nothing; the listed names are served as before; with no list anyone is (the default)."""
+    config = SupervisorConfig(allowed_requesters=("console", "teleop", "operator"))
+    sup = Supervisor(rcv150, config)
+    _alive(sup, 0.0)
+    refused = sup.request_mode("orientation", "intruder", ALL)
+    assert not refused.accepted
+    assert refused.reason == (
+        "requester 'intruder' is not allowed (allowed_requesters: console, teleop, operator)"
+    )
+    assert sup.mode is Mode.MANUAL
+    assert sup.check_requester("") != ""
+    assert sup.check_requester("teleop") == ""
+    assert sup.request_mode("orientation", "console", ALL).accepted
+    assert sup.mode is Mode.ORIENTATION
+    assert Supervisor(rcv150).check_requester("anyone") == ""
+    with pytest.raises(ConfigError, match="allowed_requesters"):
+        SupervisorConfig(allowed_requesters=("console", " spaced"))

@@ -92,6 +92,10 @@ class SupervisorConfig:
             it was last heard: above real time a process starved for a moment on a loaded
             machine (0.3 s of wall time is 1.5 s of sim time at 5x) is not a lost link. It
             applies only when the shell reports wall time (``set_wall``); 0 disables it.
+        allowed_requesters: the only ``requester`` names the services take (empty: any). The
+            DDS in these wheels has no security plugins, so anyone on the domain may call;
+            a list keeps a stray script or node from switching modes by mistake. It is not
+            authentication (a name can be claimed): README "Who may command the vehicle".
     """
 
     link_timeout: float = 1.5
@@ -101,6 +105,7 @@ class SupervisorConfig:
     clearance_margin: float = 1.0
     status_period: float = 0.5
     stall_tolerance: float = 1.0
+    allowed_requesters: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         for name in (
@@ -117,6 +122,11 @@ class SupervisorConfig:
         value = self.stall_tolerance
         if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0.0):
             raise ConfigError("stall_tolerance", "must be a number >= 0 (s)", value)
+        for name in self.allowed_requesters:
+            if not (isinstance(name, str) and name.strip() == name and name):
+                raise ConfigError(
+                    "allowed_requesters", "must be non-empty names without spaces", name
+                )
 
 
 @dataclass(frozen=True)
@@ -359,6 +369,9 @@ class Supervisor:
         """
         mode = parse_mode(name)
         who = requester or "?"
+        refused = self.check_requester(requester)
+        if refused:
+            return self._answer(False, refused, name, who)
         if mode is None:
             choices = ", ".join(m.value for m in Mode)
             return self._answer(False, f"unknown mode {name!r} (one of {choices})", name, who)
@@ -407,6 +420,14 @@ class Supervisor:
             Mode.ALVIN_AUTOPILOT: "alvin_autopilot: engaged",
         }[mode]
         return self._answer(True, what, name, who)
+
+    def check_requester(self, requester: str) -> str:
+        """Why ``requester`` may not use the services ("": it may; any, with no list)."""
+        allowed = self.config.allowed_requesters
+        if not allowed or requester in allowed:
+            return ""
+        names = ", ".join(allowed)
+        return f"requester {requester or '?'!r} is not allowed (allowed_requesters: {names})"
 
     def check_setpoint(self, name: str, values: Sequence[float]) -> str:
         """Why a set point for mode ``name`` may not go to its controller ("": it may).

@@ -118,13 +118,16 @@ class SupervisorNode(Node):
         if scenario.link.mode.value == "acoustic":
             # Seconds of propagation and a slow channel's queue: a tether's 1.5 s is too tight.
             defaults["link_timeout"] = ACOUSTIC_LINK_TIMEOUT
+        # A string array needs a typed default: [""] stands for "any requester".
+        allowed = [str(n) for n in self.declare_parameter("allowed_requesters", [""]).value]
         config = SupervisorConfig(
             **{
                 name: declare_float(
                     self, name, value, minimum=0.0, strict=name != "stall_tolerance"
                 )
                 for name, value in defaults.items()
-            }
+            },
+            allowed_requesters=tuple(n for n in allowed if n != ""),
         )
         name = str(self.declare_parameter("mode", "").value) or scenario.control_mode or "manual"
         mode = parse_mode(name)
@@ -306,7 +309,9 @@ class SupervisorNode(Node):
     def _on_set_setpoint(self, request: Any, response: Any) -> Any:
         values: Sequence[float] = [float(v) for v in request.values]
         who = request.requester or "?"
-        reason = self.core.check_setpoint(request.mode, values)
+        reason = self.core.check_requester(request.requester) or self.core.check_setpoint(
+            request.mode, values
+        )
         mode = parse_mode(request.mode)
         if not reason and mode is not None:
             service = f"/surface/{mode.value}/set_setpoint"
