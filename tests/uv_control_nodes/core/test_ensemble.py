@@ -111,6 +111,22 @@ def test_an_invalid_draw_is_a_row_naming_the_field(tmp_path: Path) -> None:
     assert not table.loc[negative, "reason"].str.contains("/tmp").any()
 
 
+def test_an_open_loop_chunk_stepped_together_gives_the_rows_run_one_by_one(
+    tmp_path: Path,
+) -> None:
+    """run_chunk steps an open-loop study's rows side by side; each row, failed ones too, is
+    the row run_sample gives alone (one batch run each), bit for bit."""
+    study = _pitch_study(tmp_path)
+    together = ensemble.frame(study, ensemble.run_chunk(study, range(study.rows)))
+    alone = ensemble.frame(study, [ensemble.run_sample(study, i) for i in range(study.rows)])
+    assert set(together["status"]) == {"ok", "model_failure"}
+    assert_frame_equal(together, alone, check_exact=True)
+    floats = together.select_dtypes("float64").to_numpy()
+    assert np.array_equal(
+        floats.view(np.uint64), alone.select_dtypes("float64").to_numpy().view(np.uint64)
+    )
+
+
 def test_two_dask_workers_give_the_serial_table_bit_for_bit(tmp_path: Path) -> None:
     study = _pitch_study(tmp_path)
     serial = ensemble.run_serial(study)

@@ -52,10 +52,11 @@ from uv_control_nodes.core.sampling import draw
 from uv_control_nodes.core.study import Study, apply_values
 from uv_sim_node.core.allocation import Allocator
 from uv_sim_node.core.batch import run_open_loop
+from uv_sim_node.core.batch_many import run_open_loop_many
 from uv_sim_node.core.errors import ConfigError, ModelError, UvError
 from uv_sim_node.core.scenario import Scenario, scenario_from_mapping
-from uv_sim_node.core.terrain import load_terrain
-from uv_sim_node.core.vehicle import load_vehicle, parse_vehicle
+from uv_sim_node.core.terrain import ProfileTerrain, load_terrain
+from uv_sim_node.core.vehicle import VehicleParams, load_vehicle, parse_vehicle
 
 __all__ = [
     "STATUSES",
@@ -189,22 +190,12 @@ def run_sample(study: Study, index: int, shared: Path | None = None) -> dict[str
         shared: a folder for what every row of a chunk reads (the nominal vehicle file),
             written once; None: the row's own temporary folder.
     """
-    d = draw(study, index)
-    seed = d.scenario_seed
-    if seed is None:
-        seed = int(study.scenario.get("seed", 0))
-    row: dict[str, Any] = {"sample": index, **d.values, "scenario_seed": seed}
-    row |= {"status": "ok", "reason": ""}
-    scenario_map, vehicle_map, terrain_map = apply_values(study, d.values, d.scenario_seed)
+    row, scenario_map, files = _row_start(study, index)
     with tempfile.TemporaryDirectory() as tmp:
         try:
-            row |= _run(study, scenario_map, (vehicle_map, terrain_map), Path(tmp), shared)
-        except ModelError as exc:
-            row |= {"status": "model_failure", "reason": str(exc).replace(tmp, _TMP)}
-        except ConfigError as exc:
-            row |= {"status": "invalid", "reason": str(exc).replace(tmp, _TMP)}
+            row |= _run(study, scenario_map, files, Path(tmp), shared)
         except UvError as exc:
-            row |= {"status": "error", "reason": str(exc).replace(tmp, _TMP)}
+            row |= _failure(exc, tmp)
     return row
 
 
@@ -255,12 +246,81 @@ def nominal_model_factory(mode: str, nominal_vehicle: str) -> ControllerFactory:
 
 
 def run_chunk(study: Study, indices: Sequence[int]) -> list[dict[str, Any]]:
-    """The rows ``indices`` of the study, in order (a Dask task runs one chunk)."""
+    """The rows ``indices`` of the study, in order (a Dask task runs one chunk).
+
+    Each row is :func:`run_sample`'s; an open-loop study's rows are stepped side by side
+    (:func:`_open_loop_rows`), the same rows faster.
+    """
     with tempfile.TemporaryDirectory() as shared:
-        rows = [run_sample(study, int(i), Path(shared)) for i in indices]
+        if nominal_scenario(study).control:
+            rows = [run_sample(study, int(i), Path(shared)) for i in indices]
+        else:
+            rows = _open_loop_rows(study, [int(i) for i in indices], Path(shared))
     for row in rows:  # a failing row's reason may name the shared folder
         row["reason"] = str(row["reason"]).replace(shared, _TMP)
     return rows
+
+
+def _open_loop_rows(study: Study, indices: list[int], shared: Path) -> list[dict[str, Any]]:
+    """:func:`run_sample` of each row, the open-loop runs stepped together.
+
+    The rows' files are written and read as :func:`run_sample` does; their runs then go
+    through :func:`~uv_sim_node.core.batch_many.run_open_loop_many` (each the same trajectory
+    as ``run_open_loop``, bit for bit) and are measured as one row's run is. A row whose draw
+    gives a closed-loop scenario goes through :func:`run_sample`.
+    """
+    rows: list[dict[str, Any]] = []
+    ready: list[tuple[int, Scenario, VehicleParams, ProfileTerrain | None]] = []
+    for index in indices:
+        row, scenario_map, files = _row_start(study, index)
+        with tempfile.TemporaryDirectory() as tmp:
+            try:
+                scenario = _scenario(study, scenario_map, files, Path(tmp), "")
+                vehicle = parse_vehicle(files[0], source=scenario.vehicle)
+                terrain = load_terrain(scenario.terrain) if scenario.terrain else None
+            except UvError as exc:
+                row |= _failure(exc, tmp)
+                scenario = None
+        if scenario is not None and scenario.control:
+            row = run_sample(study, index, shared)
+        elif scenario is not None:
+            ready.append((len(rows), scenario, vehicle, terrain))
+        rows.append(row)
+    runs = run_open_loop_many(
+        [r[1] for r in ready], vehicles=[r[2] for r in ready], terrains=[r[3] for r in ready]
+    )
+    for (at, scenario, vehicle, terrain), run in zip(ready, runs, strict=True):
+        try:
+            if isinstance(run, UvError):
+                raise run
+            rows[at] |= open_loop_metrics(scenario, run, vehicle, terrain)
+        except UvError as exc:
+            rows[at] |= _failure(exc, "")
+    return rows
+
+
+def _row_start(
+    study: Study, index: int
+) -> tuple[dict[str, Any], dict[str, Any], tuple[dict[str, Any], dict[str, Any]]]:
+    """Row ``index``'s drawn values and status so far, and its scenario, vehicle and terrain."""
+    d = draw(study, index)
+    seed = d.scenario_seed
+    if seed is None:
+        seed = int(study.scenario.get("seed", 0))
+    row: dict[str, Any] = {"sample": index, **d.values, "scenario_seed": seed}
+    row |= {"status": "ok", "reason": ""}
+    scenario_map, vehicle_map, terrain_map = apply_values(study, d.values, d.scenario_seed)
+    return row, scenario_map, (vehicle_map, terrain_map)
+
+
+def _failure(exc: UvError, tmp: str) -> dict[str, str]:
+    """A failed row's status and reason (the row's temporary folder named ``<sample>``)."""
+    reason = str(exc).replace(tmp, _TMP) if tmp else str(exc)
+    if isinstance(exc, ModelError):
+        return {"status": "model_failure", "reason": reason}
+    if isinstance(exc, ConfigError):
+        return {"status": "invalid", "reason": reason}
+    return {"status": "error", "reason": reason}
 
 
 def chunks(indices: Sequence[int], size: int) -> list[list[int]]:

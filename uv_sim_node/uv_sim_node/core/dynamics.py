@@ -14,7 +14,7 @@ in Fossen's vector form, plus the optional diagonal added mass M_A (default zero
 term is M_A times the rate of the current seen in the body (d/dt R^T v_c = -omega x R^T v_c for
 a current constant in NED), so that the added mass acts on the relative acceleration.
 
-The equations exist once, in the numba kernels below (``_rhs``, ``_rk4``, ``_simulate``);
+The equations exist once, in the numba kernels below (``_rhs``, ``_rk4_work``, ``_simulate``);
 :class:`RigidBodyModel` only checks inputs and turns status codes into :class:`ModelError`.
 Thruster dynamics are not part of this state (see ``thrusters.py``).
 """
@@ -120,6 +120,17 @@ def _cross(
 
 
 @njit(cache=True)
+def _net_force(
+    i: int, vi: float, ci: float, tau_i: float, P: FloatArray, speed: float, coupled: bool
+) -> float:
+    """Axis i of f = tau - C nu - D(nu_r) nu_r - g, with ``ci`` the C and g terms, ``vi`` nu_r,i."""
+    cq = P[P_DRAG_Q_POS + i] if vi >= 0.0 else P[P_DRAG_Q_NEG + i]
+    magnitude = speed if (coupled and i < 3) else abs(vi)
+    force: float = tau_i - ci - P[P_DRAG_LIN + i] * vi - cq * magnitude * vi
+    return force
+
+
+@njit(cache=True)
 def _rhs(x: FloatArray, tau: FloatArray, cur: FloatArray, P: FloatArray, out: FloatArray) -> int:
     """x_dot into ``out``; returns a status code (BAD_STATE + i, SINGULAR_PITCH, else OK)."""
     for i in range(12):
@@ -205,16 +216,18 @@ def _rhs(x: FloatArray, tau: FloatArray, cur: FloatArray, P: FloatArray, out: Fl
     # (report ch. 4.4 and 5.2: F = C V^2 per axis; optional linear term). With the speed-coupled
     # option the translational drag is C_i |V_r| u_r,i, as subroutine MDL6 computes it
     # (DRX*Y(1)*TV); for equal C_i that is the rotation-invariant drag of a sphere.
-    f = np.empty(6)
-    nr = (nr0, nr1, nr2, p, q, r)
-    cs = (c0, c1, c2, c3, c4, c5)
+    # f is a tuple, not an array: an array here would be a heap allocation in every one of
+    # the four evaluations of an RK4 step (a third of a step's time; the same arithmetic).
     speed = math.sqrt(nr0 * nr0 + nr1 * nr1 + nr2 * nr2)
     coupled = P[P_SPEED_COUPLED] != 0.0
-    for i in range(6):
-        vi = nr[i]
-        cq = P[P_DRAG_Q_POS + i] if vi >= 0.0 else P[P_DRAG_Q_NEG + i]
-        magnitude = speed if (coupled and i < 3) else abs(vi)
-        f[i] = tau[i] - cs[i] - P[P_DRAG_LIN + i] * vi - cq * magnitude * vi
+    f = (
+        _net_force(0, nr0, c0, tau[0], P, speed, coupled),
+        _net_force(1, nr1, c1, tau[1], P, speed, coupled),
+        _net_force(2, nr2, c2, tau[2], P, speed, coupled),
+        _net_force(3, p, c3, tau[3], P, speed, coupled),
+        _net_force(4, q, c4, tau[4], P, speed, coupled),
+        _net_force(5, r, c5, tau[5], P, speed, coupled),
+    )
 
     # nu_dot = M^-1 f (M = M_RB + M_A is constant: inverted once in pack_params).
     for i in range(6):
@@ -243,7 +256,24 @@ def _rk4(
     """One classical RK4 step (report: "Runge-Kutta of order four"; input held over the step).
 
     Writes the new state into ``out``, wraps phi and psi into [-pi, pi) (as the report's code
-    wraps the angles), and returns a status code.
+    wraps the angles), and returns a status code. (:func:`_rk4_work` with its own scratch.)
+    """
+    return _rk4_work(x, tau, cur, dt, P, out, np.empty((5, 12)))
+
+
+@njit(cache=True)
+def _rk4_work(
+    x: FloatArray,
+    tau: FloatArray,
+    cur: FloatArray,
+    dt: float,
+    P: FloatArray,
+    out: FloatArray,
+    work: FloatArray,
+) -> int:
+    """:func:`_rk4` with the stages in ``work`` (5, 12), so that a loop of steps allocates once.
+
+    Every caller steps through this one function: the same arithmetic, the same bits.
     """
     for i in range(12):
         if not math.isfinite(x[i]):
@@ -251,11 +281,11 @@ def _rk4(
     status = _check_inputs(tau, cur)
     if status != OK:
         return status
-    k1 = np.empty(12)
-    k2 = np.empty(12)
-    k3 = np.empty(12)
-    k4 = np.empty(12)
-    xt = np.empty(12)
+    k1 = work[0]
+    k2 = work[1]
+    k3 = work[2]
+    k4 = work[3]
+    xt = work[4]
     status = _rhs(x, tau, cur, P, k1)
     if status != OK:
         return status
@@ -293,8 +323,9 @@ def _simulate(
     """RK4 over all rows of ``taus``/``curs`` into ``traj`` (n+1, 12); (status, failing step)."""
     for i in range(12):
         traj[0, i] = x0[i]
+    work = np.empty((5, 12))
     for k in range(taus.shape[0]):
-        status = _rk4(traj[k], taus[k], curs[k], dt, P, traj[k + 1])
+        status = _rk4_work(traj[k], taus[k], curs[k], dt, P, traj[k + 1], work)
         if status != OK:
             return status, k
     return OK, -1

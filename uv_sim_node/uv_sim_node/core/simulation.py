@@ -10,22 +10,23 @@ of its own.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
-from numba import njit
+from numba import njit, prange
 
 from uv_sim_node.core import kinematics
 from uv_sim_node.core.current import CurrentModel
 from uv_sim_node.core.disturbance import WrenchFrame, WrenchSchedule
-from uv_sim_node.core.dynamics import OK, RigidBodyModel, _rk4
+from uv_sim_node.core.dynamics import OK, RigidBodyModel, _rk4_work
 from uv_sim_node.core.errors import ConfigError, ModelError
 from uv_sim_node.core.scenario import Scenario, load_scenario
 from uv_sim_node.core.sonar import SonarReading, measure
 from uv_sim_node.core.terrain import Terrain, load_terrain
 from uv_sim_node.core.thrusters import ThrusterBank, _step_kernel, _wrench_kernel
-from uv_sim_node.core.types import FloatArray
+from uv_sim_node.core.types import FloatArray, IntArray
 from uv_sim_node.core.vehicle import SonarSpec, VehicleParams, load_vehicle
 
 
@@ -73,6 +74,7 @@ def _world_steps(
         (status, failing step or -1, count of non-finite commands the bank replaced by 0).
     """
     rejected = 0
+    work = np.empty((5, 12))  # RK4's stages, once per loop rather than per step
     for k in range(thrust_cmd.shape[0]):
         rejected += _step_kernel(thrust, angle, thrust_cmd[k], angle_cmd[k], limits, dt)
         _wrench_kernel(thrust, angle, unit_wrench, geometry, steered, tau)
@@ -80,10 +82,50 @@ def _world_steps(
             tau[i] += disturbance[k, i]
         for j in range(thrust.shape[0]):
             thrust_rec[k + 1, j] = thrust[j]
-        status = _rk4(traj[k], tau, currents[k], dt, P, traj[k + 1])
+        status = _rk4_work(traj[k], tau, currents[k], dt, P, traj[k + 1], work)
         if status != OK:
             return status, k, rejected
     return OK, -1, rejected
+
+
+@njit(cache=True, parallel=True)
+def _world_steps_many(
+    traj: FloatArray,
+    thrust_rec: FloatArray,
+    thrust: FloatArray,
+    angle: FloatArray,
+    thrust_cmd: FloatArray,
+    angle_cmd: FloatArray,
+    which: IntArray,
+    limits: FloatArray,
+    unit_wrench: FloatArray,
+    geometry: FloatArray,
+    steered: FloatArray,
+    disturbance: FloatArray,
+    currents: FloatArray,
+    dt: float,
+    P: FloatArray,
+    tau: FloatArray,
+    result: IntArray,
+) -> None:
+    """:func:`_world_steps` for B vehicles, in parallel over the vehicles (numba's threads).
+
+    Vehicle b is exactly ``_world_steps`` on the b-th slice of every array (its commands
+    ``thrust_cmd[which[b]]``, shared by vehicles with the same ones): the one step loop, so the
+    same bits as a single run. Arrays carry a leading vehicle axis of length B (the commands
+    one of length U, the distinct command sets); ``result[b]`` gets (status, failing step,
+    rejected commands).
+    """
+    for b in prange(traj.shape[0]):
+        c = which[b]
+        status, k, rejected = _world_steps(
+            traj[b], thrust_rec[b], thrust[b], angle[b], thrust_cmd[c], angle_cmd[c],
+            limits[b], unit_wrench[b], geometry[b], steered[b], disturbance[b], currents[b],
+            dt, P[b], tau[b],
+        )  # fmt: skip
+        result[b, 0] = status
+        result[b, 1] = k
+        result[b, 2] = rejected
 
 
 @dataclass(frozen=True)
@@ -260,7 +302,21 @@ class Simulation:
                 states[k + 1] = self.state
                 thrust[k + 1] = self.thrusters.thrust
             return states, thrust
-        if zero_disturbance:
+        disturbance, currents, after = self._block_inputs(n)
+        try:
+            self._run(states, thrust, thrust_a, angle_a, disturbance, currents)
+        finally:
+            self._thrust_cmd[0] = thrust_a[-1]
+            self._angle_cmd[0] = angle_a[-1]
+        self._block_done(states[-1], n, after)
+        return states, thrust
+
+    def _block_inputs(self, n: int) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """(disturbance (n, 6), currents (n, 3), the current after) of the next ``n`` steps.
+
+        For a body-frame or zero schedule only; the current model is advanced by ``n`` steps.
+        """
+        if self.disturbance.is_zero:
             if len(self._zeros6) < n:
                 self._zeros6 = np.zeros((n, 6))
             disturbance = self._zeros6[:n]
@@ -270,23 +326,18 @@ class Simulation:
             # No turbulence: series() would be n copies of the current now, which stays.
             if len(self._steady_rows) < n:
                 self._steady_rows = np.tile(self._current, (n, 1))
-            currents = self._steady_rows[:n]
-            after = self._current
-        else:
-            later = self.current_model.series(n, self.dt)  # row k: the current after k + 1 steps
-            currents = np.empty((n, 3))
-            currents[0] = self._current
-            currents[1:] = later[:-1]
-            after = np.array(later[-1], dtype=np.float64)
-        try:
-            self._run(states, thrust, thrust_a, angle_a, disturbance, currents)
-        finally:
-            self._thrust_cmd[0] = thrust_a[-1]
-            self._angle_cmd[0] = angle_a[-1]
-        self.state = states[-1].copy()
+            return disturbance, self._steady_rows[:n], self._current
+        later = self.current_model.series(n, self.dt)  # row k: the current after k + 1 steps
+        currents = np.empty((n, 3))
+        currents[0] = self._current
+        currents[1:] = later[:-1]
+        return disturbance, currents, np.array(later[-1], dtype=np.float64)
+
+    def _block_done(self, state: FloatArray, n: int, after: FloatArray) -> None:
+        """The world after a block of ``n`` steps that ended in ``state``."""
+        self.state = state.copy()
         self.step_count += n
         self._current = after
-        return states, thrust
 
     def _run(
         self,
@@ -318,16 +369,19 @@ class Simulation:
             self._tau,
         )
         bank.rejected_commands += rejected
-        if status == OK:
-            return
+        if status != OK:
+            raise self._failure(status, k, traj, currents)
+
+    def _failure(self, status: int, k: int, traj: FloatArray, currents: FloatArray) -> ModelError:
+        """The error of a block whose step ``k`` (from the block's start) failed."""
         # Re-run the failing step through the checked API: it raises the ModelError that names
         # the quantity (one step, so it costs nothing next to the run).
         t = (self.step_count + k) * self.dt
         try:
             self.model.step(traj[k], self._tau, currents[k], self.dt)
         except ModelError as exc:
-            raise ModelError(f"step {self.step_count + k} (t = {t:.6g} s): {exc}") from None
-        raise ModelError(f"step {self.step_count + k} (t = {t:.6g} s) failed (status {status})")
+            return ModelError(f"step {self.step_count + k} (t = {t:.6g} s): {exc}")
+        return ModelError(f"step {self.step_count + k} (t = {t:.6g} s) failed (status {status})")
 
     def sample(self) -> WorldSample:
         """The world now."""
@@ -349,6 +403,105 @@ class Simulation:
             return float("nan")
         bottom = self.terrain.depth_below(float(self.state[0]))
         return float("nan") if bottom is None else float(bottom - self.state[2])
+
+
+MANY_STEPS = 500_000
+"""Vehicle-steps per call of the batched loop in :func:`advance_many`: ~100 MB of inputs and
+trajectories at 16 numbers a step plus the commands, and still several vehicles a thread."""
+
+
+def advance_many(
+    worlds: Sequence[Simulation], commands: Sequence[tuple[FloatArray, FloatArray]]
+) -> list[tuple[FloatArray, FloatArray] | ModelError]:
+    """``worlds[b].advance(*commands[b])`` for every b, the vehicles stepped side by side.
+
+    Worlds with the same step count and thruster count go through :func:`_world_steps_many`
+    together (numba's threads over the vehicles, at most :data:`MANY_STEPS` vehicle-steps a
+    call); each one's trajectory is the one ``advance`` gives, bit for bit (the same step
+    loop). A world with a NED-frame disturbance schedule (which needs the attitude at each
+    step) runs alone through ``advance``. Commands given as the same array objects are passed
+    once.
+
+    Args:
+        worlds: the worlds, each advanced in place as ``advance`` does.
+        commands: per world, (thrust (n, m) N, angle (n, m) rad), C-contiguous float64.
+
+    Returns:
+        Per world: (states (n+1, 12), thrusts (n+1, m)), or the ModelError ``advance``
+        raises (that world is then not consistent: build a new one).
+
+    Raises:
+        ConfigError: commands of the wrong shape (before any world moves).
+    """
+    if len(commands) != len(worlds):
+        raise ConfigError("commands", "need one (thrust, angle) pair per world", len(commands))
+    out: list[tuple[FloatArray, FloatArray] | ModelError] = [ModelError("not run")] * len(worlds)
+    groups: dict[tuple[int, int], list[int]] = {}
+    for b, (world, (thrust, angle)) in enumerate(zip(worlds, commands, strict=True)):
+        m = len(world.thruster_names)
+        if thrust.ndim != 2 or thrust.shape[1:] != (m,) or angle.shape != thrust.shape:
+            raise ConfigError("thruster commands", f"need (n, {m}) thrusts and angles",
+                              (thrust.shape, angle.shape))  # fmt: skip
+        alone = world.disturbance.frame is WrenchFrame.NED and not world.disturbance.is_zero
+        if alone or len(thrust) == 0:
+            try:
+                out[b] = world.advance(thrust, angle)
+            except ModelError as exc:
+                out[b] = exc
+            continue
+        groups.setdefault((len(thrust), m), []).append(b)
+    for (n, _), members in groups.items():
+        per_call = max(1, MANY_STEPS // n)
+        for start in range(0, len(members), per_call):
+            part = members[start : start + per_call]
+            results = _advance_group([worlds[b] for b in part], [commands[b] for b in part], n)
+            for b, result in zip(part, results, strict=True):
+                out[b] = result
+    return out
+
+
+def _advance_group(
+    worlds: list[Simulation], commands: list[tuple[FloatArray, FloatArray]], n: int
+) -> list[tuple[FloatArray, FloatArray] | ModelError]:
+    """One call of the batched loop for worlds of ``n`` steps and one thruster count."""
+    first: dict[tuple[int, int], int] = {}  # the command arrays by identity -> their index
+    which = np.empty(len(worlds), dtype=np.int64)
+    for b, (thrust, angle) in enumerate(commands):
+        which[b] = first.setdefault((id(thrust), id(angle)), len(first))
+    unique = [commands[int(np.flatnonzero(which == c)[0])] for c in range(len(first))]
+    inputs = [w._block_inputs(n) for w in worlds]
+    m = len(worlds[0].thruster_names)
+    traj = np.empty((len(worlds), n + 1, 12))
+    rec = np.empty((len(worlds), n + 1, m))
+    for b, w in enumerate(worlds):
+        traj[b, 0] = w.state
+        rec[b, 0] = w.thrusters.thrust
+    banks = [w.thrusters for w in worlds]
+    thrust = np.stack([bank.thrust for bank in banks])
+    angle = np.stack([bank.angle for bank in banks])
+    limits, unit, geometry, steered = (np.stack([w._tables[i] for w in worlds]) for i in range(4))
+    result = np.zeros((len(worlds), 3), dtype=np.int64)
+    _world_steps_many(
+        traj, rec, thrust, angle,
+        np.stack([c[0] for c in unique]), np.stack([c[1] for c in unique]), which,
+        limits, unit, geometry, steered,
+        np.stack([i[0] for i in inputs]), np.stack([i[1] for i in inputs]),
+        worlds[0].dt, np.stack([w._packed for w in worlds]), np.zeros((len(worlds), 6)), result,
+    )  # fmt: skip
+    out: list[tuple[FloatArray, FloatArray] | ModelError] = []
+    for b, w in enumerate(worlds):
+        status, k, rejected = (int(v) for v in result[b])
+        w.thrusters.thrust[:] = thrust[b]
+        w.thrusters.angle[:] = angle[b]
+        w.thrusters.rejected_commands += rejected
+        w._thrust_cmd[0] = commands[b][0][-1]
+        w._angle_cmd[0] = commands[b][1][-1]
+        if status != OK:
+            out.append(w._failure(status, k, traj[b], inputs[b][1]))
+            continue
+        w._block_done(traj[b, -1], n, inputs[b][2])
+        out.append((traj[b], rec[b]))
+    return out
 
 
 def sonar_reading(
@@ -383,14 +536,23 @@ def sonar_reading(
     )
 
 
-def simulation_from_scenario(scenario: Scenario) -> Simulation:
+def simulation_from_scenario(
+    scenario: Scenario, *, vehicle: VehicleParams | None = None, terrain: Terrain | None = None
+) -> Simulation:
     """Build the world a scenario describes (vehicle and terrain files are read here).
+
+    Args:
+        scenario: the scenario.
+        vehicle: its vehicle file, already read (None: read here).
+        terrain: its terrain file, already read (None: read here when it names one).
 
     Raises:
         ConfigError: a bad vehicle or terrain file.
     """
-    vehicle = load_vehicle(scenario.vehicle)
-    terrain = load_terrain(scenario.terrain) if scenario.terrain else None
+    if vehicle is None:
+        vehicle = load_vehicle(scenario.vehicle)
+    if terrain is None and scenario.terrain:
+        terrain = load_terrain(scenario.terrain)
     return Simulation(
         vehicle,
         scenario.dt,
@@ -415,6 +577,7 @@ def warm_up() -> None:
     m = len(sim.vehicle.thrusters)
     sim.step()
     sim.advance(np.zeros((2, m)), np.zeros((2, m)))
+    advance_many([sim], [(np.zeros((2, m)), np.zeros((2, m)))])
     body = RigidBodyModel(sim.vehicle)
     body.derivatives(sim.state, np.zeros(6), np.zeros(3))
     body.step(sim.state, np.zeros(6), np.zeros(3), sim.dt)

@@ -14,4 +14,7 @@ import numpy.typing as npt
 FloatArray: TypeAlias = npt.NDArray[np.float64]
 """A float64 array of any shape; each annotated use states its shape, units and frame."""
 
-__all__ = ["FloatArray"]
+IntArray: TypeAlias = npt.NDArray[np.int64]
+"""An int64 array of any shape (indices, status codes)."""
+
+__all__ = ["FloatArray", "IntArray"]
