@@ -193,15 +193,16 @@ def test_warm_up_compiles_every_kernel_in_a_fresh_process() -> None:
     """simulation.warm_up leaves every numba kernel of the physics with a compiled signature
     (what setup.sh relies on to fill the cache); a fresh interpreter, so other tests' calls do
     not count. The kernels are found by type, so a new one is covered without editing this;
-    ``_cross``, ``_net_force`` and ``_rk4_work`` are only ever called by other kernels (and
-    compiled into them)."""
+    ``_cross``, ``_net_force``, ``_rk4_work`` and csv_text's ``_digits``, ``_format_one``,
+    ``_put_int`` are only ever called by other kernels (and compiled into them)."""
     code = (
         "from numba.core.registry import CPUDispatcher\n"
-        "from uv_sim_node.core import dynamics, kinematics, simulation, thrusters\n"
-        "mods = (dynamics, kinematics, simulation, thrusters)\n"
+        "from uv_sim_node.core import csv_text, dynamics, kinematics, simulation, thrusters\n"
+        "mods = (csv_text, dynamics, kinematics, simulation, thrusters)\n"
         "ks = {f'{m.__name__}.{n}': f for m in mods for n, f in vars(m).items()\n"
         "      if isinstance(f, CPUDispatcher)\n"
-        "      and n not in ('_cross', '_net_force', '_rk4_work')}\n"
+        "      and n not in ('_cross', '_net_force', '_rk4_work', '_digits', '_format_one',\n"
+        "                    '_put_int')}\n"
         "before = sorted(n for n, f in ks.items() if f.signatures)\n"
         "simulation.warm_up()\n"
         "print(len(ks), before, sorted(n for n, f in ks.items() if not f.signatures))\n"

@@ -9,6 +9,7 @@ vehicle's allocator turns it into thruster commands (what ``thruster_interpreter
 from __future__ import annotations
 
 import csv
+import io
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -18,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from uv_sim_node.core.allocation import Allocator
+from uv_sim_node.core.csv_text import format_rows
 from uv_sim_node.core.errors import ConfigError
 from uv_sim_node.core.scenario import Scenario
 from uv_sim_node.core.simulation import simulation_from_scenario
@@ -142,11 +144,15 @@ def write_csv(result: BatchResult, path: Path) -> None:
     """Write the run as CSV, one row per physics step from t = 0.
 
     The columns are ``t,x,y,z,phi,theta,psi,u,v,w,p,q,r`` and then ``result.columns``.
+    The numbers are ``f"{v:.9g}"``, written by the compiled
+    :func:`~uv_sim_node.core.csv_text.format_rows` (the bytes ``csv.writer`` writes for those
+    strings, ~15x faster).
     """
     path.parent.mkdir(parents=True, exist_ok=True)
-    with path.open("w", newline="", encoding="utf-8") as stream:
-        writer = csv.writer(stream)
-        writer.writerow([*CSV_COLUMNS, *result.columns])
-        extra = [np.asarray(v, dtype=np.float64) for v in result.columns.values()]
-        table = np.column_stack([result.t, result.states, *extra])
-        writer.writerows([f"{v:.9g}" for v in row] for row in table)
+    header = io.StringIO(newline="")
+    csv.writer(header).writerow([*CSV_COLUMNS, *result.columns])  # quotes a name if it must
+    extra = [np.asarray(v, dtype=np.float64) for v in result.columns.values()]
+    table = np.column_stack([result.t, result.states, *extra])
+    with path.open("wb") as stream:
+        stream.write(header.getvalue().encode("utf-8"))
+        stream.write(format_rows(table))

@@ -586,3 +586,7 @@ def warm_up() -> None:
     bank.step(np.zeros(m), np.zeros(m), sim.dt)
     bank.wrench()
     kinematics.warm_up()
+    # The batch CSV's formatter (imported here: the simulator node never writes a CSV).
+    from uv_sim_node.core.csv_text import format_rows  # noqa: PLC0415
+
+    format_rows(np.array([[0.5, -1e-40, math.nan]]))
