@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import io
 from pathlib import Path
 
@@ -156,6 +157,26 @@ def test_effort_curves_are_the_running_integrals_of_the_thrust(csv_run: Path) ->
         assert np.allclose(up.get_ydata(), by_hand[k], rtol=1e-9, atol=1e-9)
         assert np.allclose(low.get_ydata(), squared[k], rtol=1e-9, atol=1e-6)
         assert up.get_label().startswith(f"{run.thrust.names[i]}: {by_hand[-1]:.3g} N s")
+
+
+def test_effort_skips_repeated_stamps_and_missing_samples(csv_run: Path) -> None:
+    """A bag's repeated stamps (the world held at t = 0) and a row lacking a thruster (NaN)
+    are left out of the integrals: the same curves as without them."""
+    run = load_run(csv_run)
+    assert run.thrust is not None
+    clean = plot.effort_figure(run, plot.Context())
+    t, v = run.thrust.t, run.thrust.values
+    gap = np.full((1, v.shape[1]), np.nan)
+    dirty_series = dataclasses.replace(
+        run.thrust,
+        t=np.concatenate([[t[0], t[0]], t[1:5], [t[4]], t[5:]]),
+        values=np.vstack([v[:1], v[:1], v[1:5], gap, v[5:]]),
+    )
+    dirty = plot.effort_figure(dataclasses.replace(run, thrust=dirty_series), plot.Context())
+    assert clean is not None
+    assert dirty is not None
+    for a, b in zip(clean.axes[0].get_lines(), dirty.axes[0].get_lines(), strict=True):
+        assert np.array_equal(a.get_ydata(), b.get_ydata())
 
 
 def test_modes_follow_the_supervisor(tmp_path: Path) -> None:

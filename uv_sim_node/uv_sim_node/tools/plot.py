@@ -294,14 +294,24 @@ def effort_figure(run: RunData, ctx: Context) -> Figure | None:
     of thrust^2, and in the legend the reversals per minute and the time saturated (with the
     vehicle, for the limits); None without actual thrust or with fewer than two samples."""
     series = run.thrust
-    if series is None or len(series) < 2:
+    if series is None:
         return None
+    # A bag repeats a sample's stamp while the world is held at t = 0, and a row may lack a
+    # thruster (NaN): integrate over the finite samples of increasing time only.
     t, values = series.t, series.values
+    keep = np.all(np.isfinite(values), axis=1) & np.isfinite(t)
+    t, values = t[keep], values[keep]
+    if len(t) < 2:
+        return None
+    later = np.concatenate([[True], t[1:] > np.maximum.accumulate(t)[:-1]])
+    t, values = t[later], values[later]
+    if len(t) < 2:
+        return None
     fig, axes = _figure(2)
     cum = cumulative_abs(t, values)
     cum_sq = cumulative_abs(t, values**2)
     specs = {} if ctx.vehicle is None else {x.name: x for x in ctx.vehicle.thrusters}
-    k = _thin(len(series))
+    k = _thin(len(t))
     for i, name in enumerate(series.names):
         label = name
         if name in specs:
