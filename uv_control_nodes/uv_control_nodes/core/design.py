@@ -42,7 +42,6 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-from scipy.linalg import expm
 
 from uv_control_nodes.core.axis_model import AxisModel, DesignError, check_real
 from uv_sim_node.core.types import FloatArray
@@ -166,6 +165,10 @@ def _zoh(a: FloatArray, b: FloatArray, h: float) -> tuple[FloatArray, FloatArray
     aug = np.zeros((n + m, n + m))
     aug[:n, :n] = a
     aug[:n, n:] = b
+    # Imported here: scipy.linalg is ~0.5 s of a command's start, and a batch run that never
+    # designs a controller (open loop) imports this module through closed_loop all the same.
+    from scipy.linalg import expm  # noqa: PLC0415
+
     e = expm(aug * h)
     return e[:n, :n].copy(), e[:n, n:].copy()
 

@@ -88,7 +88,12 @@ def _put_int(buf: np.ndarray, at: int, value: int, width: int) -> int:
 
 @njit(cache=True)
 def _format_one(x: float, buf: np.ndarray, at: int) -> int:
-    """Write ``x`` as ``%.9g`` at ``at``; returns the new end, or -1 (Python must format it)."""
+    """Write ``x`` as ``%.9g`` into the slot at ``at``; the new end, or -1 (for Python).
+
+    ``buf`` is flat and indexed from ``at`` (a view per number would cost more than the
+    number: numba counts references to every view).
+    """
+    scratch = at + _SCRATCH
     if math.isnan(x):
         for i in range(3):
             buf[at + i] = _NAN[i]
@@ -109,12 +114,11 @@ def _format_one(x: float, buf: np.ndarray, at: int) -> int:
     if d < 0:
         return -1
     # The 9 digits in the slot's scratch (read before anything is written over them).
-    digits = buf[_SCRATCH : _SCRATCH + 9]
     for i in range(8, -1, -1):
-        digits[i] = 48 + d % 10
+        buf[scratch + i] = 48 + d % 10
         d //= 10
     last = 8
-    while last > 0 and digits[last] == 48:
+    while last > 0 and buf[scratch + last] == 48:
         last -= 1  # trailing zeros go
     if -4 <= x10 < 9:
         if x10 < 0:
@@ -125,26 +129,26 @@ def _format_one(x: float, buf: np.ndarray, at: int) -> int:
                 buf[at] = 48
                 at += 1
             for i in range(last + 1):
-                buf[at] = digits[i]
+                buf[at] = buf[scratch + i]
                 at += 1
             return at
         for i in range(x10 + 1):
-            buf[at] = digits[i]
+            buf[at] = buf[scratch + i]
             at += 1
         if last > x10:
             buf[at] = 46
             at += 1
             for i in range(x10 + 1, last + 1):
-                buf[at] = digits[i]
+                buf[at] = buf[scratch + i]
                 at += 1
         return at
-    buf[at] = digits[0]
+    buf[at] = buf[scratch]
     at += 1
     if last > 0:
         buf[at] = 46
         at += 1
         for i in range(1, last + 1):
-            buf[at] = digits[i]
+            buf[at] = buf[scratch + i]
             at += 1
     buf[at] = 101  # 'e'
     buf[at + 1] = 45 if x10 < 0 else 43
@@ -153,14 +157,20 @@ def _format_one(x: float, buf: np.ndarray, at: int) -> int:
 
 @njit(cache=True)
 def _slots(table: FloatArray, slots: np.ndarray, length: np.ndarray) -> int:
-    """Every number into its slot; a length of -1 marks one for Python. Returns their count."""
+    """Every number into its slot; returns the count of those left to Python.
+
+    ``slots`` is flat, _WIDTH bytes a number, row-major; a length of -1 marks a number for
+    Python.
+    """
     left = 0
+    at = 0
     for r in range(table.shape[0]):
         for c in range(table.shape[1]):
-            end = _format_one(table[r, c], slots[r, c], 0)
-            length[r, c] = end
+            end = _format_one(table[r, c], slots, at)
+            length[r, c] = end - at if end >= 0 else -1
             if end < 0:
                 left += 1
+            at += _WIDTH
     return left
 
 
@@ -168,14 +178,16 @@ def _slots(table: FloatArray, slots: np.ndarray, length: np.ndarray) -> int:
 def _join(slots: np.ndarray, length: np.ndarray, out: np.ndarray) -> int:
     """The slots as CSV rows (comma between, CR LF after each, as ``csv.writer``) into ``out``."""
     at = 0
-    for r in range(slots.shape[0]):
-        for c in range(slots.shape[1]):
+    base = 0
+    for r in range(length.shape[0]):
+        for c in range(length.shape[1]):
             if c:
                 out[at] = 44
                 at += 1
             for i in range(length[r, c]):
-                out[at] = slots[r, c, i]
+                out[at] = slots[base + i]
                 at += 1
+            base += _WIDTH
         out[at] = 13
         out[at + 1] = 10
         at += 2
@@ -193,12 +205,13 @@ def format_rows(table: FloatArray) -> bytes:
     parts = []
     for start in range(0, table.shape[0], _BLOCK):
         block = table[start : start + _BLOCK]
-        slots = np.empty((*block.shape, _WIDTH), dtype=np.uint8)
+        slots = np.empty(block.size * _WIDTH, dtype=np.uint8)
         length = np.empty(block.shape, dtype=np.int64)
         if _slots(block, slots, length):
             for r, c in zip(*np.nonzero(length < 0), strict=True):
                 text = f"{block[r, c]:.9g}".encode("ascii")
-                slots[r, c, : len(text)] = np.frombuffer(text, dtype=np.uint8)
+                at = (int(r) * block.shape[1] + int(c)) * _WIDTH
+                slots[at : at + len(text)] = np.frombuffer(text, dtype=np.uint8)
                 length[r, c] = len(text)
         out = np.empty(int(length.sum()) + block.shape[0] * (block.shape[1] + 1), dtype=np.uint8)
         parts.append(out[: _join(slots, length, out)].tobytes())
