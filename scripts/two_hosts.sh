@@ -63,7 +63,7 @@ uv_ensure_set_up
 tool() { python -m uv_control_nodes.tools.two_hosts "$@"; }
 [ -n "$partition" ] && imp_opts+=(--partition "$partition")
 plan="$(tool plan "$scenario" "${plan_opts[@]}" "${net_opts[@]}" "${imp_opts[@]}" --runs "$UV_ROOT/runs" \
-  2> >(sed 's/^/[two_hosts.sh] /' >&2))" || exit 2
+  2> >(sed -u 's/^/[two_hosts.sh] /' >&2))" || exit 2
 IFS=$'\t' read -r name source_file _control pacing rtf duration out bag impaired <<<"$(head -n 1 <<<"$plan")"
 [ "$bag" = "-" ] && bag=""
 if [ -n "$bag" ] && [ -e "$bag" ]; then
@@ -121,6 +121,14 @@ cleanup() {
   trap - EXIT INT TERM
   [ "$stopping" -eq 0 ] && [ "${#pids[@]}" -gt 0 ] && stop_nodes
   if [ -n "$watch_pid" ]; then kill -TERM "$watch_pid" 2>/dev/null || true; wait "$watch_pid" 2>/dev/null || true; fi
+  if [ "$net_up" -eq 1 ]; then   # what crossed the network, before it goes
+    local side
+    for side in vehicle surface; do
+      ip -n "$prefix-$side" -s link show tether0 2>/dev/null | awk -v s="$side" \
+        '/RX:/ { getline; rx = $1 } /TX:/ { getline; tx = $1 }
+         END { if (rx != "") printf "[two_hosts.sh] tether: %s sent %d bytes, received %d\n", s, tx, rx }' >&2
+    done
+  fi
   if [ "$net_up" -eq 1 ] || ip netns list | grep -q "^$prefix-"; then
     if tool down "${net_opts[@]}"; then
       uv_log "network removed: no namespace $prefix-* is left"
@@ -134,24 +142,25 @@ trap cleanup EXIT
 trap 'uv_log "interrupted: stopping the graph"; exit 130' INT TERM
 
 net_up=1
-tool up "${net_opts[@]}" "${imp_opts[@]}" 2> >(sed 's/^\[two_hosts\] /[two_hosts.sh] /' >&2) || exit 1
+tool up "${net_opts[@]}" "${imp_opts[@]}" --profiles "$out/logs" 2> >(sed -u 's/^\[two_hosts\] /[two_hosts.sh] /' >&2) || exit 1
 
-uv_log "scenario $name ($source_file): ${duration} s, $pacing pacing at ${rtf}x; tether: $impaired; logs in $out/logs"
+uv_log "scenario $name ($source_file): ${duration} s, $pacing pacing at $([ "$rtf" = "0.0" ] && echo "as fast as the graph goes" || echo "${rtf}x real time"); tether: $impaired; logs in $out/logs"
 sim_pid=""
 t0=$(date +%s.%N)
 while IFS=$'\t' read -r -a words; do
   [ "${#words[@]}" -ge 3 ] || continue
   ns="${words[0]}" pkg="${words[1]}" exe="${words[2]}"
   [ "$exe" = "bag_record" ] && uv_log "recording every topic into $bag (in $ns)"
+  # Discovery over the subnet (Fast DDS's multicast), each side's DDS on its own address only.
   ip netns exec "$ns" env ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET \
-    "$(uv_exe "$pkg" "$exe")" "${words[@]:3}" >"$out/logs/$exe.log" 2>&1 &
+    FASTRTPS_DEFAULT_PROFILES_FILE="$out/logs/fastdds_${ns#"$prefix"-}.xml" "$(uv_exe "$pkg" "$exe")" "${words[@]:3}" >"$out/logs/$exe.log" 2>&1 &
   pids+=("$!"); names+=("$exe")
   [ "$exe" = "bag_record" ] && rec_pid="${pids[-1]}"
   [ "$exe" = "simulator" ] && sim_pid="${pids[-1]}"
 done < <(tail -n +2 <<<"$plan")
 if [ -n "$partition" ]; then
   tool partition-watch "${net_opts[@]}" --progress "$progress" --partition "$partition" \
-    2> >(sed 's/^\[two_hosts\] /[two_hosts.sh] /' >&2) &
+    2> >(sed -u 's/^\[two_hosts\] /[two_hosts.sh] /' >&2) &
   watch_pid=$!
 fi
 

@@ -53,6 +53,7 @@ __all__ = [
     "Partition",
     "parse_partition",
     "partition_active",
+    "fastdds_profile",
     "launch_lines",
     "side_of",
     "split_plan",
@@ -342,6 +343,41 @@ class Network:
             else:
                 cmds.append([*nft, "delete", "table", "inet", PARTITION_TABLE])
         return cmds
+
+
+_PROFILE = """<?xml version="1.0" encoding="UTF-8" ?>
+<!-- scripts/two_hosts.sh: this side's Fast DDS on its own address only (UDPv4, no shared
+     memory, no loopback), so that everything it says to the other side crosses the network. -->
+<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <profiles>
+    <transport_descriptors>
+      <transport_descriptor>
+        <transport_id>tether_udp</transport_id>
+        <type>UDPv4</type>
+        <interfaceWhiteList><address>{address}</address></interfaceWhiteList>
+      </transport_descriptor>
+    </transport_descriptors>
+    <participant profile_name="uv_{side}" is_default_profile="true">
+      <rtps>
+        <userTransports><transport_id>tether_udp</transport_id></userTransports>
+        <useBuiltinTransports>false</useBuiltinTransports>
+      </rtps>
+    </participant>
+  </profiles>
+</dds>
+"""
+
+
+def fastdds_profile(network: Network, side: str) -> str:
+    """The Fast DDS XML profile of a side's processes (``FASTRTPS_DEFAULT_PROFILES_FILE``).
+
+    Every namespace shares the machine's ``/dev/shm`` and its ``/etc/machine-id``, so Fast DDS
+    would take the other side for a process of its own host: its shared-memory transport
+    could carry data past the veth (and past the impairments), and a peer's loopback
+    locators would point into the sender's own namespace. The profile keeps one transport,
+    UDPv4 on the side's own address.
+    """
+    return _PROFILE.format(address=network.address(side), side=side)
 
 
 def launch_lines(plan: GraphPlan, network: Network) -> list[Sequence[str]]:

@@ -30,9 +30,11 @@ from typing import NoReturn
 
 from uv_control_nodes.core.graph_plan import plan_graph
 from uv_control_nodes.core.two_hosts import (
+    SIDES,
     Impairments,
     Network,
     Partition,
+    fastdds_profile,
     launch_lines,
     parse_partition,
     partition_active,
@@ -78,7 +80,8 @@ def _parser() -> argparse.ArgumentParser:
     plan.add_argument("--record", action="store_true")
     plan.add_argument("--out", default="")
     plan.add_argument("--runs", default="runs")
-    sub.add_parser("up", parents=[common, bad])
+    up = sub.add_parser("up", parents=[common, bad])
+    up.add_argument("--profiles", default="", help="write DIR/fastdds_<side>.xml")
     sub.add_parser("down", parents=[common])
     watch = sub.add_parser("partition-watch", parents=[common])
     watch.add_argument("--progress", required=True, help="the simulator's progress file")
@@ -147,6 +150,9 @@ def _down(network: Network) -> int:
 
 def _up(args: argparse.Namespace, network: Network) -> int:
     imp = _impairments(args)
+    if args.profiles:
+        for side in SIDES:
+            Path(args.profiles, f"fastdds_{side}.xml").write_text(fastdds_profile(network, side))
     try:
         for cmd in network.up():
             _run(cmd)
@@ -169,8 +175,7 @@ def _up(args: argparse.Namespace, network: Network) -> int:
         _log(f"error: {exc}")
         _down(network)
         return 1
-    sides = ", ".join(f"{network.netns(s)} {network.address(s)}" for s in ("vehicle", "surface",
-                                                                            "world"))  # fmt: skip
+    sides = ", ".join(f"{network.netns(s)} {network.address(s)}" for s in SIDES)
     _log(f"network up: {sides}; impairments: {imp.describe()}")
     return 0
 
