@@ -14,6 +14,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -315,8 +316,14 @@ def bench_sync_graph(duration: float, floor: float) -> None:
 
 
 def bench_ensemble(quick: bool) -> None:
-    """Ensemble throughput (docs/ensemble.md) in vehicle-steps/s at dt = 0.01 s, serial and on a
-    LocalCluster of every core, next to one batch run of the same scenario in this process."""
+    """Ensemble throughput (docs/ensemble.md) in vehicle-steps/s at dt = 0.01 s, next to one
+    batch run of the same scenario in this process.
+
+    Open loop (rows stepped side by side, ``simulation.advance_many``): in this process on one
+    of numba's threads and on every core's, and on a LocalCluster of every core (a numba
+    thread a worker). Closed loop (one row after the other): in this process and on the
+    LocalCluster. The cluster's start is reported apart."""
+    import numba  # noqa: PLC0415
     import yaml  # noqa: PLC0415
 
     from uv_control_nodes.core import ensemble  # noqa: PLC0415
@@ -325,6 +332,7 @@ def bench_ensemble(quick: bool) -> None:
     from uv_control_nodes.core.study import load_study  # noqa: PLC0415
 
     cores = os.cpu_count() or 1
+    threads = numba.get_num_threads()
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         open_loop = {
@@ -335,7 +343,7 @@ def bench_ensemble(quick: bool) -> None:
         (folder / "open_loop.yaml").write_text(yaml.safe_dump(open_loop))
         studies = {
             "open loop rcv150 300 s": {
-                "scenario": "./open_loop.yaml", "samples": 8 if quick else 24, "seed": 1,
+                "scenario": "./open_loop.yaml", "samples": 32 if quick else 128, "seed": 1,
                 "vary": {"vehicle.drag_quadratic": {"relative": 0.3},
                          "vehicle.mass": {"relative": 0.1}},
             },
@@ -357,31 +365,45 @@ def bench_ensemble(quick: bool) -> None:
             single = time.perf_counter() - start
             print(f"  {label}: one batch run {scenario.steps / single:9.3g} steps/s "
                   f"({scenario.duration / single:5.0f}x real time)")  # fmt: skip
-            for workers in (0, cores):
-                store = ensemble.TableStore(folder / f"out-{len(label)}-{workers}", study, "bench")
-                start = time.perf_counter()
-                if workers == 0:
-                    runner = ensemble.serial_runner(study)
-                    ensemble.run_study(store, runner, rows=study.rows, chunk_size=4)
-                else:
-                    with dask_client(workers) as client:
-                        begun = time.perf_counter()  # the cluster's start, reported apart
-                        ensemble.run_study(
-                            store,
-                            dask_runner(study, client),
-                            rows=study.rows,
-                            chunk_size=max(1, study.rows // (4 * workers)),
-                        )
-                        end = time.perf_counter()
-                wall = time.perf_counter() - start
-                steps = study.rows * scenario.steps
-                where = "serial   " if workers == 0 else f"{workers} workers"
-                extra = "" if workers == 0 else (
-                    f"; {steps / (end - begun):9.3g} without the cluster's "
-                    f"{begun - start:.1f} s start")  # fmt: skip
-                print(f"    ensemble {where} {study.rows:3d} rows: {steps / wall:9.3g} "
-                      f"vehicle-steps/s ({study.rows * scenario.duration / wall:5.0f}x real "
-                      f"time){extra}")  # fmt: skip
+            ensemble.run_chunk(study, [0])  # warm up (the batched kernel's cache)
+            ways = [(1, 0), (threads, 0)] if not scenario.control else [(1, 0)]
+            for n_threads, workers in [*ways, (1, cores)]:
+                _bench_study(study, scenario.steps, scenario.duration, folder, n_threads,
+                             workers, ensemble, dask_client, dask_runner)  # fmt: skip
+    numba.set_num_threads(threads)
+
+
+def _bench_study(
+    study: Any, steps_per_row: int, duration: float, folder: Path, n_threads: int, workers: int,
+    ensemble: Any, dask_client: Any, dask_runner: Any,
+) -> None:  # fmt: skip
+    """One line of bench_ensemble: the study in this process on ``n_threads`` of numba's
+    threads (``workers`` 0), or on a LocalCluster of ``workers``."""
+    import numba  # noqa: PLC0415
+
+    store = ensemble.TableStore(folder / f"out-{study.rows}-{n_threads}-{workers}", study, "b")
+    chunk = max(1, min(64, -(-study.rows // (4 * max(1, workers)))))  # the command's default
+    start = time.perf_counter()
+    if workers == 0:
+        numba.set_num_threads(n_threads)
+        ensemble.run_study(store, ensemble.serial_runner(study), rows=study.rows,
+                           chunk_size=chunk)  # fmt: skip
+        begun = end = start
+        where = f"in-process, {n_threads} thread{'s' if n_threads > 1 else ' '}"
+    else:
+        with dask_client(workers) as client:
+            begun = time.perf_counter()  # the cluster's start, reported apart
+            ensemble.run_study(store, dask_runner(study, client), rows=study.rows,
+                               chunk_size=chunk)  # fmt: skip
+            end = time.perf_counter()
+        where = f"{workers} Dask workers     "
+    wall = time.perf_counter() - start
+    steps = study.rows * steps_per_row
+    extra = ""
+    if workers:
+        extra = f"; {steps / (end - begun):9.3g} without the cluster's {begun - start:.1f} s start"
+    print(f"    ensemble {where} {study.rows:3d} rows: {steps / wall:9.3g} vehicle-steps/s "
+          f"({study.rows * duration / wall:6.0f}x real time){extra}")  # fmt: skip
 
 
 SPANS: dict[str, list[int]] = {}  # the last watched run's log times per topic

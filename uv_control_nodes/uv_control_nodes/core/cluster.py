@@ -56,6 +56,9 @@ def dask_client(workers: int, scheduler: str = "", timeout: str = "10s") -> Iter
         processes=True,
         dashboard_address=":0",  # a free port: 8787 may be another cluster's
         silence_logs=logging.ERROR,
+        # A worker is one core's share: numba's threads over an open-loop chunk's vehicles
+        # (simulation.advance_many) would put every worker on every core.
+        env={"NUMBA_NUM_THREADS": "1"},
     )
     with cluster, Client(cluster) as client:
         client.run(warm_up)
