@@ -34,7 +34,7 @@ WATCHDOG = 1.0  # s of sim time: the scenario's watchdog_timeout
 
 
 def _netns_ok() -> str:
-    """"" when this machine can make network namespaces, else why not."""
+    """Why this machine cannot make network namespaces ("" when it can)."""
     if os.geteuid() != 0:
         return "needs root (network namespaces)"
     if shutil.which("ip") is None:
@@ -122,20 +122,24 @@ def test_a_partition_falls_back_once_and_the_watchdog_stops_the_thrusters(
     assert not _ours(prefix), "namespaces left behind"
     cut = re.search(r"tether cut at t=([0-9.]+) s", proc.stderr)
     healed = re.search(r"tether healed at t=([0-9.]+) s", proc.stderr)
-    assert cut and healed, proc.stderr[-2000:]
+    assert cut, proc.stderr[-2000:]
+    assert healed, proc.stderr[-2000:]
     t_cut, t_heal = float(cut.group(1)), float(healed.group(1))
-    assert 2.0 <= t_cut < 3.0 and 5.0 <= t_heal < 6.0, (t_cut, t_heal)
+    assert 2.0 <= t_cut < 3.0, t_cut
+    assert 5.0 <= t_heal < 6.0, t_heal
     got = _read(out / "bag", {"/surface/supervisor/status", "/vehicle/interpreter/status",
                               "/vehicle/thruster_command"})  # fmt: skip
     # The world's clock went on in both namespaces: the recorder (world) heard the whole run.
     status = got["/surface/supervisor/status"]
-    assert status and _t(status[-1]) >= 6.5, "the supervisor's status stopped"
+    assert status
+    assert _t(status[-1]) >= 6.5, "the supervisor's status stopped"
     before = [s for s in status if _t(s) < t_cut]
-    assert before and all(s.mode == "orientation" for s in before)
+    assert before
+    assert all(s.mode == "orientation" for s in before)
     fallbacks = {(s.last_fallback_time, s.last_fallback_reason) for s in status
                  if s.last_fallback_reason}  # fmt: skip
     assert len(fallbacks) == 1, f"said more than once: {fallbacks}"
-    (t_fb, reason), = fallbacks
+    ((t_fb, reason),) = fallbacks
     assert reason.startswith("link lost"), reason
     # The link is judged on the 5 Hz interpreter status and the 50 Hz IMU: the last one heard
     # came up to a status period (0.2 s) before the cut.

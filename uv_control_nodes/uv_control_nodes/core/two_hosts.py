@@ -51,13 +51,13 @@ __all__ = [
     "Impairments",
     "Network",
     "Partition",
-    "parse_partition",
-    "partition_active",
     "fastdds_profile",
     "launch_lines",
+    "parse_partition",
+    "partition_active",
     "side_of",
-    "split_plan",
     "sim_time_of_progress",
+    "split_plan",
 ]
 
 VEHICLE, SURFACE, WORLD = "vehicle", "surface", "world"
@@ -140,8 +140,10 @@ _PROGRESS_T = re.compile(r"\bt=\s*(-?[0-9.]+)")
 
 
 def sim_time_of_progress(text: str) -> float | None:
-    """The sim time (s) of the simulator's progress file (``FRACTION<TAB>t=  12.3/...``), or
-    None when there is none yet (an empty or half-written file)."""
+    """The sim time (s) in the simulator's progress file, None when there is none yet.
+
+    The file is ``FRACTION<TAB>t=  12.3/...``; an empty or half-written one gives None.
+    """
     _, _, line = text.partition("\t")
     match = _PROGRESS_T.search(line)
     if match is None:
@@ -269,9 +271,10 @@ class Network:
         ]
         for side in (VEHICLE, SURFACE):
             ns, port = self.netns(side), f"to-{side}"
+            veth = ["ip", "link", "add", TETHER, "netns", ns, "type", "veth", "peer", "name",
+                    port, "netns", world]  # fmt: skip
             cmds += [
-                ["ip", "link", "add", TETHER, "netns", ns, "type", "veth", "peer", "name", port,
-                 "netns", world],  # fmt: skip
+                veth,
                 ["ip", "-n", world, "link", "set", port, "master", BRIDGE],
                 ["ip", "-n", world, "link", "set", port, "up"],
                 ["ip", "-n", ns, "addr", "add", f"{self.address(side)}/24", "dev", TETHER],
@@ -282,13 +285,18 @@ class Network:
         return cmds
 
     def down(self) -> list[list[str]]:
-        """The commands that remove everything :meth:`up` made (each may fail harmlessly when
-        it was not made): deleting a namespace deletes its interfaces, qdiscs and rules."""
+        """The commands that remove everything :meth:`up` made.
+
+        Each may fail harmlessly when it was not made; deleting a namespace deletes its
+        interfaces, qdiscs and rules.
+        """
         return [["ip", "netns", "delete", self.netns(s)] for s in reversed(SIDES)]
 
     def impair(self, imp: Impairments, *, netem: bool) -> list[list[str]]:
-        """The commands for the loss and the rate limit (and netem's delay if ``netem``: the
-        kernel has it), on both sides of the tether."""
+        """The commands of the loss and the rate limit, on both sides of the tether.
+
+        With ``netem`` (the kernel has it) also netem's delay and jitter under the HTB class.
+        """
         cmds: list[list[str]] = []
         for side in (VEHICLE, SURFACE):
             ns, peer = self.netns(side), self.address(self.peer(side))
@@ -321,8 +329,10 @@ class Network:
         return cmds
 
     def netem_probe(self) -> list[list[str]]:
-        """Add and remove a netem qdisc on the vehicle's tether: the first fails with
-        "Specified qdisc kind is unknown" where the kernel has no netem."""
+        """Add and remove a netem qdisc on the vehicle's tether.
+
+        The first fails with "Specified qdisc kind is unknown" where the kernel has no netem.
+        """
         tc = ["ip", "netns", "exec", self.netns(VEHICLE), "tc", "qdisc"]
         return [[*tc, "add", "dev", TETHER, "root", "handle", "9:", "netem", "delay", "0ms"],
                 [*tc, "del", "dev", TETHER, "root", "handle", "9:"]]  # fmt: skip
@@ -382,6 +392,4 @@ def fastdds_profile(network: Network, side: str) -> str:
 
 def launch_lines(plan: GraphPlan, network: Network) -> list[Sequence[str]]:
     """One line per process in start order: ``NETNS PACKAGE EXECUTABLE ARGS...``."""
-    return [
-        (network.netns(side_of(n)), n.package, n.executable, *n.ros_args()) for n in plan.nodes
-    ]
+    return [(network.netns(side_of(n)), n.package, n.executable, *n.ros_args()) for n in plan.nodes]
