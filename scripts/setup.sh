@@ -44,6 +44,19 @@ if ! command -v tmux >/dev/null; then
   fi
 fi
 
+# nftables (nft) makes scripts/two_hosts.sh's loss and partitions (and tests/graph/
+# test_two_hosts.py's partition test); without it set-up goes on and that test skips.
+if ! command -v nft >/dev/null; then
+  as_root=""
+  [ "$(id -u)" -eq 0 ] || as_root="sudo -n"
+  uv_log "installing nftables (apt-get${as_root:+ with $as_root}) for two_hosts.sh's loss and partitions"
+  if ! { command -v apt-get >/dev/null && $as_root apt-get update -qq &&
+    $as_root env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq nftables; } >/dev/null 2>&1; then
+    uv_log "warning: nft is missing and could not be installed (needs apt-get as root or" \
+      "password-less sudo); two_hosts.sh --loss/--partition and their test need it"
+  fi
+fi
+
 # Chromium opens the Foxglove view from a real browser in its test (tests/graph/
 # test_foxglove_browser.py); nothing else needs it: without it set-up goes on, that test skips.
 if ! command -v chromium >/dev/null; then
