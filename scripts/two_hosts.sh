@@ -17,8 +17,9 @@
 # dropped from sim time START for SECONDS), --delay/--jitter (tc netem, only where the kernel
 # has it: otherwise said and skipped; propagation delay is the link node's). Needs root; it
 # installs nftables with apt-get when --loss or --partition needs it. The namespaces and rules
-# are removed on exit, Ctrl-C or failure. Exit codes: as run.sh's (0 clean, 1 a node failed or
-# the network could not be made, 2 a bad argument or a machine that cannot do it).
+# are removed on exit, Ctrl-C or failure. Exit codes: 0 clean, 1 a node failed or
+# the network could not be made, 2 a bad argument or a machine that cannot do it, 130 after
+# Ctrl-C or SIGTERM (the graph stopped and the network removed all the same).
 set -euo pipefail
 . "$(dirname "${BASH_SOURCE[0]}")/_common.sh"
 
@@ -159,8 +160,9 @@ while IFS=$'\t' read -r -a words; do
   [ "$exe" = "simulator" ] && sim_pid="${pids[-1]}"
 done < <(tail -n +2 <<<"$plan")
 if [ -n "$partition" ]; then
-  tool partition-watch "${net_opts[@]}" --progress "$progress" --partition "$partition" \
-    2> >(sed -u 's/^\[two_hosts\] /[two_hosts.sh] /' >&2) &
+  # A simple command (not the function), so that $! is the watcher itself.
+  python -m uv_control_nodes.tools.two_hosts partition-watch "${net_opts[@]}" --progress "$progress" \
+    --partition "$partition" 2> >(sed -u 's/^\[two_hosts\] /[two_hosts.sh] /' >&2) &
   watch_pid=$!
 fi
 

@@ -89,6 +89,9 @@ def test_closed_loop_across_the_namespaces_equals_batch(tmp_path: Path) -> None:
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert not _ours(prefix), "namespaces left behind"
     assert f"network up: {prefix}-vehicle 10.77.0.1, {prefix}-surface 10.77.0.2" in proc.stderr
+    # No participant was given up for lost (a message that never crossed would stall a round).
+    simulator = (out / "logs" / "simulator.log").read_text()
+    assert "going on without" not in simulator, simulator[-2000:]
     got = _read(out / "bag", {"/sim/state", "/surface/supervisor/status"})
     modes = {s.mode for s in got["/surface/supervisor/status"]}
     assert modes == {"orientation"}, modes
