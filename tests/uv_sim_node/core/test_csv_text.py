@@ -83,12 +83,13 @@ def test_more_rows_than_a_block_and_an_empty_table() -> None:
 
 @pytest.mark.parametrize("name", ["surge_open_loop", "terrain"])
 def test_write_csv_writes_the_bytes_of_the_python_writer(name: str, tmp_path: Path) -> None:
-    """A shipped run, and a run over a terrain that ends past its end (NaN altitude): the
-    file is byte for byte what the csv.writer of Python's strings wrote."""
+    """A shipped run, and a run over a terrain that ends past its end (NaN altitude) and is
+    longer than write_csv's blocks: the file is byte for byte what the csv.writer of Python's
+    strings wrote."""
     if name == "terrain":
         alvin = load_scenario("alvin_flat")
         scenario = scenario_from_mapping(
-            {"vehicle": alvin.vehicle, "terrain": alvin.terrain, "duration": 4.0, "dt": 0.01,
+            {"vehicle": alvin.vehicle, "terrain": alvin.terrain, "duration": 200.0, "dt": 0.01,
              "initial": {"position": [-1e4, 0.0, 20.0]},
              "inputs": {"body_wrench": [[0.0, 300.0, 0, 0, 0, 0, 40.0]]}},
             source="test",
@@ -98,6 +99,7 @@ def test_write_csv_writes_the_bytes_of_the_python_writer(name: str, tmp_path: Pa
     result = run_open_loop(scenario)
     if name == "terrain":
         assert np.isnan(result.columns["altitude"]).any()
+        assert len(result.t) > 16384
     write_csv(result, tmp_path / "new.csv")
     _old_write_csv(result, tmp_path / "old.csv")
     assert (tmp_path / "new.csv").read_bytes() == (tmp_path / "old.csv").read_bytes()

@@ -155,4 +155,5 @@ def write_csv(result: BatchResult, path: Path) -> None:
     table = np.column_stack([result.t, result.states, *extra])
     with path.open("wb") as stream:
         stream.write(header.getvalue().encode("utf-8"))
-        stream.write(format_rows(table))
+        for start in range(0, len(table), 16384):  # in blocks: the text is never all in memory
+            stream.write(format_rows(table[start : start + 16384]))
