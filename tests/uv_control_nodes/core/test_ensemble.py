@@ -111,11 +111,15 @@ def test_an_invalid_draw_is_a_row_naming_the_field(tmp_path: Path) -> None:
     assert not table.loc[negative, "reason"].str.contains("/tmp").any()
 
 
+@pytest.mark.parametrize("per_batch", [None, 1000])
 def test_an_open_loop_chunk_stepped_together_gives_the_rows_run_one_by_one(
-    tmp_path: Path,
+    tmp_path: Path, per_batch: int | None, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """run_chunk steps an open-loop study's rows side by side; each row, failed ones too, is
-    the row run_sample gives alone (one batch run each), bit for bit."""
+    """run_chunk steps an open-loop study's rows side by side (all at once, or in batches of
+    a row or two); each row, failed ones too, is the row run_sample gives alone (one batch
+    run each), bit for bit."""
+    if per_batch is not None:
+        monkeypatch.setattr(ensemble, "MANY_STEPS", per_batch)
     study = _pitch_study(tmp_path)
     together = ensemble.frame(study, ensemble.run_chunk(study, range(study.rows)))
     alone = ensemble.frame(study, [ensemble.run_sample(study, i) for i in range(study.rows)])

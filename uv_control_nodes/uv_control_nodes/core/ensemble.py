@@ -55,6 +55,7 @@ from uv_sim_node.core.batch import run_open_loop
 from uv_sim_node.core.batch_many import run_open_loop_many
 from uv_sim_node.core.errors import ConfigError, ModelError, UvError
 from uv_sim_node.core.scenario import Scenario, scenario_from_mapping
+from uv_sim_node.core.simulation import MANY_STEPS
 from uv_sim_node.core.terrain import ProfileTerrain, load_terrain
 from uv_sim_node.core.vehicle import VehicleParams, load_vehicle, parse_vehicle
 
@@ -286,16 +287,26 @@ def _open_loop_rows(study: Study, indices: list[int], shared: Path) -> list[dict
         elif scenario is not None:
             ready.append((len(rows), scenario, vehicle, terrain))
         rows.append(row)
-    runs = run_open_loop_many(
-        [r[1] for r in ready], vehicles=[r[2] for r in ready], terrains=[r[3] for r in ready]
-    )
-    for (at, scenario, vehicle, terrain), run in zip(ready, runs, strict=True):
-        try:
-            if isinstance(run, UvError):
-                raise run
-            rows[at] |= open_loop_metrics(scenario, run, vehicle, terrain)
-        except UvError as exc:
-            rows[at] |= _failure(exc, "")
+    # Measured a batch at a time, each of at most MANY_STEPS vehicle-steps (one call of the
+    # batched loop), so that a chunk never holds more than ~100 MB of trajectories.
+    start = 0
+    while start < len(ready):
+        end, steps = start, 0
+        while end < len(ready) and (end == start or steps + ready[end][1].steps <= MANY_STEPS):
+            steps += ready[end][1].steps
+            end += 1
+        part = ready[start:end]
+        runs = run_open_loop_many(
+            [r[1] for r in part], vehicles=[r[2] for r in part], terrains=[r[3] for r in part]
+        )
+        for (at, scenario, vehicle, terrain), run in zip(part, runs, strict=True):
+            try:
+                if isinstance(run, UvError):
+                    raise run
+                rows[at] |= open_loop_metrics(scenario, run, vehicle, terrain)
+            except UvError as exc:
+                rows[at] |= _failure(exc, "")
+        start = end
     return rows
 
 
