@@ -24,6 +24,15 @@ set -euo pipefail
 
 usage() { sed -n '2,20p' "$0" | sed 's/^# \{0,1\}//'; }
 
+# --two-hosts: the same graph as two computers in network namespaces, with the network's own
+# options (--loss, --rate, --partition, ...): scripts/two_hosts.sh, README "Two computers".
+for arg in "$@"; do
+  if [ "$arg" = "--two-hosts" ]; then
+    rest=(); for a in "$@"; do [ "$a" = "--two-hosts" ] || rest+=("$a"); done
+    exec bash "$UV_ROOT/scripts/two_hosts.sh" "${rest[@]}"
+  fi
+done
+
 scenario="default" bag="" record=0 rtf="" duration="" out="" pacing=""
 positional=0 pictures=0 view_port=""
 # An option's value, or exit 2 naming the option (`${2:?}` would exit 1).
