@@ -43,6 +43,12 @@ def load_yaml_mapping(path: Path, *, what: str) -> dict[str, Any]:
         mark = getattr(exc, "problem_mark", None)
         at = f" at line {mark.line + 1}" if mark is not None else ""
         raise ConfigError(what, f"{path} is not valid YAML{at}", MISSING) from None
+    except (ValueError, RecursionError) as exc:
+        # The constructors raise these, not YAMLError: an integer of more than 4300 digits
+        # (Python's int-to-str limit), a timestamp such as 2001-13-45; a nesting deeper than
+        # the recursion limit without libyaml (which refuses more than 1000 levels itself).
+        why = str(exc).split(":")[0] or type(exc).__name__
+        raise ConfigError(what, f"{path} is not valid YAML ({why})", MISSING) from None
     if not isinstance(data, dict):
         raise ConfigError(what, f"{path} must hold a mapping of fields", type(data).__name__)
     return data
@@ -54,7 +60,10 @@ def reject_unknown(
     """Refuse keys that are not in ``allowed`` (a typo must not be silently ignored)."""
     for key in data:
         if key not in allowed:
-            name = f"{field}.{key}" if field else str(key)
+            # An empty key, or one with spaces or a newline, quoted: the message must show it.
+            plain = isinstance(key, str) and key.isprintable() and key.strip() == key != ""
+            shown = key if plain else repr(key)
+            name = f"{field}.{shown}" if field else shown
             raise ConfigError(
                 name, f"unknown field; allowed: {', '.join(allowed)}", MISSING, source=source
             )
@@ -99,7 +108,10 @@ def to_float(
     """
     if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
         raise ConfigError(field, "must be a number", value, source=source)
-    out = float(value)
+    try:
+        out = float(value)
+    except OverflowError:  # an integer beyond float64 (YAML ints are unbounded)
+        raise ConfigError(field, "must be finite", value, source=source) from None
     if not math.isfinite(out):
         raise ConfigError(field, "must be finite", value, source=source)
     if minimum is not None:
