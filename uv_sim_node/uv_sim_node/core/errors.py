@@ -27,13 +27,15 @@ class ConfigError(UvError, ValueError):
     """
 
     def __init__(self, field: str, problem: str, value: Any = None, *, source: str = "") -> None:
-        self.field = field
+        # A field named after a file's key may hold a newline or a control character: quoted,
+        # so that the message stays one line.
+        self.field = field if field.isprintable() else repr(field)
         self.problem = problem
         self.value = value
         self.source = source
         where = f"{source}: " if source else ""
         shown = "" if value is _MISSING else f" (got {value!r})"
-        super().__init__(f"{where}{field}: {problem}{shown}")
+        super().__init__(f"{where}{self.field}: {problem}{shown}")
 
 
 class ModelError(UvError):
