@@ -296,6 +296,8 @@ def parse_vehicle(data: Mapping[str, Any], *, source: str = "") -> VehicleParams
         data, "gravity", "", source, default=STANDARD_GRAVITY, minimum=0.0, strict_minimum=True
     )
     mass = get_float(data, "mass", "", source, minimum=0.0, strict_minimum=True)
+    if not math.isfinite(mass * gravity):  # the weight, in every model and in describe
+        raise ConfigError("mass", f"times gravity {gravity:g} overflows", mass, source=source)
     buoyancy = get_float(data, "buoyancy", "", source, minimum=0.0)
     r_g = get_vector(data, "r_g", "", source, 3, default=(0.0, 0.0, 0.0))
     r_b = get_vector(data, "r_b", "", source, 3, default=(0.0, 0.0, 0.0))
@@ -447,7 +449,8 @@ def _get_nonnegative_6(
 def _get_unit(data: Mapping[str, Any], key: str, field_path: str, source: str) -> FloatArray:
     name = _join(field_path, key)
     vec = get_vector(data, key, field_path, source, 3)
-    norm = float(np.linalg.norm(vec))
+    with np.errstate(over="ignore"):  # 1e308 components: the norm is inf, refused below
+        norm = float(np.linalg.norm(vec))
     if abs(norm - 1.0) > UNIT_TOLERANCE:
         raise ConfigError(
             name,
@@ -475,9 +478,18 @@ def _get_inertia(
         matrix = np.diag(diag)
     s_g = _skew(r_g)
     # I_o = I_cg - m S(r_g)^2 (Fossen 2011, eq. 3.37); S^2 is negative semi-definite.
-    if about == "cg":
-        matrix = matrix - mass * (s_g @ s_g)
-    inertia_cg = matrix + mass * (s_g @ s_g)
+    with np.errstate(over="ignore", invalid="ignore"):
+        if about == "cg":
+            matrix = matrix - mass * (s_g @ s_g)
+        inertia_cg = matrix + mass * (s_g @ s_g)
+    if not (np.isfinite(matrix).all() and np.isfinite(inertia_cg).all()):
+        # eigvalsh would fail (LinAlgError) or answer NaN on an overflowed matrix.
+        raise ConfigError(
+            "inertia",
+            "is not finite with this mass and r_g (m |r_g|^2 overflows)",
+            raw,
+            source=source,
+        )
     if np.min(np.linalg.eigvalsh(inertia_cg)) <= 0.0:
         raise ConfigError(
             "inertia",
@@ -540,7 +552,16 @@ def _parse_thruster(data: Any, field_path: str, source: str) -> ThrusterSpec:
                 source=source,
             )
         part = wrench[:3] if np.any(wrench[:3]) else wrench[3:]
-        direction = part / np.linalg.norm(part)
+        with np.errstate(over="ignore", under="ignore"):
+            norm = float(np.linalg.norm(part))
+        if not (math.isfinite(norm) and norm > 0.0):  # 1e-320 squares to 0, 1e200 to inf
+            raise ConfigError(
+                _join(field_path, "unit_wrench"),
+                "cannot be normalised (its norm under- or overflows)",
+                wrench.tolist(),
+                source=source,
+            )
+        direction = part / norm
     steering = None
     if data.get("steering") is not None:
         if has_wrench:
