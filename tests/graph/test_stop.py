@@ -69,10 +69,31 @@ def test_every_node_stops_within_2_s_while_running(graph: Graph, load: bool) -> 
     print({n: round(t, 2) for n, t in took.items()})
 
 
+def _has_its_handlers(pid: int) -> bool:
+    """The node's own stop handlers are in (nodes/entry.py catches SIGTERM with SIGINT; the
+    interpreter itself catches only SIGINT, from its first instant): SigCgt, /proc/PID/status."""
+    try:
+        with open(f"/proc/{pid}/status") as status:
+            for line in status:
+                if line.startswith("SigCgt:"):
+                    return bool(int(line.split()[1], 16) & (1 << (signal.SIGTERM - 1)))
+    except OSError:
+        pass
+    return False
+
+
 def test_every_node_stops_within_2_s_while_starting(graph: Graph, load: bool) -> None:
-    """SIGINT half a second after the start, while the nodes are still being made."""
+    """SIGINT while the nodes are still being made: as soon as each has its first handler
+    (nodes/entry.py, before its imports: rclpy, numpy, numba, the scenario), not after a fixed
+    wait. Before that handler the process is the interpreter starting up, whose Ctrl-C is
+    Python's own KeyboardInterrupt; how long that takes depends on the machine's load, so a
+    fixed 0.5 s raced it on a busy machine."""
     graph.start_plan(_plan())  # type: ignore[arg-type]
-    time.sleep(0.5)
+    procs = list(graph.procs.values())
+    deadline = time.monotonic() + 30.0
+    while time.monotonic() < deadline and not all(_has_its_handlers(p.pid) for p in procs):
+        time.sleep(0.005)
+    assert all(_has_its_handlers(p.pid) for p in procs), "a node never installed its handler"
     took = _stop_all(graph)
     slow = {n: round(t, 2) for n, t in took.items() if t > LIMIT}
     assert not slow, f"nodes slower than {LIMIT} s to stop after SIGINT (loaded: {load}): {slow}"
