@@ -370,6 +370,10 @@ def _hit(
     return max(t_first, 0.0)
 
 
+MAX_COORDINATE = 1e9
+"""m, the largest |x| and z of a vertex."""
+
+
 def _check_points(points: Any, source: str) -> FloatArray:
     """Validate the vertices (see ProfileTerrain) and return them as an (n, 2) float array."""
     if isinstance(points, np.ndarray):
@@ -383,8 +387,10 @@ def _check_points(points: Any, source: str) -> FloatArray:
         name = f"points[{i}]"
         if isinstance(row, (str, bytes)) or not isinstance(row, Sequence) or len(row) != 2:
             raise ConfigError(name, "must be a pair [x, z] of numbers (m)", row, source=source)
-        x = to_float(row[0], f"{name}.x", source)
-        z = to_float(row[1], f"{name}.z", source, minimum=0.0)
+        # Bounded (1e9 m is beyond any sea): with 1e308 the segments' lengths and the
+        # clearance's products overflow to inf and NaN.
+        x = to_float(row[0], f"{name}.x", source, minimum=-MAX_COORDINATE, maximum=MAX_COORDINATE)
+        z = to_float(row[1], f"{name}.z", source, minimum=0.0, maximum=MAX_COORDINATE)
         rows.append((x, z))
     for i in range(1, len(rows)):
         (x0, z0), (x1, z1) = rows[i - 1], rows[i]
