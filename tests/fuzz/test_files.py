@@ -117,12 +117,29 @@ def _check_vehicle(path: Path) -> None:
 @given(tree=mutated(VEHICLES))
 @example(tree={**VEHICLES["rcv150"], "mass": 10**400}).via("OverflowError in to_float")
 @example(tree={**VEHICLES["rcv150"], "r_g": [0.0, 0.0, 1e200]}).via("LinAlgError in inertia")
+@example(tree={**VEHICLES["rcv150"], "mass": 1e300, "gravity": 1e10}).via("weight inf")
+@example(tree={**VEHICLES["rcv150"], "": 1}).via("unknown field named ''")
+@example(
+    tree={
+        **VEHICLES["mdl6"],
+        "thrusters": [{**VEHICLES["mdl6"]["thrusters"][0], "unit_wrench": [0, 0, 0, 1e-320, 0, 0]}],
+    }
+).via("norm 0")
+@example(
+    tree={
+        **VEHICLES["rcv150"],
+        "thrusters": [{**VEHICLES["rcv150"]["thrusters"][0], "direction": [1e308, 0.0, 0.0]}],
+    }
+).via("norm overflow")
 def test_vehicle_file(work: Path, tree: Any) -> None:
     _check_vehicle(_write(work, "vehicle.yaml", dump(tree)))
 
 
 @budget(80)
 @given(raw=corrupted_bytes(_texts(VEHICLE_DIR)))
+@example(raw=b"name: x\nmass: " + b"1" * 5000 + b"\n").via("int beyond 4300 digits: ValueError")
+@example(raw=b"name: x\nmass: 2001-13-45\n").via("bad timestamp: ValueError")
+@example(raw=b"name: x\nmass: 1" + b"0" * 400 + b"\n").via("OverflowError in to_float")
 def test_vehicle_bytes(work: Path, raw: bytes) -> None:
     _check_vehicle(_write(work, "vehicle.yaml", raw))
 
@@ -242,6 +259,7 @@ def test_control_section(tree: Any) -> None:
 
 @budget(80)
 @given(tree=mutated(STUDIES))
+@example(tree={**STUDIES["alvin_slope"], "vary": {"name\n": math.inf}}).via("two-line message")
 def test_study_file(work: Path, tree: Any) -> None:
     path = _write(work, "study.yaml", dump(tree))
     study = load_or_error(lambda: load_study(path))
