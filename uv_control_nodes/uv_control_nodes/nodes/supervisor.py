@@ -119,7 +119,7 @@ class SupervisorNode(Node):
             # Seconds of propagation and a slow channel's queue: a tether's 1.5 s is too tight.
             defaults["link_timeout"] = ACOUSTIC_LINK_TIMEOUT
         # A string array needs a typed default: [""] stands for "any requester".
-        allowed = [str(n) for n in self.declare_parameter("allowed_requesters", [""]).value]
+        requesters = [str(n) for n in self.declare_parameter("allowed_requesters", [""]).value]
         config = SupervisorConfig(
             **{
                 name: declare_float(
@@ -127,7 +127,7 @@ class SupervisorNode(Node):
                 )
                 for name, value in defaults.items()
             },
-            allowed_requesters=tuple(n for n in allowed if n != ""),
+            allowed_requesters=tuple(n for n in requesters if n != ""),
         )
         name = str(self.declare_parameter("mode", "").value) or scenario.control_mode or "manual"
         mode = parse_mode(name)
