@@ -4,22 +4,35 @@
 into the repository), no deadline (a loaded 2-core machine must not fail a test by its speed);
 each test's ``max_examples`` is set by :func:`tests.fuzz.strategies.budget`, sized so that the
 whole fuzz suite runs >= 10 000 cases in <= 45 s here. ``deep`` (``HYPOTHESIS_PROFILE=deep``):
-20 times as many cases, random, for a local run; no database either.
+20 times as many cases, random, for a local run; no database either. Hypothesis's own caches
+(the constants it collects from the code, its unicode tables) go to a temporary folder, not to
+``.hypothesis/`` in the working directory.
 """
 
 from __future__ import annotations
 
 import os
+from pathlib import Path
 
+import pytest
 from hypothesis import HealthCheck, settings
+from hypothesis.configuration import set_hypothesis_home_dir
 
-_COMMON = {
-    "database": None,
-    "deadline": None,
-    "print_blob": False,
-    "suppress_health_check": [HealthCheck.too_slow, HealthCheck.data_too_large],
-}
-settings.register_profile("ci", derandomize=True, **_COMMON)
-settings.register_profile("deep", derandomize=False, **_COMMON)
+_COMMON = settings(
+    database=None,
+    deadline=None,
+    print_blob=False,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
+)
+settings.register_profile("ci", _COMMON, derandomize=True)
+settings.register_profile("deep", _COMMON, derandomize=False)
 
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _hypothesis_home(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Hypothesis's storage in the session's temporary folder (nothing written to the repo)."""
+    home = tmp_path_factory.mktemp("hypothesis")
+    set_hypothesis_home_dir(home)
+    return home

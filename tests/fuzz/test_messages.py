@@ -35,7 +35,7 @@ from uv_sim_node.core.vehicle import VehicleParams, load_vehicle
 
 VEHICLES = {name: load_vehicle(name) for name in ("mdl6", "rcv150", "alvin")}
 ALLOCATORS = {name: Allocator(v) for name, v in VEHICLES.items()}
-PATHS = {
+PATHS: dict[tuple[str, Mode], CommandPath] = {
     (name, mode): CommandPath(v, mode, 1.0)
     for name, v in VEHICLES.items()
     for mode, why in mode_availability(Capabilities.from_vehicle(v)).items()
@@ -253,7 +253,8 @@ def test_supervisor(name: str, start: Mode, deferred: bool, events: list[tuple[A
             assert answer.accepted or answer.reason
         else:
             assert isinstance(core.check_setpoint(event[1], event[2]), str)
-        assert core.next_deadline() is None or not math.isnan(core.next_deadline())
+        deadline = core.next_deadline()
+        assert deadline is None or not math.isnan(deadline)
         state = core.state()
         if before is not Mode.MANUAL and core.mode is Mode.MANUAL and kind != "request":
             assert state.last_fallback_reason, "a fallback without a reason"
@@ -278,7 +279,8 @@ def joy_mappings(draw: st.DrawFn) -> JoyMapping:
     }
     buttons = draw(st.lists(st.integers(0, 20), max_size=7, unique=True))
     modes = list(Mode)[: max(0, len(buttons) - 2)]
-    deadman = buttons[0] if buttons and draw(st.booleans()) else None
+    use_deadman: bool = draw(st.booleans())
+    deadman = buttons[0] if buttons and use_deadman else None
     toggle = buttons[1] if len(buttons) > 1 else None
     return JoyMapping("fuzz", axes, deadman, toggle, dict(zip(modes, buttons[2:], strict=False)))
 
