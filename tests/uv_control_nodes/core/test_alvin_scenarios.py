@@ -190,8 +190,11 @@ def test_the_servo_comes_to_rest_on_every_level_stretch(name: str) -> None:
     after the ridge). Measured: the last switching 5-19 s after the sonars see only the level
     bottom (docs/alvin_autopilot.md: the issue's 12 s is met on two of six stretches).
     """
-    scenario = load_scenario(name)
-    result = run_closed_loop(scenario)
+    if name in CUTS and CUTS[name] is None:  # the whole run is the other tests' too
+        scenario, result, _ = _run(name)
+    else:
+        scenario = load_scenario(name)
+        result = run_closed_loop(scenario)
     check_effort(closed_loop_summary(scenario, result), ALVIN_EFFORT[name])
     stretches = level_stretches(scenario, result)
     assert len(stretches) == REST_RUNS[name], [(s.x0, s.x1) for s in stretches]
