@@ -1,15 +1,16 @@
 """The ALVIN autopilot through the real graph: up the first ramp of ``alvin_ramps``.
 
-simulator + link + thruster_interpreter + alvin_autopilot over DDS at 6x real time. The
+simulator + link + thruster_interpreter + alvin_autopilot over DDS in sync pacing, as fast as
+the graph goes (docs/sync.md: the world waits for every participant, so the speed changes
+nothing the test sees). The
 scenario is ``alvin_ramps`` cut to 75 s from x = 135 m (15 m before the +10 deg ramp, at the
 wanted clearance), written to ``tmp_path``: the first fits see the level bottom, then the
 ramp. What only the graph can get wrong, and is checked here:
 
 * the sonar angles go down the link and come back in the pings: every sweep ping after t = 0
   is at a MOTOR7 angle (-20 .. -90 deg), most consecutive pings one MOTOR7 step apart (measured
-  77-85 % at 8x on a loaded 2-core machine; the rest are repeats, a command that reached the
-  simulator a ping late, and skips, two pings handed over in one sample, which the batch run
-  never has), and the track's pings carry TANG's aim, which moves from -45 deg
+  77-85 % in the realtime pacing this test once ran in; the rest are repeats and skips, two
+  pings handed over in one sample), and the track's pings carry TANG's aim, which moves from -45 deg
   to about 10 - 45 = -35 deg on the ramp;
 * TANG's slope estimate on AutopilotStatus reaches the ramp's 10 deg within 5 deg;
 * the vertical servo climbs the ramp: no contact (hull box against the terrain, from the true
@@ -46,7 +47,8 @@ from uv_sim_node.core.terrain import load_terrain
 pytestmark = [pytest.mark.ros]
 SHIPPED = ROOT / "uv_sim_node" / "uv_sim_node" / "data" / "scenarios" / "alvin_ramps.yaml"
 DURATION = 75.0  # s of sim time
-RTF = 6.0
+RTF = 0.0  # as fast as the graph goes: sync pacing makes the answer the same
+SLOWEST = 1.0  # x real time the graph keeps at least, loaded (for the time-outs only)
 NAN_AT = 50.0  # s of sim time
 WANTED = 10.5  # m
 
@@ -80,7 +82,7 @@ def test_alvin_climbs_the_first_ramp_through_the_graph(graph: Graph, tmp_path: P
     graph.start_closed_loop(scenario, "alvin_autopilot", rtf=RTF, duration=DURATION)
     sim = graph.procs["simulator"]
     now = lambda: _t(states[-1].header.stamp) if states else 0.0  # noqa: E731
-    assert graph.spin_until(lambda: now() >= NAN_AT, NAN_AT / RTF + 25.0), "no run"
+    assert graph.spin_until(lambda: now() >= NAN_AT, NAN_AT / SLOWEST + 25.0), "no run"
     before = len(status)
     setpoint.publish(Float64MultiArray(data=[math.nan, 0.536]))
     refused = lambda: any(s.reason for s in status[before:])  # noqa: E731
@@ -93,7 +95,7 @@ def test_alvin_climbs_the_first_ramp_through_the_graph(graph: Graph, tmp_path: P
     assert graph.spin_until(future.done, 5.0), "no answer from the set-point service"
     answer = future.result()
     graph.spin_until(
-        lambda: sim.poll() is not None, (DURATION - NAN_AT) / RTF + 20.0, ("simulator",)
+        lambda: sim.poll() is not None, (DURATION - NAN_AT) / SLOWEST + 20.0, ("simulator",)
     )
     graph.spin_for(0.5, ("simulator",))
     assert sim.returncode == 0, graph.log("simulator")

@@ -1,13 +1,13 @@
 """Bottom following (report ch. 6, Fig. 6.4) through the real graph, with the batch criteria.
 
-simulator + link + thruster_interpreter + bottom_follower over DDS at 4x real time: the
+simulator + link + thruster_interpreter + bottom_follower over DDS in sync pacing, as fast as
+the graph goes (docs/sync.md: the world waits for every participant): the
 ``bottom_follow_step_up`` scenario cut to the last 12 m of its 20 deg ramp (type 2), the 10 m
 vertical step (type 1) and the crest (60 s of sim time, 0.4 m/s), written to ``tmp_path``.
 The sonars A-D come up the link as sensor_msgs/Range, the fix from the simulator, the demand
-goes down as BodyCommand. Why 4x and not more: the interpreter's watchdog is 1 s of sim time,
-125 ms of wall time at 8x, which a loaded 2-core machine exceeds (measured at a load of 20:
-the thrusters stopped in bursts and the climb oscillated 4 m off the wall); the loop itself
-keeps the criteria with 0.3 s of transport delay (batch, measured: RMS 11.4 %).
+goes down as BodyCommand. (In realtime pacing this ran at 4x at most: the interpreter's 1 s
+watchdog was 125 ms of wall time at 8x, which a loaded machine exceeded; in sync pacing the
+watchdog is a deadline in sim time the world stops at, so the speed is free.)
 
 Criteria, from the TRUE state on /sim/state and the terrain (hull_clearance.py), as in batch:
 clearance never below 50 % of the 3 m set distance, RMS error within 15 % of it, no contact,
@@ -40,7 +40,8 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow]
 SCENARIOS = ROOT / "uv_sim_node" / "uv_sim_node" / "data" / "scenarios"
 SHIPPED = SCENARIOS / "bottom_follow_step_up.yaml"
 DURATION = 64.0  # s of sim time
-RTF = 4.0
+RTF = 0.0  # as fast as the graph goes: sync pacing makes the answer the same
+SLOWEST = 1.0  # x real time the graph keeps at least, loaded (for the time-outs only)
 DISTANCE = 3.0  # m
 NAN_AT = 35.0  # s of sim time: on the step
 
@@ -72,14 +73,14 @@ def test_step_up_through_the_graph(graph: Graph, tmp_path: Path) -> None:
     graph.start_closed_loop(scenario, "bottom_follower", rtf=RTF, duration=DURATION)
     sim = graph.procs["simulator"]
     now = lambda: _t(states[-1].header.stamp) if states else 0.0  # noqa: E731
-    assert graph.spin_until(lambda: now() >= NAN_AT, NAN_AT / RTF + 30.0), "no run"
+    assert graph.spin_until(lambda: now() >= NAN_AT, NAN_AT / SLOWEST + 30.0), "no run"
     before = len(status)
     bad = Vector3Stamped()
     bad.vector.x, bad.vector.y = math.nan, 0.4
     setpoint.publish(bad)
     refused = lambda: any(s.reason for s in status[before:])  # noqa: E731
     assert graph.spin_until(refused, 5.0), "no status with a reason after the NaN set point"
-    remaining = (DURATION - NAN_AT) / RTF + 20.0
+    remaining = (DURATION - NAN_AT) / SLOWEST + 20.0
     graph.spin_until(lambda: sim.poll() is not None, remaining, ("simulator",))
     graph.spin_for(0.5, ("simulator",))
     assert sim.returncode == 0, graph.log("simulator")

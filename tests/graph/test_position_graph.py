@@ -1,26 +1,16 @@
 """A shortened position step (Fig. 5.3's set-up) through the real graph, against the batch run.
 
-simulator + link + thruster_interpreter + position_controller over DDS at 4x real time,
-recording the true state on /sim/state. The scenario is ``position_step`` (RCV-150 at 10 m in
-a 0.14 m/s current, 0.05 m fix at 1 Hz) cut to 60 s with a step of (3, -2, 2) m, written to
-``tmp_path``. The graph differs from the batch run (same cores) in two ways:
+simulator + link + thruster_interpreter + position_controller over DDS in sync pacing, as
+fast as the graph goes (docs/sync.md), recording the true state on /sim/state. The scenario is
+``position_step`` (RCV-150 at 10 m in a 0.14 m/s current, 0.05 m fix at 1 Hz) cut to 60 s with
+a step of (3, -2, 2) m, written to ``tmp_path``. The fix noise is one model for the graph and
+batch (core/position_fix.py) and the batch run models the graph's pipeline, so in sync the two
+agree to the bit (tests/graph/test_sync_batch.py asserts that for the shipped scenario).
 
-* **The fix noise.** The simulator node draws the fix noise from its own stream (``seed +
-  7919``, shared with the sensor noise), the batch run from ``(seed, 7919)``: the same 0.05 m
-  noise, another realisation. How much that alone moves the vehicle was measured in batch over
-  seeds 2..12 against seed 1 (2026-12-12): at most 0.07 / 0.14 / 0.05 m (x / y / z) anywhere
-  on the 60 s trajectory, 0.03 / 0.13 / 0.006 m at the end (the largest y: a realisation that
-  enters the integral's 1 m band at another time).
-* **The transport.** A demand goes out when the IMU message stamped k * 0.1 s arrives (the 50
-  Hz IMU divides the sample: no grid jitter) and reaches the simulator after surface -> link
-  -> interpreter -> simulator, ~1-10 ms wall, i.e. 4-40 ms of sim time at 4x (up to ~0.2 s
-  when the 2-core VM starves a process for 50 ms). Against loops at 0.4-0.6 rad/s that is at
-  most ~0.1 rad of phase at the worst stall and ~0.01 rad typically: centimetres on a 3 m step.
-
-Allowed: the graph's trajectory within 0.3 m (x, y) and 0.15 m (z) of the batch run at every
-recorded time, and its end within 0.25 m (x, y) and 0.05 m (z): about twice the noise-only
-spread, plus the transport's centimetres. A graph that loses the fix (the x and y estimates
-then only predict), starts x and y a fix late, or loses commands leaves these bands by metres.
+Allowed here, as when this test ran in realtime pacing: the graph's trajectory within 0.3 m
+(x, y) and 0.15 m (z) of the batch run at every recorded time, and its end within 0.25 m (x, y)
+and 0.05 m (z). A graph that loses the fix (the x and y estimates then only predict), starts x
+and y a fix late, or loses commands leaves these bands by metres.
 """
 
 from __future__ import annotations
@@ -45,7 +35,8 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow]
 SHIPPED = ROOT / "uv_sim_node" / "uv_sim_node" / "data" / "scenarios" / "position_step.yaml"
 TARGET = (3.0, -2.0, 12.0)  # m NED: a (3, -2, 2) m step from (0, 0, 10)
 DURATION = 60.0  # s of sim time
-RTF = 4.0
+RTF = 0.0  # as fast as the graph goes: sync pacing makes the answer the same
+SLOWEST = 1.0  # x real time the graph keeps at least, loaded (for the time-outs only)
 NAN_AT = 40.0  # s of sim time
 TRAJ_TOL = np.array([0.3, 0.3, 0.15])  # m, x y z, see the module docstring
 FINAL_TOL = np.array([0.25, 0.25, 0.05])  # m, x y z, see the module docstring
@@ -74,14 +65,14 @@ def test_position_step_through_the_graph(graph: Graph, tmp_path: Path) -> None:
     graph.start_closed_loop(scenario, "position_controller", rtf=RTF, duration=DURATION)
     sim = graph.procs["simulator"]
     now = lambda: _t(states[-1].header.stamp) if states else 0.0  # noqa: E731
-    assert graph.spin_until(lambda: now() >= NAN_AT, NAN_AT / RTF + 25.0), "no run"
+    assert graph.spin_until(lambda: now() >= NAN_AT, NAN_AT / SLOWEST + 25.0), "no run"
     before = len(status)
     bad = PointStamped()
     bad.point.x, bad.point.y, bad.point.z = math.nan, TARGET[1], TARGET[2]
     setpoint.publish(bad)
     refused = lambda: any(s.reason for s in status[before:])  # noqa: E731
     assert graph.spin_until(refused, 5.0), "no status with a reason after the NaN set point"
-    remaining = (DURATION - NAN_AT) / RTF + 20.0
+    remaining = (DURATION - NAN_AT) / SLOWEST + 20.0
     graph.spin_until(lambda: sim.poll() is not None, remaining, ("simulator",))
     graph.spin_for(0.5, ("simulator",))
     assert sim.returncode == 0, graph.log("simulator")
