@@ -12,11 +12,15 @@ whole fuzz suite runs >= 10 000 cases in <= 45 s here. ``deep`` (``HYPOTHESIS_PR
 from __future__ import annotations
 
 import os
-from pathlib import Path
+import tempfile
 
-import pytest
 from hypothesis import HealthCheck, settings
 from hypothesis.configuration import set_hypothesis_home_dir
+
+# Set before the test modules are imported: hypothesis collects the code's constants then.
+# The folder goes when the session ends.
+_HOME = tempfile.TemporaryDirectory(prefix="hypothesis-")
+set_hypothesis_home_dir(_HOME.name)
 
 _COMMON = settings(
     database=None,
@@ -28,11 +32,3 @@ settings.register_profile("ci", _COMMON, derandomize=True)
 settings.register_profile("deep", _COMMON, derandomize=False)
 
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
-
-
-@pytest.fixture(scope="session", autouse=True)
-def _hypothesis_home(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """Hypothesis's storage in the session's temporary folder (nothing written to the repo)."""
-    home = tmp_path_factory.mktemp("hypothesis")
-    set_hypothesis_home_dir(home)
-    return home
