@@ -55,3 +55,40 @@ uv_exe() {
   local pkg="$1" exe="$2"
   printf '%s\n' "$UV_WS/install/$pkg/lib/$pkg/$exe"
 }
+
+# Stop a graph's processes (run.sh, two_hosts.sh): SIGINT to all but the bag recorder, then the
+# recorder once the others are gone, and a stack dump and a kill for any still up after 5 s.
+# Reads the caller's arrays pids and names and its rec_pid ("" without a recorder).
+uv_stop_nodes() {
+  local i
+  for i in "${!pids[@]}"; do
+    [ "${pids[$i]}" = "$rec_pid" ] || kill -INT "${pids[$i]}" 2>/dev/null || true
+  done
+  # The bag recorder stops last, once the others are gone, so that it has seen everything.
+  if [ -n "$rec_pid" ]; then
+    for _ in $(seq 50); do
+      local others=0
+      for i in "${!pids[@]}"; do
+        [ "${pids[$i]}" = "$rec_pid" ] || { kill -0 "${pids[$i]}" 2>/dev/null && others=1; }
+      done
+      [ "$others" -eq 0 ] && break
+      sleep 0.1
+    done
+    kill -INT "$rec_pid" 2>/dev/null || true
+  fi
+  for _ in $(seq 50); do
+    local alive=0
+    for i in "${!pids[@]}"; do kill -0 "${pids[$i]}" 2>/dev/null && alive=1; done
+    [ "$alive" -eq 0 ] && return 0
+    sleep 0.1
+  done
+  for i in "${!pids[@]}"; do
+    if kill -0 "${pids[$i]}" 2>/dev/null; then
+      uv_log "${names[$i]} did not stop in 5 s after SIGINT: killing it (its stack is in its log)"
+      # Every node dumps its threads' stacks to its log on SIGUSR1 (nodes/shell.run_node).
+      kill -USR1 "${pids[$i]}" 2>/dev/null || true
+      sleep 0.3
+      kill -KILL "${pids[$i]}" 2>/dev/null || true
+    fi
+  done
+}

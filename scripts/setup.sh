@@ -31,49 +31,32 @@ PYTHON="$(find_python)" || {
   exit 1
 }
 
-# tmux runs the console's display in a real terminal for its tests (tests/graph/
-# test_console_graph.py). The graph does not need it: without it set-up goes on, those tests skip.
-if ! command -v tmux >/dev/null; then
-  as_root=""
-  [ "$(id -u)" -eq 0 ] || as_root="sudo -n"
-  uv_log "installing tmux (apt-get${as_root:+ with $as_root}) for the console's terminal tests"
-  if ! { command -v apt-get >/dev/null && $as_root apt-get update -qq &&
-    $as_root env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq tmux; } >/dev/null 2>&1; then
-    uv_log "warning: tmux is missing and could not be installed (needs apt-get as root or" \
-      "password-less sudo); the console's terminal tests will skip: install tmux by hand"
-  fi
-fi
-
-# nftables (nft) makes scripts/two_hosts.sh's loss and partitions (and tests/graph/
-# test_two_hosts.py's partition test); without it set-up goes on and that test skips.
-if ! command -v nft >/dev/null; then
-  as_root=""
-  [ "$(id -u)" -eq 0 ] || as_root="sudo -n"
-  uv_log "installing nftables (apt-get${as_root:+ with $as_root}) for two_hosts.sh's loss and partitions"
-  if ! { command -v apt-get >/dev/null && $as_root apt-get update -qq &&
-    $as_root env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq nftables; } >/dev/null 2>&1; then
-    uv_log "warning: nft is missing and could not be installed (needs apt-get as root or" \
-      "password-less sudo); two_hosts.sh --loss/--partition and their test need it"
-  fi
-fi
-
-# Chromium opens the Foxglove view from a real browser in its test (tests/graph/
-# test_foxglove_browser.py); nothing else needs it: without it set-up goes on, that test skips.
-if ! command -v chromium >/dev/null; then
-  as_root=""
-  [ "$(id -u)" -eq 0 ] || as_root="sudo -n"
-  uv_log "installing chromium (apt-get${as_root:+ with $as_root}) for the Foxglove view's browser test"
-  if ! { command -v apt-get >/dev/null && $as_root apt-get update -qq &&
-    $as_root env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends \
-      chromium; } >/dev/null 2>&1; then
-    uv_log "warning: chromium is missing and could not be installed (needs apt-get as root or" \
-      "password-less sudo); the Foxglove view's browser test will skip: install chromium by hand"
-  fi
-fi
-
 if [ ! -x "$UV_VENV/bin/python" ]; then
   uv_log "creating venv $UV_VENV with $PYTHON"
   "$PYTHON" -m venv "$UV_VENV"
+fi
+
+# Debian packages some tests use; the graph needs none of them, and one that cannot be installed
+# only makes its tests skip: tmux runs the console's display in a real terminal
+# (tests/graph/test_console_graph.py), nftables makes two_hosts.sh's loss and partitions
+# (tests/graph/test_two_hosts.py), chromium opens the Foxglove view from a real browser
+# (tests/graph/test_foxglove_browser.py). One apt-get, in the background while pip works.
+declare -A apt_package=([tmux]=tmux [nft]=nftables [chromium]=chromium)
+apt_missing=()
+for cmd in tmux nft chromium; do
+  command -v "$cmd" >/dev/null || apt_missing+=("${apt_package[$cmd]}")
+done
+apt_pid=""
+if [ "${#apt_missing[@]}" -gt 0 ]; then
+  as_root=""
+  [ "$(id -u)" -eq 0 ] || as_root="sudo -n"
+  uv_log "installing ${apt_missing[*]} (apt-get${as_root:+ with $as_root}, beside pip) for the tests that use them"
+  (
+    command -v apt-get >/dev/null && $as_root apt-get update -qq &&
+      $as_root env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends \
+        "${apt_missing[@]}"
+  ) >"$UV_VENV/.apt.log" 2>&1 &
+  apt_pid=$!
 fi
 
 lock_digest="$(sha256sum "$UV_ROOT/requirements.lock" | cut -d' ' -f1)"
@@ -120,6 +103,14 @@ uv_log "building the workspace (colcon, ~15 s)"
       exit 1
     }
 )
+
+if [ -n "$apt_pid" ]; then
+  wait "$apt_pid" || true
+  for cmd in tmux nft chromium; do
+    command -v "$cmd" >/dev/null || uv_log "warning: $cmd is missing and could not be installed" \
+      "(needs apt-get as root or password-less sudo; $UV_VENV/.apt.log): the tests that use it skip"
+  done
+fi
 
 uv_log "compiling the physics kernels into numba's cache (~5 s)"
 (

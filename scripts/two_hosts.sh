@@ -86,35 +86,7 @@ declare -a pids=() names=()
 stopping=0 rec_pid="" watch_pid="" net_up=0
 stop_nodes() {
   stopping=1
-  local i
-  for i in "${!pids[@]}"; do
-    [ "${pids[$i]}" = "$rec_pid" ] || kill -INT "${pids[$i]}" 2>/dev/null || true
-  done
-  if [ -n "$rec_pid" ]; then   # the recorder last, once the others are gone
-    for _ in $(seq 50); do
-      local others=0
-      for i in "${!pids[@]}"; do
-        [ "${pids[$i]}" = "$rec_pid" ] || { kill -0 "${pids[$i]}" 2>/dev/null && others=1; }
-      done
-      [ "$others" -eq 0 ] && break
-      sleep 0.1
-    done
-    kill -INT "$rec_pid" 2>/dev/null || true
-  fi
-  for _ in $(seq 50); do
-    local alive=0
-    for i in "${!pids[@]}"; do kill -0 "${pids[$i]}" 2>/dev/null && alive=1; done
-    [ "$alive" -eq 0 ] && return 0
-    sleep 0.1
-  done
-  for i in "${!pids[@]}"; do
-    if kill -0 "${pids[$i]}" 2>/dev/null; then
-      uv_log "${names[$i]} did not stop in 5 s after SIGINT: killing it (its stack is in its log)"
-      kill -USR1 "${pids[$i]}" 2>/dev/null || true
-      sleep 0.3
-      kill -KILL "${pids[$i]}" 2>/dev/null || true
-    fi
-  done
+  uv_stop_nodes
 }
 # Whatever ends the script (the end, Ctrl-C, a failure), the nodes stop and the network goes.
 cleanup() {

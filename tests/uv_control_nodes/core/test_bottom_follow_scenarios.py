@@ -21,9 +21,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from effort_cases import check_effort
 from hull_clearance import clearance_series, longest_stall
 
 from uv_control_nodes.core.closed_loop import ClosedLoopResult, run_closed_loop
+from uv_control_nodes.core.run_summary import closed_loop_summary
 from uv_sim_node.core.scenario import load_scenario
 from uv_sim_node.core.terrain import load_terrain
 
@@ -56,6 +58,40 @@ def _run(name: str) -> tuple[ClosedLoopResult, np.ndarray]:
     result = run_closed_loop(scenario)
     clearance = clearance_series(load_terrain(scenario.terrain), result.states, every=10)
     return result, clearance
+
+
+# Measured 2026-12-17 (effort_cases' margins; port = starboard): integral |T| N s, T^2 N^2 s,
+# reversals/min, saturated s.
+EFFORT: dict[str, dict[str, tuple[float, float, float, float]]] = {
+    "bottom_follow_drop": {
+        "port_aft": (12402.2, 1419186, 0.75, 0.0),
+        "port_vertrans": (17627.5, 2768697, 0.0, 0.0),
+    },
+    "bottom_follow_mixed": {
+        "port_aft": (225970.8, 87682566, 0.34, 0.0),
+        "port_vertrans": (53407.1, 8092604, 1.11, 0.0),
+    },
+    "bottom_follow_slope": {
+        "port_aft": (109283.6, 34989497, 0.0, 0.0),
+        "port_vertrans": (20792.9, 1510152, 0.33, 0.0),
+    },
+    "bottom_follow_step_up": {
+        "port_aft": (40739.7, 8340966, 0.5, 0.0),
+        "port_vertrans": (9499.0, 556582, 1.5, 0.0),
+    },
+    "bottom_follow_wall": {
+        "port_aft": (10684.9, 1228072, 0.8, 0.0),
+        "port_vertrans": (10489.4, 875735, 1.6, 0.0),
+    },
+}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", CASES, ids=[c.name for c in CASES])
+def test_effort_within_the_measured_bounds(case: Case) -> None:
+    """What the thrusters spend stays at the measured value plus the stated margins."""
+    result, _ = _run(case.name)
+    check_effort(closed_loop_summary(load_scenario(case.name), result), EFFORT[case.name])
 
 
 @pytest.mark.slow

@@ -3,8 +3,8 @@
 Each bound is the value measured on 2026-12-17 (``scripts/batch.sh NAME`` prints them) with a
 stated margin: a change that keeps a scenario's error criteria but spends 20 % more effort,
 reverses a thruster more often, or sits longer at a limit fails here. The error criteria
-themselves are in each mode's scenario tests. ALVIN's runs are bounded where they are run
-whole (test_alvin_scenarios.py).
+themselves are in each mode's scenario tests. ALVIN's and bottom following's runs are bounded
+where those tests run them (test_alvin_scenarios.py, test_bottom_follow_scenarios.py).
 """
 
 from __future__ import annotations
@@ -18,26 +18,6 @@ from uv_sim_node.core.scenario import load_scenario
 
 # name -> thruster -> (integral |T| N s, integral T^2 N^2 s, reversals/min, saturated s)
 MEASURED: dict[str, dict[str, tuple[float, float, float, float]]] = {
-    "bottom_follow_drop": {
-        "port_aft": (12402.2, 1419186, 0.75, 0.0),
-        "port_vertrans": (17627.5, 2768697, 0.0, 0.0),
-    },
-    "bottom_follow_mixed": {
-        "port_aft": (225970.8, 87682566, 0.34, 0.0),
-        "port_vertrans": (53407.1, 8092604, 1.11, 0.0),
-    },
-    "bottom_follow_slope": {
-        "port_aft": (109283.6, 34989497, 0.0, 0.0),
-        "port_vertrans": (20792.9, 1510152, 0.33, 0.0),
-    },
-    "bottom_follow_step_up": {
-        "port_aft": (40739.7, 8340966, 0.5, 0.0),
-        "port_vertrans": (9499.0, 556582, 1.5, 0.0),
-    },
-    "bottom_follow_wall": {
-        "port_aft": (10684.9, 1228072, 0.8, 0.0),
-        "port_vertrans": (10489.4, 875735, 1.6, 0.0),
-    },
     "forward_pitch_coupling": {
         "port_aft": (6299.1, 4864641, 0.5, 0.0),
         "port_vertrans": (5672.9, 276611, 1.0, 0.0),
