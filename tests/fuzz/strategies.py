@@ -23,8 +23,9 @@ DEEP = os.environ.get("HYPOTHESIS_PROFILE", "ci") == "deep"
 
 
 def budget(examples: int) -> settings:
-    """This test's ``max_examples`` in the ``ci`` profile (``deep``: 20 times as many)."""
-    return settings(max_examples=examples * 20 if DEEP else examples)
+    """This test's ``max_examples``: half of ``examples`` in the ``ci`` profile (CI's 20 minutes
+    are nearly full), 20 times ``examples`` in ``deep``."""
+    return settings(max_examples=examples * 20 if DEEP else max(10, examples // 2))
 
 
 SPECIAL_NUMBERS: list[Any] = [

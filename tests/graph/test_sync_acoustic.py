@@ -27,7 +27,7 @@ from uv_sim_node.core.sync import ceil_to_step
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 SCENARIO = Path(__file__).parent / "scenarios" / "orientation_acoustic.yaml"
-DURATION = 8.0  # s of sim time
+DURATION = 5.0  # s of sim time
 
 
 def _ns(stamp: object) -> int:

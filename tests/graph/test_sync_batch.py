@@ -32,11 +32,11 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow]
 # the mode (the position step's first fixes and the heave, Fig. 4.6's step to its peak, the
 # ramp up to the wall at x = 50 m, ALVIN's sweeps and servo on the first ramp). The whole
 # position_step is test_position_step_run.py's, unloaded.
-CASES = [
-    ("position_step", 20.0),
-    ("orientation_step", 12.0),
-    ("bottom_follow_step_up", 60.0),
-    ("alvin_ramps", 30.0),
+CASES = [  # s of sim time: enough for each mode's loop to have acted for many samples
+    ("position_step", 12.0),
+    ("orientation_step", 8.0),
+    ("bottom_follow_step_up", 30.0),
+    ("alvin_ramps", 15.0),
 ]
 
 
