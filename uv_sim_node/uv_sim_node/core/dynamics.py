@@ -90,11 +90,19 @@ def pack_params(p: VehicleParams) -> FloatArray:
     """The flat float64 parameter vector the kernels take (layout: the ``P_*`` offsets).
 
     Raises:
-        ModelError: the mass matrix is not positive definite (cannot be inverted safely).
+        ConfigError: the mass matrix is not positive definite (cannot be inverted safely): the
+            vehicle file's mass, inertia, r_g and added mass do not make a body (e.g. a mass of
+            1e-26 kg with the CG 0.56 m off the origin). A file's fault, exit 2 (found by the
+            fuzz tests: it was a model error, exit 3).
     """
     mm = mass_matrix(p)
     if np.min(np.linalg.eigvalsh(0.5 * (mm + mm.T))) <= 0.0:
-        raise ModelError(f"vehicle {p.name!r}: mass matrix M_RB + M_A is not positive definite")
+        raise ConfigError(
+            "mass",
+            "with inertia, r_g and added_mass, M_RB + M_A is not positive definite",
+            p.mass,
+            source=p.source,
+        )
     out = np.zeros(P_SIZE)
     out[P_MASS] = p.mass
     out[P_WEIGHT] = p.weight
