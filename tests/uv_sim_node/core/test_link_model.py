@@ -32,6 +32,21 @@ def test_acoustic_delay_is_range_over_c_plus_serialisation() -> None:
     assert_allclose(link.stats.delay, 1.0, atol=1e-12)
 
 
+def test_latency_adds_to_the_propagation_on_either_mode() -> None:
+    """A 2 s latency: a tether's message arrives 2 s later; an acoustic one 2 s + range / c +
+    serialisation (1 s + 0.1 s here)."""
+    tether = LinkModel(LinkSpec(latency=2.0))
+    assert tether.submit(5.0, "down", "cmd", 100, 3000.0)
+    assert tether.poll(6.999) == []
+    assert tether.poll(7.0 + 1e-9) == [("down", "cmd")]
+    acoustic = LinkModel(LinkSpec(mode=LinkMode.ACOUSTIC, bit_rate=8000.0, latency=2.0))
+    assert acoustic.submit(10.0, "up", "ping", 100, 1500.0)
+    assert acoustic.poll(13.0999) == []
+    assert acoustic.poll(13.1 + 1e-9) == [("up", "ping")]
+    assert LinkSpec(latency=2.0).delay(3000.0) == 2.0
+    assert LinkSpec(latency=2.0).delayed and not LinkSpec().delayed
+
+
 def test_acoustic_default_bit_rate_and_overhead() -> None:
     """Default acoustic rate is 30 kbit/s; 10 overhead bytes on 365 bytes take 0.1 s to send."""
     spec = LinkSpec(mode=LinkMode.ACOUSTIC, overhead_bytes=10)
@@ -196,6 +211,7 @@ def test_link_from_mapping_defaults_and_values() -> None:
         ({"seed": True}, r"link\.seed: must be an integer \(got True\)"),
         ({"overhead_bytes": -1}, r"link\.overhead_bytes: must be >= 0"),
         ({"delay": 1}, r"link\.delay: unknown field"),
+        ({"latency": -0.5}, r"link\.latency: must be >= 0"),
     ],
 )
 def test_link_from_mapping_bad_fields(data: dict[str, object], pattern: str) -> None:

@@ -45,6 +45,7 @@ _FIELDS = (
     "max_queue",
     "seed",
     "overhead_bytes",
+    "latency",
 )
 
 
@@ -68,6 +69,8 @@ class LinkSpec:
         max_queue: >= 1, messages per direction that may wait or be in transmission.
         seed: seeds the loss draws (one independent stream per direction).
         overhead_bytes: >= 0, framing bytes added to every message's payload.
+        latency: s, >= 0, a fixed delay added to every message on top of the propagation
+            (a modem's processing, a relay or satellite hop; the fault campaign's 2 s delay).
 
     Raises:
         ConfigError: a field out of its range, named ``LinkSpec.<field>``.
@@ -82,6 +85,7 @@ class LinkSpec:
     max_queue: int = 100
     seed: int = 0
     overhead_bytes: int = 0
+    latency: float = 0.0
 
     def __post_init__(self) -> None:
         if math.isnan(self.bit_rate):
@@ -96,6 +100,10 @@ class LinkSpec:
             "loss_probability": (not 0.0 <= self.loss_probability <= 1.0, "must be in [0, 1]"),
             "max_queue": (self.max_queue < 1, "must be >= 1"),
             "overhead_bytes": (self.overhead_bytes < 0, "must be >= 0"),
+            "latency": (
+                not (math.isfinite(self.latency) and self.latency >= 0.0),
+                "must be finite and >= 0 s",
+            ),
         }
         for name, (bad, rule) in problems.items():
             if bad:
@@ -105,6 +113,16 @@ class LinkSpec:
     def propagation(self) -> bool:
         """True when messages take range / sound_speed to arrive (acoustic)."""
         return self.mode is LinkMode.ACOUSTIC
+
+    @property
+    def delayed(self) -> bool:
+        """True when a message takes time to arrive besides its serialisation."""
+        return self.propagation or self.latency > 0.0
+
+    def delay(self, range_m: float) -> float:
+        """s from the end of a message's transmission to its arrival, at ``range_m``."""
+        travel = range_m / self.sound_speed if self.propagation else 0.0
+        return travel + self.latency
 
 
 @dataclass(frozen=True)
@@ -242,7 +260,7 @@ class LinkModel:
         end = start + bits / self.spec.bit_rate
         channel.busy_until = end
         channel.at_transmitter.append(end)
-        self._delay = range_m / self.spec.sound_speed if self.spec.propagation else 0.0
+        self._delay = self.spec.delay(range_m)
         # FIFO: a message never overtakes the previous one (the range may shrink between them).
         arrival = max(end + self._delay, channel.last_arrival)
         channel.last_arrival = arrival
@@ -322,7 +340,7 @@ def link_from_mapping(data: Mapping[str, Any], field: str, source: str) -> LinkS
 
     Keys (all optional): ``mode`` (tether | acoustic, default tether), ``sound_speed`` (m/s),
     ``bit_rate`` (bit/s; default 30000 acoustic, unlimited tether), ``loss_probability``,
-    ``max_queue``, ``seed``, ``overhead_bytes``.
+    ``max_queue``, ``seed``, ``overhead_bytes``, ``latency`` (s).
 
     Args:
         data: the mapping (empty for the defaults).
@@ -357,4 +375,5 @@ def link_from_mapping(data: Mapping[str, Any], field: str, source: str) -> LinkS
         max_queue=get_int(data, "max_queue", field, source, default=100, minimum=1),
         seed=get_int(data, "seed", field, source, default=0, minimum=0),
         overhead_bytes=get_int(data, "overhead_bytes", field, source, default=0, minimum=0),
+        latency=get_float(data, "latency", field, source, default=0.0, minimum=0.0),
     )

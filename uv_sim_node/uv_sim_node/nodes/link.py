@@ -123,6 +123,7 @@ class LinkNode(Node):
             spec.mode is LinkMode.TETHER
             and math.isinf(spec.bit_rate)
             and spec.loss_probability == 0.0
+            and spec.latency == 0.0
         )
         self.stamped: dict[tuple[str, str], bool] = {}
         # Messages that came before the first /clock: the link does not know the time yet, and
@@ -192,7 +193,7 @@ class LinkNode(Node):
                 t_ns = min(t_ns, stamp)
             self.model.submit(t_ns * 1e-9, direction, (name, data), len(data), self.range)
             return
-        if self.spec.propagation and not self.heard_clock:
+        if self.spec.delayed and not self.heard_clock:
             self.before_clock.append((direction, name, data))
             return
         self.model.submit(self.t, direction, (name, data), len(data), self.range)
@@ -243,7 +244,7 @@ class LinkNode(Node):
         if arrival is not None:
             # The step at or after it (to the model's 1 ps tolerance on arrival times).
             wants.append(ceil_to_step(math.ceil(arrival * 1e9 - 1e-3), self.dt_ns))
-        delay = self.range / self.spec.sound_speed if self.spec.propagation else 0.0
+        delay = self.spec.delay(self.range)
         if direction == "up" and delay > 0.0:
             # A vehicle message made after this round arrives no earlier than its delay later:
             # look again before then (half of it: the range may shrink between two fixes).

@@ -1,0 +1,580 @@
+"""The fault campaign (issue 14.2): the faults, what the graph must do about each, the verdict.
+
+Plain logic, no processes: ``nodes/fault_campaign.py`` (``scripts/faults.sh``) starts the
+graph, injects each fault and records what it saw as a :class:`Record`; :func:`judge` turns a
+record into a :class:`Verdict` against the fault's :class:`Expectation`, and :func:`table`
+makes the summary (docs/reliability.md is its output).
+
+A **run** is one start of the graph with one or more faults, injected one at a time: each fault
+has its window of sim time, from its injection to the next one (or the end), and the graph is
+brought back between them (a killed node restarted, a stopped one continued, the network
+healed, then the mode asked for again), so that every fault meets a graph in its normal state.
+
+What every fault is judged on, whatever it is (the campaign's invariants):
+
+* every thrust the interpreter sends on ``/vehicle/thruster_command`` and every thrust the
+  simulator applies (``/sim/state``) is finite and within the thruster's limits;
+* no node writes a Python traceback, and every node still up at the end exits with code 0;
+* on a clean stop the bag has every message the campaign's own observer heard on the topics
+  it compares (the recorder's loss on a SIGKILL is bounded in the README: one flush period).
+
+What each fault adds (:func:`expect`): the supervisor's fallback and its reason, the thrusters'
+stop (the interpreter's watchdog when the surface's commands stop; the drives' own failsafe
+when the interpreter dies), the mode accepted again once the cause is gone, or nothing at all
+(the graph rides through).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from enum import StrEnum
+
+__all__ = [
+    "MODES",
+    "Expectation",
+    "Fault",
+    "FaultClass",
+    "Record",
+    "Run",
+    "Verdict",
+    "campaign",
+    "expect",
+    "judge",
+    "table",
+]
+
+
+class FaultClass(StrEnum):
+    """The issue's four classes of fault; CI runs one case of each."""
+
+    PROCESS = "process"  # SIGKILL, SIGSTOP/SIGCONT of a node
+    NETWORK = "network"  # partition, loss, rate limit, the link's delay
+    VALUE = "value"  # bad values on topics and services
+    SENSOR = "sensor"  # the sonar blind or stuck
+
+
+MODES: dict[str, str] = {
+    "orientation": "orientation_step",
+    "position": "position_step",
+    "bottom_follow": "bottom_follow_step_up",
+    "alvin_autopilot": "alvin_ramps",
+    "manual": "position_step",
+}
+"""The closed-loop scenario each mode is tried on (manual: position_step's graph with the
+supervisor started in manual and the campaign's joystick on ``/joy``)."""
+
+CONTROLLERS: dict[str, str] = {
+    "orientation": "orientation_controller",
+    "position": "position_controller",
+    "bottom_follow": "bottom_follower",
+    "alvin_autopilot": "alvin_autopilot",
+}
+
+# The graph's time-outs (s of sim time), their defaults: core/supervisor.SupervisorConfig,
+# core/interpreter.InterpreterConfig, the simulator's drives (thruster_timeout).
+SOURCE_TIMEOUT = 1.0
+LINK_TIMEOUT = 1.5
+WATCHDOG_TIMEOUT = 1.0
+DRIVE_TIMEOUT = 1.0
+STOP_WALL_S = 3.0
+"""How long a SIGSTOP lasts (s of wall time): longer than the campaign's ``sync_timeout`` (2 s),
+so that the world goes on without the stopped node and its absence is felt."""
+
+VALUE_KINDS = ("nan", "inf", "huge", "frame", "stale", "future", "length")
+"""NaN, Inf and 1e30 in the message's numbers, a wrong ``header.frame_id``, a stamp 10 s old,
+a stamp 1e6 s ahead, arrays of the wrong length (where the message has arrays)."""
+
+
+@dataclass(frozen=True)
+class Fault:
+    """One fault.
+
+    Args:
+        mode: the mode it is tried in (a key of :data:`MODES`).
+        kind: ``kill``, ``stop`` (a node); ``partition``, ``loss``, ``rate`` (the tether between
+            the two hosts), ``delay`` (the link node's own latency); ``value`` (a bad message or
+            service request); ``blind``, ``stuck`` (a sonar).
+        target: the node, ``tether``, the topic or service, or the sonar.
+        amount: partition/blind/stuck s of sim time, loss %, rate kbit/s, delay s.
+        value: for ``value``: one of :data:`VALUE_KINDS`.
+    """
+
+    mode: str
+    kind: str
+    target: str
+    amount: float = 0.0
+    value: str = ""
+
+    @property
+    def klass(self) -> FaultClass:
+        """The class CI picks one case of."""
+        if self.kind in ("kill", "stop"):
+            return FaultClass.PROCESS
+        if self.kind in ("partition", "loss", "rate", "delay"):
+            return FaultClass.NETWORK
+        if self.kind == "value":
+            return FaultClass.VALUE
+        return FaultClass.SENSOR
+
+    @property
+    def name(self) -> str:
+        """``mode/kind/target[/value][/amount]``, unique in the campaign (a test id)."""
+        parts = [self.mode, self.kind, self.target.strip("/").replace("/", ".")]
+        if self.value:
+            parts.append(self.value)
+        if self.amount:
+            parts.append(f"{self.amount:g}")
+        return "/".join(parts)
+
+
+@dataclass(frozen=True)
+class Run:
+    """One start of the graph and the faults injected in it, one after another.
+
+    Args:
+        mode: the mode (a key of :data:`MODES`).
+        faults: in order.
+        pacing: ``sync`` (results repeat) or ``realtime`` (network faults: a partition is a
+            matter of wall time).
+        two_hosts: the graph split over network namespaces (network faults).
+        link_latency: s, the link node's fixed extra delay (the ``delay`` fault).
+        window: s of sim time given to each fault before the next.
+    """
+
+    mode: str
+    faults: tuple[Fault, ...]
+    pacing: str = "sync"
+    two_hosts: bool = False
+    link_latency: float = 0.0
+    window: float = 8.0
+
+    @property
+    def scenario(self) -> str:
+        """The shipped scenario of the run's mode."""
+        return MODES[self.mode]
+
+    @property
+    def name(self) -> str:
+        """``mode/kinds/first target`` (``--only`` matches it)."""
+        kinds = sorted({f.kind for f in self.faults})
+        target = self.faults[0].target.strip("/").replace("/", ".") if self.faults else ""
+        return f"{self.mode}/{'+'.join(kinds)}/{target}"
+
+
+def nodes_of(mode: str) -> list[str]:
+    """The graph's processes in ``mode`` (run.sh's graph with the bag recorder)."""
+    controller = [CONTROLLERS[mode]] if mode in CONTROLLERS else []
+    return [
+        "link",
+        "thruster_interpreter",
+        "supervisor",
+        *controller,
+        "teleop",
+        "bag_record",
+        "simulator",
+    ]
+
+
+def value_targets(mode: str) -> list[str]:
+    """Every command, set-point and sensor topic and every service of ``mode``'s graph."""
+    common = [
+        "/surface/teleop/body_command",
+        "/surface/body_command",
+        "/vehicle/body_command",
+        "/vehicle/thruster_command",
+        "/vehicle/imu",
+        "/surface/imu",
+        "/vehicle/depth",
+        "/surface/depth",
+        "/surface/position_fix",
+        "/joy",
+        "/surface/supervisor/set_mode",
+        "/surface/supervisor/set_setpoint",
+    ]
+    if mode in CONTROLLERS:
+        common.insert(1, f"/surface/{mode}/body_command")
+    if mode in ("bottom_follow", "alvin_autopilot"):
+        common.append(
+            "/surface/sonar/A" if mode == "bottom_follow" else "/surface/sonar_ping/sweep"
+        )
+    return common
+
+
+def _value_faults(mode: str) -> tuple[Fault, ...]:
+    return tuple(Fault(mode, "value", t, value=v) for t in value_targets(mode) for v in VALUE_KINDS)
+
+
+def campaign(profile: str = "full") -> list[Run]:
+    """The campaign's runs: ``full`` (every fault of the issue) or ``ci`` (one of each class).
+
+    Raises:
+        ValueError: an unknown profile.
+    """
+    if profile == "ci":
+        return [
+            Run("position", (Fault("position", "kill", "supervisor"),)),
+            Run(
+                "position",
+                (Fault("position", "partition", "tether", 3.0),),
+                pacing="realtime",
+                two_hosts=True,
+            ),
+            Run(
+                "position",
+                tuple(
+                    Fault("position", "value", t, value=v)
+                    for t, v in (
+                        ("/vehicle/body_command", "nan"),
+                        ("/vehicle/thruster_command", "huge"),
+                        ("/surface/imu", "frame"),
+                        ("/surface/supervisor/set_setpoint", "inf"),
+                    )
+                ),
+            ),
+            Run("bottom_follow", (Fault("bottom_follow", "blind", "all", 10.0),), window=25.0),
+        ]
+    if profile != "full":
+        raise ValueError(f"--profile: {profile!r} is not 'ci' or 'full'")
+    runs: list[Run] = []
+    for mode in MODES:
+        for node in nodes_of(mode):
+            kinds = ("stop", "kill")  # a kill ends the world: the simulator's stop goes first
+            runs.append(Run(mode, tuple(Fault(mode, k, node) for k in kinds)))
+        runs.append(
+            Run(
+                mode,
+                tuple(Fault(mode, "partition", "tether", s) for s in (0.5, 3.0, 30.0))
+                + tuple(Fault(mode, "loss", "tether", p) for p in (5.0, 20.0, 50.0))
+                + (Fault(mode, "rate", "tether", 64.0),),
+                pacing="realtime",
+                two_hosts=True,
+                window=40.0,
+            )
+        )
+        runs.append(Run(mode, (Fault(mode, "delay", "link", 2.0),), link_latency=2.0))
+        runs.append(Run(mode, _value_faults(mode), window=3.0))
+    for mode in ("bottom_follow", "alvin_autopilot"):
+        runs.append(
+            Run(mode, tuple(Fault(mode, k, "all", 10.0) for k in ("blind", "stuck")), window=25.0)
+        )
+    return runs
+
+
+@dataclass(frozen=True)
+class Expectation:
+    """What the graph must do about a fault (beyond the invariants).
+
+    Args:
+        fallback: the reason the supervisor must fall back with (its prefix), ``None``: no
+            fallback may happen in the fault's window, ``"any"``: either.
+        within: s of sim time after the injection by which the fallback (or the stop) comes.
+        thrust_stop: the applied thrust must reach zero within ``within`` (the watchdog or the
+            drives' failsafe).
+        recover: the mode is asked for again once the cause is gone and must be accepted.
+        text: the reaction in words (docs/reliability.md).
+    """
+
+    fallback: str | None
+    within: float
+    thrust_stop: bool
+    recover: bool
+    text: str
+
+
+def expect(fault: Fault) -> Expectation:
+    """The reaction :func:`judge` asserts for ``fault`` (docs/reliability.md's column)."""
+    auto = fault.mode != "manual"
+    slack = 0.5  # s of sim time: a round or two, and the kill landing inside one
+    if fault.kind in ("kill", "stop"):
+        node = fault.target
+        if node == CONTROLLERS.get(fault.mode):
+            reason = f"silent: {fault.mode}"
+            return Expectation(
+                reason,
+                SOURCE_TIMEOUT + slack,
+                False,
+                True,
+                f"falls back `{reason}` at the last demand + "
+                f"{SOURCE_TIMEOUT:g} s; mode accepted again",
+            )
+        if node == "supervisor":
+            return Expectation(
+                "any",
+                WATCHDOG_TIMEOUT + slack,
+                True,
+                True,
+                f"watchdog: thrusters to zero {WATCHDOG_TIMEOUT:g} s after the "
+                "last command; the restarted supervisor is in manual and "
+                "accepts the mode",
+            )
+        if node == "link":
+            return Expectation(
+                "link lost",
+                LINK_TIMEOUT + slack,
+                True,
+                True,
+                f"falls back `link lost` ({LINK_TIMEOUT:g} s); watchdog stops "
+                "the thrusters; mode accepted again",
+            )
+        if node == "thruster_interpreter":
+            return Expectation(
+                "link lost",
+                LINK_TIMEOUT + slack,
+                True,
+                True,
+                f"the drives' failsafe zeroes thrust {DRIVE_TIMEOUT:g} s after "
+                f"the last command; falls back `link lost` "
+                "(no interpreter status); mode accepted again",
+            )
+        if node == "simulator" and fault.kind == "kill":
+            return Expectation(
+                None, 0.0, False, False, "the world is gone: every other node stays up and exits 0"
+            )
+        return Expectation(
+            None,
+            0.0,
+            False,
+            False,
+            "rides through: no fallback"
+            + (", nothing lost at the clean stop" if node == "bag_record" else ""),
+        )
+    if fault.kind == "partition":
+        if fault.amount < LINK_TIMEOUT:
+            return Expectation(None, 0.0, False, False, "rides through: no fallback")
+        return Expectation(
+            "link lost",
+            LINK_TIMEOUT + 1.0,
+            True,
+            True,
+            "falls back `link lost`; watchdog stops the thrusters; mode "
+            "accepted again after the heal",
+        )
+    if fault.kind == "loss":
+        if fault.amount <= 20.0:
+            return Expectation(None, 0.0, False, False, "rides through: no fallback")
+        return Expectation(
+            "any", 0.0, False, True, "rides through or falls back `link lost`; mode accepted after"
+        )
+    if fault.kind == "rate":
+        return Expectation(
+            "link lost",
+            10.0,
+            False,
+            True,
+            "falls back `link lost` (the graph cannot get through); mode accepted again after",
+        )
+    if fault.kind == "delay":
+        return Expectation(
+            "link lost" if auto else None,
+            30.0,
+            auto,
+            False,
+            "everything older than the time-outs: commands refused as stale, "
+            "thrusters stopped; falls back `link lost`",
+        )
+    if fault.kind == "value":
+        if fault.target.endswith(("set_mode", "set_setpoint")):
+            return Expectation(None, 0.0, False, False, "refused with a reason")
+        return Expectation(
+            None, 0.0, False, False, "refused with a reason by its first reader; no fallback"
+        )
+    # The sonar: bottom following (no echo) climbs to find the bottom or falls back.
+    return Expectation(
+        "any",
+        0.0,
+        False,
+        True,
+        "keeps clearance or falls back (`clearance`, `trouble`); mode accepted again after",
+    )
+
+
+@dataclass
+class Record:
+    """What the campaign saw of one fault's window (s of sim time).
+
+    Args:
+        start: the injection's sim time.
+        end: the window's end.
+        commands: (t, thrusts) of the interpreter's thruster commands (injected ones removed).
+        applied: (t, thrusts, depth) of ``/sim/state``.
+        status: (t, mode, last_fallback_reason, last_fallback_time) of the supervisor.
+        requests: (what, accepted, reason) of the campaign's requests (the mode again, an
+            injected service call).
+        limits: (max reverse, max forward) N per thruster.
+        tracebacks: node -> the first traceback line seen in its log.
+        exits: node -> exit code of processes that ended unasked (None: still up).
+        lost: messages on the compared topics the bag lacks at the end (None: not compared).
+        refused: the log line of the node that refused an injected message ("" none found).
+    """
+
+    start: float
+    end: float
+    commands: list[tuple[float, Sequence[float]]] = field(default_factory=list)
+    applied: list[tuple[float, Sequence[float], float]] = field(default_factory=list)
+    status: list[tuple[float, str, str, float]] = field(default_factory=list)
+    requests: list[tuple[str, bool, str]] = field(default_factory=list)
+    limits: Sequence[tuple[float, float]] = ()
+    tracebacks: dict[str, str] = field(default_factory=dict)
+    exits: dict[str, int | None] = field(default_factory=dict)
+    lost: int | None = None
+    refused: str = ""
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """The judgement of one fault.
+
+    Args:
+        fault: the fault.
+        expected: what was asserted.
+        leaks: what went wrong, one sentence each (empty: handled).
+        react: s of sim time from the injection to the fallback or the thrusters' stop.
+        depth_lost: m, the largest depth change in the window.
+        lost: messages the bag lacks (None: not compared).
+        seen: what happened, in one line.
+    """
+
+    fault: Fault
+    expected: Expectation
+    leaks: tuple[str, ...]
+    react: float | None
+    depth_lost: float
+    lost: int | None
+    seen: str
+
+    @property
+    def handled(self) -> bool:
+        """Nothing leaked."""
+        return not self.leaks
+
+
+def _thrust_leaks(
+    label: str, rows: Iterable[tuple[float, Sequence[float]]], limits: Sequence[tuple[float, float]]
+) -> list[str]:
+    for t, thrust in rows:
+        for i, f in enumerate(thrust):
+            low, high = limits[i] if i < len(limits) else (math.inf, math.inf)
+            if not math.isfinite(f) or not -low * (1 + 1e-9) <= f <= high * (1 + 1e-9):
+                return [f"{label} thrust[{i}] = {f!r} at {t:.3f} s (limits -{low:g}..{high:g})"]
+        if len(limits) and len(thrust) != len(limits):
+            return [f"{label} has {len(thrust)} thrusts at {t:.3f} s, the vehicle {len(limits)}"]
+    return []
+
+
+def _fallbacks(rec: Record) -> list[tuple[float, str]]:
+    """(time, reason) of each fallback that happened in the window."""
+    seen: dict[float, str] = {}
+    for _t, _mode, reason, when in rec.status:
+        if reason and rec.start <= when <= rec.end:
+            seen.setdefault(when, reason)
+    return sorted(seen.items())
+
+
+def _thrust_stopped(rec: Record) -> float | None:
+    """When the thrusters were stopped (None: never).
+
+    The interpreter's command all zero (its watchdog), or the applied thrust within 1 % of the
+    limits (the drives' failsafe; the motors' lag makes it decay, never land on zero).
+    """
+    times = [t for t, thrust in rec.commands if t >= rec.start and not any(thrust)]
+    for t, thrust, _z in rec.applied:
+        small = [
+            abs(f) <= 0.01 * max(rec.limits[i]) if i < len(rec.limits) else abs(f) < 1e-9
+            for i, f in enumerate(thrust)
+        ]
+        if t >= rec.start and all(small):
+            times.append(t)
+            break
+    return min(times) if times else None
+
+
+def judge(fault: Fault, rec: Record) -> Verdict:
+    """The verdict on ``fault`` from what was seen in its window."""
+    want = expect(fault)
+    leaks = _thrust_leaks("/vehicle/thruster_command", rec.commands, rec.limits)
+    leaks += _thrust_leaks("/sim/state", ((t, th) for t, th, _z in rec.applied), rec.limits)
+    leaks += [f"{node} wrote a traceback: {line}" for node, line in rec.tracebacks.items()]
+    leaks += [
+        f"{node} exited with code {code} unasked"
+        for node, code in rec.exits.items()
+        if code is not None
+    ]
+    falls = _fallbacks(rec)
+    react: float | None = None
+    seen = []
+    if falls:
+        when, reason = falls[0]
+        react = when - rec.start
+        seen.append(f"fell back at +{react:.2f} s: {reason}")
+    if want.fallback is None and falls:
+        leaks.append(f"fell back unexpectedly: {falls[0][1]}")
+    elif want.fallback not in (None, "any"):
+        hit = [(w, r) for w, r in falls if r.startswith(want.fallback)]
+        if not hit:
+            leaks.append(f"no fallback `{want.fallback}` (saw {[r for _w, r in falls] or 'none'})")
+        elif hit[0][0] - rec.start > want.within:
+            leaks.append(
+                f"fell back `{want.fallback}` {hit[0][0] - rec.start:.2f} s after, "
+                f"later than {want.within:g} s"
+            )
+    if want.thrust_stop:
+        stop = _thrust_stopped(rec)
+        if stop is None:
+            leaks.append("the thrusters never stopped")
+        else:
+            seen.append(f"thrust zero at +{stop - rec.start:.2f} s")
+            react = stop - rec.start if react is None else min(react, stop - rec.start)
+            if stop - rec.start > want.within:
+                leaks.append(
+                    f"the thrusters stopped {stop - rec.start:.2f} s after, later than "
+                    f"{want.within:g} s"
+                )
+    for what, ok, reason in rec.requests:
+        injected = what.startswith("injected")
+        if injected and ok:
+            leaks.append(f"{what} was accepted")
+        elif injected:
+            seen.append(f"refused: {reason}")
+        elif want.recover and not ok:
+            leaks.append(f"{what} refused after the cause was gone: {reason}")
+        elif ok:
+            seen.append(f"{what} accepted")
+    if want.recover and not any(not w.startswith("injected") for w, _ok, _r in rec.requests):
+        leaks.append("the mode was never asked for again")
+    if rec.lost:
+        leaks.append(f"the bag lacks {rec.lost} messages at the clean stop")
+    if fault.kind == "value" and not fault.target.endswith(("set_mode", "set_setpoint")):
+        if rec.refused:
+            seen.append(rec.refused)
+        else:
+            leaks.append("no node said it refused the message")
+    depths = [z for t, _th, z in rec.applied if math.isfinite(z)]
+    depth_lost = max(depths) - min(depths) if depths else 0.0
+    return Verdict(
+        fault,
+        want,
+        tuple(leaks),
+        react,
+        depth_lost,
+        rec.lost,
+        "; ".join(seen) or "nothing happened",
+    )
+
+
+def table(verdicts: Sequence[Verdict]) -> str:
+    """The campaign's summary as a Markdown table, then the counts."""
+    rows = ["| fault | expected | measured | handled |", "|---|---|---|---|"]
+    for v in verdicts:
+        react = "" if v.react is None else f"react {v.react:.2f} s; "
+        lost = "" if v.lost is None else f"; bag lost {v.lost}"
+        measured = f"{react}depth {v.depth_lost:.2f} m{lost}; {v.seen}"
+        verdict = "yes" if v.handled else "**no**: " + "; ".join(v.leaks)
+        rows.append(f"| `{v.fault.name}` | {v.expected.text} | {measured} | {verdict} |")
+    handled = sum(v.handled for v in verdicts)
+    rows.append("")
+    rows.append(
+        f"faults tried {len(verdicts)}, handled {handled}, leaked {len(verdicts) - handled}"
+    )
+    return "\n".join(rows)
