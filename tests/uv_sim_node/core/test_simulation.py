@@ -158,6 +158,35 @@ def test_advance_with_ned_disturbance_equals_step_by_step() -> None:
     assert_allclose(states[-1], b.state, rtol=0, atol=0)
 
 
+@pytest.mark.parametrize("frame", [WrenchFrame.BODY, WrenchFrame.NED])
+def test_advance_held_equals_advance_of_tiled_commands(frame: WrenchFrame) -> None:
+    """advance_held (the closed-loop runner's call) gives advance's steps of the tiled command,
+    bit for bit, in blocks of any length, written into the caller's rows."""
+    current = CurrentSpec((0.2, -0.1, 0.05), turbulence_std=0.05, correlation_time=3.0, seed=4)
+    schedule = WrenchSchedule((0.5, 1.2), ((0, 30, 0, 0, 40, 0), (10, 0, 0, 0, 0, 5)), frame)
+    state = _state((0.0, 0.0, 10.0), (0.1, 0.05, 0.7))
+    a = _sim(state=state, disturbance=schedule, current=current)
+    b = _sim(state=state, disturbance=schedule, current=current)
+    rng = np.random.default_rng(5)
+    lengths = [3, 1, 10, 0, 25, 7]
+    states = np.zeros((sum(lengths) + 1, 12))
+    thrusts = np.zeros((sum(lengths) + 1, 4))
+    step = 0
+    for n in lengths:
+        thrust, angle = rng.uniform(-500.0, 1200.0, 4), np.zeros(4)
+        a.advance_held(thrust, angle, states[step : step + n + 1], thrusts[step : step + n + 1])
+        s, th = b.advance(np.tile(thrust, (n, 1)), np.tile(angle, (n, 1)))
+        assert_allclose(states[step : step + n + 1], s, rtol=0, atol=0)
+        assert_allclose(thrusts[step : step + n + 1], th, rtol=0, atol=0)
+        step += n
+    assert a.step_count == b.step_count == step
+    assert_allclose(a.state, b.state, rtol=0, atol=0)
+    assert_allclose(a.sample().current, b.sample().current, rtol=0, atol=0)
+    a.step()  # the last command stays held in both
+    b.step()
+    assert_allclose(a.state, b.state, rtol=0, atol=0)
+
+
 def test_non_finite_command_is_stopped_and_counted() -> None:
     """A NaN thrust command is replaced by zero and counted, as the thruster bank does."""
     sim = _sim()

@@ -84,12 +84,10 @@ from uv_control_nodes.core.design import PoleSpec
 from uv_control_nodes.core.measurement import (
     BodyController,
     ControllerStatus,
-    ImuSample,
     Measurement,
     SonarEcho,
     echo_from_ping,
     echo_from_range,
-    interpolate,
     take_fix,
 )
 from uv_control_nodes.core.modes import Mode
@@ -500,7 +498,9 @@ def run_closed_loop(
     euler_noise, rates_noise = spec.euler_noise, spec.rates_noise
     row = -1
     times = spec.setpoint_times
-    command = (np.zeros(m), np.zeros(m))  # what the thrusters hold: nothing before sample 0
+    # What the thrusters hold: nothing before sample 0; then the interpreter's output
+    # (float64 (m,) arrays, advance_held's input).
+    command = (np.zeros(m), np.zeros(m))
     step = 0  # the world's step: its sensors are out
     sensors.publish(0, states)
     start = time.perf_counter()
@@ -510,11 +510,8 @@ def run_closed_loop(
         if at >= n:
             break
         # The world holds the last command up to that message, publishing its sensors.
-        count = at - step
-        if count > 0:
-            s, th = sim.advance(np.tile(command[0], (count, 1)), np.tile(command[1], (count, 1)))
-            states[step + 1 : at + 1] = s[1:]
-            thrust[step + 1 : at + 1] = th[1:]
+        if at > step:
+            sim.advance_held(command[0], command[1], states[step : at + 1], thrust[step : at + 1])
             for j in sensors.due_steps(step + 1, at + 1):
                 sensors.publish(j, states)
             step = at
@@ -545,11 +542,8 @@ def run_closed_loop(
         # the round of this IMU message) make it the thrusters' command from this step on.
         out = path.forward(at * dt_ns * 1e-9, demand + scenario.body_wrench.at(t))
         command = (out.thrust, out.angle)
-    count = n - step
-    if count > 0:
-        s, th = sim.advance(np.tile(command[0], (count, 1)), np.tile(command[1], (count, 1)))
-        states[step + 1 :] = s[1:]
-        thrust[step + 1 :] = th[1:]
+    if n > step:
+        sim.advance_held(command[0], command[1], states[step:], thrust[step:])
     wall = time.perf_counter() - start
     log = {name: np.array([r[name] for r in log_rows]) for name in log_rows[0]} if log_rows else {}
     return ClosedLoopResult(
@@ -589,6 +583,7 @@ class _Sensors:
         # due step is a multiple of some stream's period, hence of their gcd: the runner visits
         # only those steps instead of every physics step.
         self.stride = math.gcd(self.fix.every, *self.every_sonar)
+        self._q = np.empty(4)  # the sample's quaternion, for its norm
 
     def sample_step(self, grid_ns: int) -> int:
         """The step of the first IMU message stamped at or after the sample time."""
@@ -606,10 +601,21 @@ class _Sensors:
         t_ns = step * self.dt_ns
         if self.fix.is_due(step):
             self.fixes.append((t_ns, self.fix.measure(step, x)))
+        terrain = self.sim.terrain
         for spec, every in zip(self.specs, self.every_sonar, strict=True):
             if step % every:
                 continue
-            r = sonar_reading(self.sim.terrain, x, spec, self.angle[spec.name] if
+            if terrain is None:
+                # No bottom: sonar_reading's reading is the constant invalid one (at the angle
+                # in force); only the stamp changes.
+                if spec.steerable:
+                    echo = echo_from_ping(spec, t_ns, float(spec.max_range),
+                                          float(self.angle[spec.name]), False, False)  # fmt: skip
+                else:
+                    echo = echo_from_range(spec, t_ns, math.inf)
+                self.pings[spec.name].append((t_ns, echo))
+                continue
+            r = sonar_reading(terrain, x, spec, self.angle[spec.name] if
                               spec.steerable else None)  # fmt: skip
             if spec.steerable:
                 echo = echo_from_ping(spec, t_ns, float(r.range), float(r.angle),
@@ -618,11 +624,57 @@ class _Sensors:
                 echo = echo_from_range(spec, t_ns, range_message_value(r.range, r.valid))
             self.pings[spec.name].append((t_ns, echo))
 
-    def _imu(self, step: int, states: FloatArray) -> ImuSample:
-        """The IMU message of ``step``: its stamp, quaternion and rates as the node reads them."""
-        x = states[step]
-        q = np.array([float(v) for v in kinematics.euler_to_quaternion(x[3:6])])
-        return (step * self.dt_ns, q, np.array(x[9:12], dtype=np.float64))
+    def _quaternion(self, step: int, states: FloatArray) -> list[float]:
+        """The IMU message's quaternion [x, y, z, w] of ``step`` as the node reads it.
+
+        ``kinematics.euler_to_quaternion`` term for term on Python floats (the same IEEE
+        operations, so the same bits) without its array round trip, twice a sample.
+        """
+        phi, theta, psi = states[step, 3:6].tolist()
+        cf, sf = math.cos(phi / 2.0), math.sin(phi / 2.0)
+        ct, st = math.cos(theta / 2.0), math.sin(theta / 2.0)
+        cp, sp = math.cos(psi / 2.0), math.sin(psi / 2.0)
+        w = cp * ct * cf + sp * st * sf
+        x = cp * ct * sf - sp * st * cf
+        y = cp * st * cf + sp * ct * sf
+        z = sp * ct * cf - cp * st * sf
+        return [x, y, z, w]
+
+    def _attitude(self, at: int, grid_ns: int, states: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Euler angles and rates at the sample, as the node makes them from the IMU messages.
+
+        ``measurement.interpolate`` of the messages either side, then
+        ``kinematics.quaternion_to_euler``, on Python floats: the same operations in the same
+        order, so the same bits (see ``_quaternion``).
+        """
+        every = self.every_imu
+        q = self._quaternion(at, states)
+        rates = states[at, 9:12].tolist()
+        t_after = at * self.dt_ns
+        if at >= every:
+            t_before = (at - every) * self.dt_ns
+            if t_before < grid_ns < t_after:
+                qb = self._quaternion(at - every, states)
+                wb = states[at - every, 9:12].tolist()
+                s = (grid_ns - t_before) / (t_after - t_before)
+                dot = qb[0] * q[0] + qb[1] * q[1] + qb[2] * q[2] + qb[3] * q[3]
+                if abs(dot) < 1e-6:  # the sign of a near-zero sum could depend on its order
+                    dot = float(np.dot(np.array(qb), np.array(q)))
+                if dot < 0.0:
+                    qb = [-v for v in qb]
+                r = 1.0 - s
+                q = [r * qb[i] + s * q[i] for i in range(4)]
+                rates = [r * wb[i] + s * rates[i] for i in range(3)]
+        self._q[:] = q
+        # np.linalg.norm of a vector is sqrt(x.dot(x)): the same product, the same rounding.
+        norm = math.sqrt(float(self._q.dot(self._q)))
+        if not math.isfinite(norm) or norm < 1e-12:
+            return kinematics.quaternion_to_euler(self._q), np.array(rates)  # raises
+        x, y, z, w = (v / norm for v in q)
+        phi = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+        theta = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
+        psi = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+        return np.array([phi, theta, psi]), np.array(rates)
 
     def measurement(self, grid_ns: int, at: int, states: FloatArray) -> Measurement:
         """What the controller node has when the IMU message of step ``at`` triggers a sample.
@@ -631,19 +683,21 @@ class _Sensors:
         messages either side, the newest depth (a depth message of the same step comes before the
         IMU's), the newest fix at or before the sample, the pings strictly before it.
         """
-        before = self._imu(at - self.every_imu, states) if at >= self.every_imu else None
-        quaternion, rates = interpolate(before, self._imu(at, states), grid_ns)
+        euler, rates = self._attitude(at, grid_ns, states)
         depth = float(states[at - at % self.every_depth][2])
-        fix, self.fixes = take_fix(self.fixes, grid_ns)
+        fix = None
+        if self.fixes:
+            fix, self.fixes = take_fix(self.fixes, grid_ns)
         taken: dict[str, tuple[SonarEcho, ...]] = {}
         for name, pings in self.pings.items():
-            due = [echo for t_ns, echo in pings if t_ns < grid_ns]
+            # Published in step order: the pings before the sample are the list's head.
+            due = 0
+            while due < len(pings) and pings[due][0] < grid_ns:
+                due += 1
             if due:
-                taken[name] = tuple(due)
-                self.pings[name] = [p for p in pings if p[0] >= grid_ns]
-        t = grid_ns * 1e-9
-        euler = kinematics.quaternion_to_euler(quaternion)
-        return Measurement(t, euler, rates, depth, fix, taken)
+                taken[name] = tuple(p[1] for p in pings[:due])
+                del pings[:due]
+        return Measurement(grid_ns * 1e-9, euler, rates, depth, fix, taken)
 
     def point(self, commands: Mapping[str, float]) -> None:
         """Steer the steerable sonars: ``commands`` maps a sonar's name to its beam angle (rad).

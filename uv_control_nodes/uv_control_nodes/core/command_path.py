@@ -42,6 +42,7 @@ class CommandPath:
         for r in routes(mode, caps):
             if r.source == mode.value:
                 self.routed[list(r.axes)] = True
+        self._axes = np.flatnonzero(self.routed)
         self.interpreter = ThrusterInterpreter(
             Allocator(vehicle), InterpreterConfig(watchdog_timeout=watchdog_timeout)
         )
@@ -54,7 +55,9 @@ class CommandPath:
         refuses the demand.
         """
         # As Supervisor._combine: the routed components copied, the others zero.
-        wrench = np.where(self.routed, demand, 0.0)
+        # (np.where(self.routed, demand, 0.0), by indexing: the same copies, a third the cost)
+        wrench = np.zeros(6)
+        wrench[self._axes] = np.asarray(demand, dtype=np.float64)[self._axes]
         self._seq = (self._seq + 1) % SEQ_MODULUS  # as the supervisor's uint32 seq
         self.interpreter.on_command(t, self._seq, wrench)
         self.interpreter.tick(t)

@@ -250,6 +250,8 @@ class Allocator:
                 for t in params.thrusters
             ]
         )
+        self._inv_forward_list: list[float] = self._inv_forward.tolist()  # for _ratio
+        self._neg_inv_reverse_list: list[float] = self._neg_inv_reverse.tolist()
         self._zero_angle = _read_only(np.zeros(self._n))
         self._max_wrench = _read_only(self._compute_max_wrench())
 
@@ -370,6 +372,14 @@ class Allocator:
             d: FloatArray = demand
         else:
             d = self._as_array(demand)
+        # The usual demand, every component within +-_HUGE (a NaN fails the comparison), on
+        # Python floats: cheaper than numpy's reduction for six numbers, and the same test.
+        huge = _HUGE
+        for value in d.tolist():
+            if not -huge <= value <= huge:
+                break
+        else:
+            return self._finish(d, 1.0)
         # One reduction catches NaN (comparison is False), Inf and huge values together.
         peak = float(np.abs(d).max())
         if not peak <= _HUGE:
@@ -436,7 +446,14 @@ class Allocator:
 
     def _ratio(self, thrust: FloatArray) -> float:
         """max over thrusters of |t_i| / limit_i, with the limit on the side of t_i's sign."""
-        return float(np.maximum(thrust * self._inv_forward, thrust * self._neg_inv_reverse).max())
+        # On Python floats (the same products, the same maxima): a handful of thrusters cost
+        # less so than numpy's three temporaries. The thrusts are finite (a finite demand of at
+        # most _HUGE through finite matrices) and so are the inverses, so no NaN is lost.
+        forward, reverse = self._inv_forward_list, self._neg_inv_reverse_list
+        return max(
+            t * f if t * f >= t * r else t * r
+            for t, f, r in zip(thrust.tolist(), forward, reverse, strict=True)
+        )
 
     def _finish(self, d: FloatArray, gain: float) -> Allocation:
         """Allocate ``gain * d``, saturating by a common factor."""

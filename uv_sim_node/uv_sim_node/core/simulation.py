@@ -205,6 +205,8 @@ class Simulation:
         self._steady_model = current if current.is_steady else None
         self._zeros6 = np.zeros((0, 6))
         self._steady_rows = np.zeros((0, 3))
+        self._held_thrust = np.zeros((0, n))  # advance_held's commands, grown as needed
+        self._held_angle = np.zeros((0, n))
 
     @property
     def t(self) -> float:
@@ -310,6 +312,53 @@ class Simulation:
             self._angle_cmd[0] = angle_a[-1]
         self._block_done(states[-1], n, after)
         return states, thrust
+
+    def advance_held(
+        self, thrust_cmd: FloatArray, angle_cmd: FloatArray, states: FloatArray, thrusts: FloatArray
+    ) -> None:
+        """``advance`` with one command held over ``n`` steps, written into the caller's arrays.
+
+        The same steps, to the bit, as ``advance(np.tile(thrust_cmd, (n, 1)), ...)``: the
+        closed-loop runner's call, once a sample, without the tiled commands, the result arrays
+        and their copy into its record (which cost more than the physics of a 10-step sample).
+
+        Args:
+            thrust_cmd: (m,) float64 N, held over the block.
+            angle_cmd: (m,) float64 rad.
+            states: (n+1, 12) C-contiguous, e.g. rows of the run's record; row 0 is set to the
+                state now, rows 1..n get the states after each step.
+            thrusts: (n+1, m) C-contiguous; likewise the actual thrusts.
+
+        Raises:
+            ModelError: as ``advance``.
+        """
+        n = states.shape[0] - 1
+        states[0] = self.state
+        thrusts[0] = self.thrusters.thrust
+        if n <= 0:
+            return
+        if self.disturbance.frame is WrenchFrame.NED and not self.disturbance.is_zero:
+            self.command_thrusters(thrust_cmd, angle_cmd)
+            for k in range(n):  # as advance(): step by step, the attitude at each step
+                self.step()
+                states[k + 1] = self.state
+                thrusts[k + 1] = self.thrusters.thrust
+            return
+        if len(self._held_thrust) < n:
+            m = len(self._names)
+            self._held_thrust = np.empty((n, m))
+            self._held_angle = np.empty((n, m))
+        held_thrust = self._held_thrust[:n]
+        held_angle = self._held_angle[:n]
+        held_thrust[:] = thrust_cmd
+        held_angle[:] = angle_cmd
+        disturbance, currents, after = self._block_inputs(n)
+        try:
+            self._run(states, thrusts, held_thrust, held_angle, disturbance, currents)
+        finally:
+            self._thrust_cmd[0] = thrust_cmd
+            self._angle_cmd[0] = angle_cmd
+        self._block_done(states[-1], n, after)
 
     def _block_inputs(self, n: int) -> tuple[FloatArray, FloatArray, FloatArray]:
         """(disturbance (n, 6), currents (n, 3), the current after) of the next ``n`` steps.
