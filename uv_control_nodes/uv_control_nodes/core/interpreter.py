@@ -211,6 +211,16 @@ class ThrusterInterpreter:
         self._reason = ""
         return CommandResult(True, "", seq)
 
+    def refuse(self, reason: str) -> CommandResult:
+        """Count a command refused before it was judged (by its header).
+
+        A wrong frame, a stale or a future stamp: like any rejection it changes nothing and
+        does not feed the watchdog.
+        """
+        self._rejected += 1
+        self._last_rejection = reason
+        return CommandResult(False, reason, -1)
+
     def tick(self, t: float) -> None:
         """Run the watchdog at sim time ``t`` (s): stop the thrusters if the stream is lost.
 

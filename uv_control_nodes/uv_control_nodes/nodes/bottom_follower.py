@@ -85,7 +85,9 @@ class BottomFollowerNode(ControllerShell):
         # and is taken on activation.
         self.create_service(SetSetpoint, f"{TOPIC}/set_setpoint", self.supervision._on_set_setpoint)
         # The shell's setpoint topic is .../controller/setpoint: add the documented one.
-        self.create_subscription(Vector3Stamped, f"{TOPIC}/setpoint", self._on_setpoint, RELIABLE)
+        self.sync.gate.subscription(
+            Vector3Stamped, f"{TOPIC}/setpoint", self._on_setpoint, RELIABLE
+        )
         self.sync.subscribe(PointStamped, "/surface/position_fix", self._on_fix, SENSOR, hold=False)
 
     def configure(self, spec: Any, sample_time: float, redesign: bool) -> Any:

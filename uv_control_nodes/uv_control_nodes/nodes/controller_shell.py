@@ -141,7 +141,7 @@ class ControllerShell(Node):
         imu_handler = self.imu_queue.append if self.sync.sync else self._on_imu
         self.sync.subscribe(Imu, "/surface/imu", imu_handler, SENSOR, hold=False)
         self.sync.subscribe(Depth, "/surface/depth", self._on_depth, SENSOR, hold=False)
-        self.create_subscription(setpoint_type, f"{topic}/setpoint", self._on_setpoint, RELIABLE)
+        self.sync.gate.subscription(setpoint_type, f"{topic}/setpoint", self._on_setpoint, RELIABLE)
         self.pings: dict[str, list[tuple[int, SonarEcho]]] = {}
         self.pub_sonar_angle: dict[str, Any] = {}
         # Only a mode that follows the bottom hears the sonars: for the others the link would

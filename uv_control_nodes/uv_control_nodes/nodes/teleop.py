@@ -68,6 +68,7 @@ from uv_sim_node.nodes.shell import (
     declare_scenario,
     run_node,
 )
+from uv_sim_node.nodes.sync import Gate
 
 _EULER_INDEX = {"roll": 0, "pitch": 1, "yaw": 2, "x": 0, "y": 1, "z": 2}
 
@@ -145,7 +146,10 @@ class TeleopNode(Node):
                 ControllerStatus, f"/surface/{mode.value}/status",
                 lambda msg, m=mode: self._on_controller(m, msg), RELIABLE,
             )  # fmt: skip
-        self.create_subscription(Imu, "/surface/imu", self._on_imu, SENSOR)
+        # The IMU's header is judged at this node's time (its /clock); /joy is not: joystick
+        # drivers stamp with the wall clock and have no frame of ours.
+        self.gate = Gate(self, lambda: self.now_ns or None)
+        self.gate.subscription(Imu, "/surface/imu", self._on_imu, SENSOR)
         self.set_mode_client = self.create_client(SetMode, "/surface/supervisor/set_mode")
         self.get_logger().info(
             f"teleop with mapping {mapping.name}: gains {[round(g, 1) for g in gain_values]} "

@@ -31,9 +31,10 @@ from rosgraph_msgs.msg import Clock
 from uv_control_nodes.core.interpreter import InterpreterConfig, ThrusterInterpreter
 from uv_msgs.msg import BodyCommand, InterpreterStatus, ThrusterCommand
 from uv_sim_node.core.allocation import Allocation, Allocator
+from uv_sim_node.core.contracts import BODY_FRAME, Contract, Refusal
 from uv_sim_node.core.sync import NEVER
 from uv_sim_node.core.vehicle import load_vehicle
-from uv_sim_node.nodes.convert import ns_to_stamp, stamp_s, wrench_of
+from uv_sim_node.nodes.convert import ns_to_stamp, stamp_ns, stamp_s, wrench_of
 from uv_sim_node.nodes.shell import (
     LATEST,
     RELIABLE,
@@ -80,9 +81,17 @@ class ThrusterInterpreterNode(Node):
         # rounds are the time.
         if not self.sync.sync:
             self.create_subscription(Clock, "/clock", self._tick, LATEST)
+            # The same time as the watchdog's: this node's newest tick (the module docstring).
+            self.sync.gate.now = lambda: (
+                None if self.clock is None else stamp_ns(self.clock.clock) or None
+            )
+        # A command older than the watchdog's timeout is as good as none: refused as stale.
+        contract = Contract(BODY_FRAME, max_age=timeout, age_limit="watchdog_timeout")
+        self.sync.gate.on_refused = self._on_refused
         self.sync.subscribe(
-            BodyCommand, "/vehicle/body_command", self._on_command, RELIABLE, hold=False
-        )
+            BodyCommand, "/vehicle/body_command", self._on_command, RELIABLE, hold=False,
+            contract=contract,
+        )  # fmt: skip
         self.sync.start()
         self.get_logger().info(
             f"interpreting for {vehicle.name}: thrusters {self.names}, watchdog {timeout:g} s"
@@ -126,6 +135,11 @@ class ThrusterInterpreterNode(Node):
         # while ACTIVE); the periodic ones go back to the state's reason.
         self._publish_status(reason=f"rejected body_command {msg.seq}: {result.reason}")
 
+    def _on_refused(self, _topic: str, refusal: Refusal) -> None:
+        # Counted with the other rejections (InterpreterStatus.rejected); the status says why.
+        self.core.refuse(refusal.reason)
+        self._publish_status(reason=refusal.reason)
+
     def _tick(self, clock: Clock) -> None:
         # One time base for commands and ticks: a tick must never see an older time than the
         # command before it, or the core reads a clock reset.
@@ -153,6 +167,7 @@ class ThrusterInterpreterNode(Node):
         out: Allocation = self.core.output()
         msg = ThrusterCommand()
         msg.header.stamp = self._stamp()
+        msg.header.frame_id = BODY_FRAME
         msg.body_seq = seq
         msg.name = self.names
         msg.thrust = [float(v) for v in out.thrust]

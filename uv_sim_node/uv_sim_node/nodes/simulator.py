@@ -60,7 +60,7 @@ from uv_sim_node.nodes.shell import (
     run_node,
     spin,
 )
-from uv_sim_node.nodes.sync import WorldSync, declare_pacing, declare_timeout
+from uv_sim_node.nodes.sync import Gate, WorldSync, declare_pacing, declare_timeout
 
 # Steps run back to back before incoming messages are served again: after a VM freeze the world
 # catches up a few steps at a time, so that commands are applied within a few steps.
@@ -121,6 +121,8 @@ class SimulatorNode(Node):
         self.slowest = ""
         self.last_progress = 0.0
 
+        # The header contracts of its inputs (core/contracts.py), judged at the world's time.
+        self.gate = Gate(self, lambda: self.sim.step_count * round(self.sim.dt * 1e9))
         self.pub_clock = self.create_publisher(Clock, "/clock", RELIABLE)
         self.pub_state = self.create_publisher(VehicleState, "/sim/state", RELIABLE)
         # The world's part in sync pacing: the sensors are loop topics (counted), the thruster
@@ -188,6 +190,9 @@ class SimulatorNode(Node):
         return self.create_publisher(msg_type, topic, SENSOR)
 
     def _loop_subscription(self, msg_type: type, topic: str, handler: Any, qos: Any) -> None:
+        # In sync the world counts a message before the gate may refuse it: a real sender's
+        # bad message must not stall the round.
+        handler = self.gate.wrap(msg_type, topic, handler)
         if self.world is not None:
             self.world.subscribe(msg_type, topic, handler)
         else:
@@ -330,6 +335,10 @@ class SimulatorNode(Node):
                     last_progress = now
                     self.progress.write(self._snapshot())
                     executor.spin_once(timeout_sec=0.0)  # keep the inbound queues drained
+                    # A world nobody waits for (every participant gone, no end) steps here
+                    # for ever: a stop must still end it (found by the fault campaign).
+                    if self._stopped():
+                        return
             if step_ns >= end_ns:
                 self.finished = True
                 return

@@ -22,13 +22,14 @@ import struct
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Final
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from uv_msgs.msg import SyncDone
+from uv_sim_node.core.contracts import Contract, Kind, Refusal, RefusalLog, contract_for, judge
 from uv_sim_node.core.scenario import Scenario
 from uv_sim_node.core.sync import (
     HELLO_TOPIC,
@@ -134,6 +135,117 @@ def raw_stamp_ns(data: bytes) -> int | None:
     return int(sec) * 1_000_000_000 + int(nanosec)
 
 
+def raw_header(data: bytes) -> tuple[str, int] | None:
+    """The header (frame_id, stamp ns) of a serialised message whose first field is a Header
+    (CDR, either byte order), or None if it cannot be read."""
+    stamp = raw_stamp_ns(data)
+    if stamp is None or len(data) < 16:
+        return None
+    order = "<" if data[1] & 1 else ">"
+    (n,) = struct.unpack_from(f"{order}I", data, 12)
+    # The CDR string's length counts its terminating NUL.
+    if n < 1 or 16 + n > len(data):
+        return None
+    return data[16 : 16 + n - 1].decode("utf-8", "replace"), stamp
+
+
+class _Auto:
+    """The contract of a subscription: the topic's own (``core.contracts.contract_for``)."""
+
+
+AUTO: Final = _Auto()
+
+
+class Gate:
+    """The node side of ``core/contracts.py``: judges each message's header before its handler,
+    counts and logs (throttled) what it refuses.
+
+    Args:
+        node: the node (its logger).
+        now: the node's sim time in ns (None: it knows none; no age is judged).
+    """
+
+    def __init__(self, node: Node, now: Callable[[], int | None]) -> None:
+        self.node = node
+        self.now = now
+        self.log = RefusalLog()
+        # Called after the count and the log (the interpreter counts it in its status).
+        self.on_refused: Callable[[str, Refusal], None] | None = None
+
+    @staticmethod
+    def contract(msg_type: Any, topic: str, contract: Contract | _Auto | None) -> Contract | None:
+        """The contract a subscription is judged by (None: a message without a header)."""
+        if not has_header(msg_type):
+            return None
+        return contract_for(topic) if isinstance(contract, _Auto) else contract
+
+    def judge(
+        self, topic: str, contract: Contract, msg: Any, raw: bool, now_ns: int | None
+    ) -> Refusal | None:
+        """Why ``msg`` is refused at ``now_ns``, or None."""
+        if raw:
+            header = raw_header(msg)
+            if header is None:
+                return Refusal(Kind.FRAME, f"refused {topic}: header unreadable")
+            frame_id, stamp = header
+        else:
+            frame_id, stamp = str(msg.header.frame_id), stamp_ns(msg.header.stamp)
+        return judge(topic, contract, frame_id, stamp, now_ns)
+
+    def refuse(self, topic: str, refusal: Refusal) -> None:
+        """Count and (throttled) log a refusal."""
+        line = self.log.refused(topic, refusal, time.monotonic())
+        if line is not None:
+            self.node.get_logger().warning(line)
+        if self.on_refused is not None:
+            self.on_refused(topic, refusal)
+
+    def wrap(
+        self,
+        msg_type: Any,
+        topic: str,
+        handler: Callable[..., Any],
+        *,
+        raw: bool = False,
+        contract: Contract | _Auto | None = AUTO,
+    ) -> Callable[..., Any]:
+        """``handler`` behind the gate (itself if the topic has no contract)."""
+        checked = self.contract(msg_type, topic, contract)
+        if checked is None:
+            return handler
+
+        def gated(msg: Any) -> None:
+            refusal = self.judge(topic, checked, msg, raw, self.now())
+            if refusal is not None:
+                self.refuse(topic, refusal)
+                return
+            handler(msg)
+
+        return gated
+
+    def subscription(
+        self,
+        msg_type: Any,
+        topic: str,
+        handler: Callable[..., Any],
+        qos: QoSProfile,
+        *,
+        contract: Contract | _Auto | None = AUTO,
+    ) -> Any:
+        """A plain subscription behind the gate."""
+        gated = self.wrap(msg_type, topic, handler, contract=contract)
+        return self.node.create_subscription(msg_type, topic, gated, qos)
+
+
+def sim_now_ns(node: Node) -> int | None:
+    """The node's sim time (ns), or None if it is not on ``use_sim_time`` (the wall clock
+    says nothing about the stamps) or has had no ``/clock`` yet."""
+    clock = node.get_clock()
+    if not getattr(clock, "ros_time_is_active", False):
+        return None
+    return int(clock.now().nanoseconds) or None
+
+
 class CountingPublisher:
     """A publisher whose messages the participant counts (in sync)."""
 
@@ -160,6 +272,9 @@ class _Held:
     seq: int  # arrival order
     handler: Callable[..., Any]
     msg: Any
+    topic: str = ""
+    contract: Contract | None = None  # judged at the round's time, before the handler
+    raw: bool = False
 
 
 class Participant:
@@ -200,6 +315,11 @@ class Participant:
         self._pub_done: Any = None
         self.rounds = 0
         self.round_ns = 0  # the round being closed (its messages' handlers may read it)
+        # The header contracts: in realtime at the node's sim time, in sync at the round's.
+        self.gate = Gate(node, self._gate_now)
+
+    def _gate_now(self) -> int | None:
+        return self.now_ns() if self.sync else sim_now_ns(self.node)
 
     # -- making the node's entities ---------------------------------------------------------
 
@@ -227,8 +347,14 @@ class Participant:
         last: bool = False,
         keep_qos: bool = False,
         hold: bool = True,
+        contract: Contract | _Auto | None = AUTO,
     ) -> Any:
         """A loop subscription: in sync its messages are counted and held for the round.
+
+        Every message is judged by its header contract (``contract``: default the topic's,
+        ``core.contracts.contract_for``; None: none) before its handler; a refused one is
+        counted and logged by :attr:`gate` and never handled. In sync it is counted first (a
+        real sender's bad message must not stall the round) and judged at the round's time.
 
         Args:
             lag: 1 for an input that comes back from downstream of this participant (it is
@@ -242,8 +368,10 @@ class Participant:
                 up at the round's end; the round still closes only once every counted
                 message has come.
         """
+        checked = self.gate.contract(msg_type, topic, contract)
         if not self.sync:
-            return self.node.create_subscription(msg_type, topic, handler, qos, raw=raw)
+            gated = self.gate.wrap(msg_type, topic, handler, raw=raw, contract=checked)
+            return self.node.create_subscription(msg_type, topic, gated, qos, raw=raw)
         stamped = has_header(msg_type)
         holder: dict[str, str] = {}
 
@@ -251,14 +379,26 @@ class Participant:
             name = holder["topic"]
             self.ledger.received(name)
             if not hold:
-                handler(msg)
-                self.advance()
-                return
+                refusal = None
+                if checked is not None:
+                    refusal = self.gate.judge(name, checked, msg, raw, self.now_ns())
+                # Ahead of the round this participant knows may only mean that the message
+                # came before the world's done that opens its round: judged at the round's
+                # close instead (the handler's result does not depend on when it runs).
+                if refusal is None or refusal.kind is not Kind.AHEAD:
+                    if refusal is None:
+                        handler(msg)
+                    else:
+                        self.gate.refuse(name, refusal)
+                    self.advance()
+                    return
             stamp: int | None = None
             if stamped:
                 stamp = raw_stamp_ns(msg) if raw else stamp_ns(msg.header.stamp)
             self._arrivals += 1
-            self._held.append(_Held(stamp, self._index[name], self._arrivals, handler, msg))
+            self._held.append(
+                _Held(stamp, self._index[name], self._arrivals, handler, msg, name, checked, raw)
+            )
             self.advance()
 
         profile = qos if keep_qos else LOOP
@@ -347,6 +487,11 @@ class Participant:
             held, self._held = self._held, []
             held.sort(key=lambda h: (t_ns if h.stamp_ns is None else h.stamp_ns, h.index, h.seq))
             for h in held:
+                if h.contract is not None:
+                    refusal = self.gate.judge(h.topic, h.contract, h.msg, h.raw, t_ns)
+                    if refusal is not None:
+                        self.gate.refuse(h.topic, refusal)
+                        continue
                 h.handler(h.msg)
             next_ns = self.on_round(t_ns)
             done = self.ledger.finish(next_ns)
