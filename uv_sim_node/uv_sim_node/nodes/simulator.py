@@ -20,6 +20,18 @@ surface ship measures, ``/sim`` ground truth):
     sub /vehicle/thruster_command (uv_msgs/ThrusterCommand),
         /vehicle/sonar_angle/<name> (std_msgs/Float64, rad, steerable beams),
         /sync/done (sync pacing), /surface/supervisor/status (the mode, for the progress line)
+
+Every input's header is judged first (``core/contracts.py``: a thruster command in a frame
+other than ``base_link_frd``, older than 3 s or more than 1 s ahead of the world's time is
+refused, counted and logged with the reason).
+
+Parameters of the world's faults (README "Parameters"):
+    thruster_timeout: s of sim time (default 1.0; 0: off). The thrusters' drives' own
+        failsafe: with no thruster command for that long (the interpreter, the vehicle's
+        computer, died or hangs) the drives cut their thrust to zero (the props spin down with
+        their time constants, the steering holds), with one log line; the next good command
+        turns them on again. Judged before every physics step, on sim time: the same step
+        every run in sync.
 """
 
 from __future__ import annotations
@@ -38,6 +50,7 @@ from sensor_msgs.msg import Imu, Range
 from std_msgs.msg import Float64
 
 from uv_msgs.msg import Depth, SonarPing, SupervisorStatus, ThrusterCommand, VehicleState
+from uv_sim_node.core.drive_failsafe import DriveFailsafe
 from uv_sim_node.core.errors import ConfigError
 from uv_sim_node.core.kinematics import euler_to_quaternion
 from uv_sim_node.core.position_fix import PositionFix
@@ -68,6 +81,7 @@ MAX_CATCH_UP_STEPS = 5
 SLIP_STEPS = 20  # steps behind the wall clock beyond which the world slips instead (see advance)
 WAIT_POLL = 0.05  # s wall, while waiting for the graph at start-up
 PROGRESS_PERIOD = 0.25  # s wall between progress lines (progress_path)
+DEFAULT_THRUSTER_TIMEOUT = 1.0  # s of sim time: the drives' failsafe (0: off)
 
 
 def parse_wait_for(entries: list[str]) -> dict[str, int]:
@@ -117,6 +131,12 @@ class SimulatorNode(Node):
         self.every_clock = max(1, math.ceil(rtf / (dt * max_clock_rate) - 1e-9))
         self.applied_seq = 0
         self.rejected_commands = 0
+        # The drives' own failsafe (core/drive_failsafe.py): judged before every step.
+        self.drives = DriveFailsafe.from_seconds(
+            declare_float(self, "thruster_timeout", DEFAULT_THRUSTER_TIMEOUT, minimum=0.0)
+        )
+        self.dt_ns = round(dt * 1e9)
+        self.held_angle = np.zeros(len(self.sim.thruster_names))
         self.rounds = 0
         self.slowest = ""
         self.last_progress = 0.0
@@ -220,6 +240,20 @@ class SimulatorNode(Node):
             return
         self.applied_seq = msg.body_seq
         self.got_command = True
+        self.held_angle = np.asarray(msg.angle, dtype=np.float64)
+        line = self.drives.command(self.sim.step_count * self.dt_ns)
+        if line is not None:
+            self.get_logger().info(line)
+
+    def _step(self) -> None:
+        """One physics step, after the drives' failsafe has had its say."""
+        line = self.drives.check(self.sim.step_count * self.dt_ns)
+        if line is not None:
+            # The drives cut their own output; the props spin down with their time constants,
+            # the steering holds where it was.
+            self.sim.command_thrusters(np.zeros(len(self.held_angle)), self.held_angle)
+            self.get_logger().warning(line)
+        self.sim.step()
 
     def _on_sonar_angle(self, name: str, msg: Float64) -> None:
         if math.isfinite(msg.data):
@@ -320,7 +354,7 @@ class SimulatorNode(Node):
                 return
             while step_ns < stop_ns:
                 self._pace_ceiling(executor)
-                self.sim.step()
+                self._step()
                 step_ns += dt_ns
                 if self.sim.state[2] < 0.0 and not self.warned_surface:
                     self._warn_surface()
@@ -402,7 +436,7 @@ class SimulatorNode(Node):
             if self.duration > 0.0 and self.sim.t >= self.duration - 1e-9:
                 self.finished = True
                 return 0.0
-            self.sim.step()
+            self._step()
             if self.sim.state[2] < 0.0 and not self.warned_surface:
                 self._warn_surface()
             if self.sim.step_count % self.every_clock == 0:
