@@ -450,9 +450,10 @@ class Allocator:
         # less so than numpy's three temporaries. The thrusts are finite (a finite demand of at
         # most _HUGE through finite matrices) and so are the inverses, so no NaN is lost.
         forward, reverse = self._inv_forward_list, self._neg_inv_reverse_list
+        values: list[float] = thrust.tolist()
         return max(
             t * f if t * f >= t * r else t * r
-            for t, f, r in zip(thrust.tolist(), forward, reverse, strict=True)
+            for t, f, r in zip(values, forward, reverse, strict=True)
         )
 
     def _finish(self, d: FloatArray, gain: float) -> Allocation:

@@ -126,17 +126,21 @@ def open_loop_commands(
     sent = np.arange(n - first) // every  # index of the command in force, per step from first
     demands = scenario.body_wrench.per_step(n, dt)[::every]  # command c is sent at c * every
     used = int(sent[-1]) + 1 if len(sent) else 0
-    table_t = np.empty((used, m))
-    table_a = np.empty((used, m))
-    cache: dict[bytes, tuple[FloatArray, FloatArray]] = {}
-    for c in range(used):
-        key = demands[c].tobytes()  # exact: a demand equal to an earlier one, bit for bit
-        if key not in cache:
-            out = allocator.allocate(np.array(demands[c]))
-            cache[key] = (out.thrust, out.angle)
-        table_t[c], table_a[c] = cache[key]
-    thrust[first:] = table_t[sent]
-    angle[first:] = table_a[sent]
+    demands = np.ascontiguousarray(demands[:used])
+    # A schedule holds each demand over many commands: allocate where the demand's bits change
+    # (an equal demand allocates to the same bits, so nothing else needs a call) and hold the
+    # result up to the next change, without a Python step per command.
+    bits = demands.view(np.uint64)
+    change = np.concatenate([[used > 0], (bits[1:] != bits[:-1]).any(axis=1)])
+    starts = np.flatnonzero(change)
+    table_t = np.empty((len(starts), m))
+    table_a = np.empty((len(starts), m))
+    for row, c in enumerate(starts):
+        out = allocator.allocate(np.array(demands[c]))
+        table_t[row], table_a[row] = out.thrust, out.angle
+    held = np.cumsum(change) - 1  # command c -> the row of its demand
+    thrust[first:] = table_t[held[sent]]
+    angle[first:] = table_a[held[sent]]
     return thrust, angle
 
 
