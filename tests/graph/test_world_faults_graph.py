@@ -5,11 +5,15 @@
   any more; the simulator's drives cut the thrust at the last command + ``thruster_timeout``
   (1 s of sim time), to the step, and turn it on again at the first command of a restarted
   interpreter.
+* The sonars' faults: ``bottom_follow_step_up`` with sonar C blinded and sonar D stuck for a
+  few seconds: ``/vehicle/sonar/C`` carries +Inf (no echo) in the window, D the range it had
+  at the window's start, and both their normal ranges after.
 """
 
 from __future__ import annotations
 
 import itertools
+import math
 import signal
 import subprocess
 from pathlib import Path
@@ -17,6 +21,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from sensor_msgs.msg import Range
 
 from tests.graph.harness import Graph, executable, isolated_env
 from uv_control_nodes.core.graph_plan import plan_graph
@@ -92,9 +97,56 @@ def plan_params(plan: Any) -> tuple[str, ...]:
     return tuple(f"{k}:={v}" for k, v in node.params)
 
 
+def test_sonar_blind_and_stuck_in_their_windows_only(graph: Graph) -> None:
+    """C blind over [4, 6) s, D stuck over [5, 7) s: +Inf and one repeated range in the windows,
+    their own finite, changing ranges before and after."""
+    scenario = load_scenario("bottom_follow_step_up")
+    faults = "['blind:C:4:2', 'stuck:D:5:2', '']"
+    c_msgs: list[Range] = graph.collect(Range, "/vehicle/sonar/C")
+    d_msgs: list[Range] = graph.collect(Range, "/vehicle/sonar/D")
+    plan = plan_graph(scenario, pacing="sync", realtime_factor=0.0, duration=9.0)
+    graph.start_plan(plan, {"simulator": (f"sensor_faults:={faults}",)})
+    graph.open_gate()
+    assert graph.spin_until(lambda: bool(d_msgs) and _t(d_msgs[-1].header.stamp) >= 8.5, 120.0), (
+        "the run did not reach 8.5 s"
+    )
+    c = [(_t(m.header.stamp), float(m.range)) for m in c_msgs]
+    d = [(_t(m.header.stamp), float(m.range)) for m in d_msgs]
+    c_in = [r for t, r in c if 4.0 <= t < 6.0 - 1e-9]
+    c_out = [r for t, r in c if t < 4.0 - 1e-9 or t >= 6.0]
+    assert c_in, "no ping of C in its window"
+    assert all(math.isinf(r) and r > 0 for r in c_in), c_in
+    assert c_out, "no ping of C outside its window"
+    assert all(math.isfinite(r) for r in c_out), c_out
+    d_in = [r for t, r in d if 5.0 <= t < 7.0 - 1e-9]
+    d_after = [r for t, r in d if t >= 7.0]
+    d_before = [r for t, r in d if 4.0 <= t < 5.0 - 1e-9]
+    assert len(d_in) > 2, d_in
+    assert len(set(d_in)) == 1, d_in  # one range, repeated
+    assert math.isfinite(d_in[0])
+    assert d_after, "no ping of D after its window"
+    assert all(math.isfinite(r) for r in d_after)
+    # The world moved on meanwhile (0.4 m/s over a ramp): the ranges after differ.
+    assert len(set(d_before)) > 1 or len(set(d_after)) > 1, (d_before, d_after)
+    assert d_after[-1] != d_in[0], (d_after[-1], d_in[0])
+    log = graph.log("simulator")
+    for line in (
+        "sensor fault: sonar C blind from t=4.000 s for 2 s (no echo)",
+        "sensor fault over: sonar C blind ended at t=6.000 s",
+        "sensor fault: sonar D stuck from t=5.000 s for 2 s (range held)",
+        "sensor fault over: sonar D stuck ended at t=7.000 s",
+    ):
+        assert line in log, log[-2000:]
+
+
 BAD_PARAMETERS = [
     ("thruster_timeout:=-1.0", ("thruster_timeout", "-1.0")),
     ("thruster_timeout:=nan", ("thruster_timeout", "nan")),
+    ("sensor_faults:=['blind:Z:1:1']", ("sensor_faults", "no sonar 'Z'", "'blind:Z:1:1'")),
+    ("sensor_faults:=['deaf:A:1:1']", ("sensor_faults", "'deaf:A:1:1'")),
+    ("sensor_faults:=['blind:A:1:0']", ("sensor_faults", "duration", "'blind:A:1:0'")),
+    ("sensor_faults:=['blind:A:1']", ("sensor_faults", "'blind:A:1'")),
+    ("sensor_faults:=7", ("sensor_faults",)),
 ]
 
 

@@ -217,7 +217,16 @@ def run_node(
     node: NodeT | None = None
     code = 0
     try:
-        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+        try:
+            rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+        except RuntimeError as exc:
+            # rcl could not parse the command line (a -p value that is not YAML, such as a
+            # list of unquoted strings with colons): the user's error, not a clean exit 0.
+            raise ConfigError(
+                "--ros-args",
+                "cannot be parsed (a -p value must be YAML)",
+                " ".join(str(exc).split()),
+            ) from exc
         node = make()
         # From here a stop only sets a flag: the spin loop sees it within one wait and the node
         # stops in order (its bag closed, its last messages out).

@@ -32,6 +32,12 @@ Parameters of the world's faults (README "Parameters"):
         their time constants, the steering holds), with one log line; the next good command
         turns them on again. Judged before every physics step, on sim time: the same step
         every run in sync.
+    sensor_faults: string array (default none), ``kind:sonar:start_s:duration_s`` each, s of
+        sim time, "" entries ignored: ``blind`` (no echo: a fixed beam's Range carries +Inf, a
+        steered ping ``valid`` false at ``max_range``) or ``stuck`` (the reading at the
+        fault's start repeated), on ``/vehicle/sonar/<name>`` and ``/vehicle/sonar_ping/<name>``
+        alike, e.g. ``["blind:C:20:10", "stuck:D:40:10"]``; a line in the log when each starts
+        and ends. A bad entry exits 2 naming ``sensor_faults`` and the entry.
 """
 
 from __future__ import annotations
@@ -56,8 +62,9 @@ from uv_sim_node.core.kinematics import euler_to_quaternion
 from uv_sim_node.core.position_fix import PositionFix
 from uv_sim_node.core.progress import ProgressFile, Snapshot
 from uv_sim_node.core.scenario import publish_every
+from uv_sim_node.core.sensor_faults import SensorFaults, parse_sensor_faults
 from uv_sim_node.core.simulation import Simulation, simulation_from_scenario
-from uv_sim_node.core.sonar import range_message_value
+from uv_sim_node.core.sonar import SonarReading, range_message_value
 from uv_sim_node.core.sync import Pacing
 from uv_sim_node.core.vehicle import SonarSpec
 from uv_sim_node.nodes import shell
@@ -137,6 +144,13 @@ class SimulatorNode(Node):
         )
         self.dt_ns = round(dt * 1e9)
         self.held_angle = np.zeros(len(self.sim.thruster_names))
+        # The sonars' faults of the world (core/sensor_faults.py), on sim time.
+        self.sensor_faults = SensorFaults(
+            parse_sensor_faults(
+                [str(e) for e in self.declare_parameter("sensor_faults", [""]).value],
+                [spec.name for spec in self.sim.vehicle.sonars],
+            )
+        )
         self.rounds = 0
         self.slowest = ""
         self.last_progress = 0.0
@@ -474,6 +488,9 @@ class SimulatorNode(Node):
         k = self.sim.step_count
         state = self.sim.state
         stamp = self._stamp()
+        if self.sensor_faults:
+            for line in self.sensor_faults.events(k * self.dt_ns):
+                self.get_logger().warning(line)
         if k % self.every_imu == 0:
             imu = Imu()
             imu.header.stamp = stamp
@@ -508,7 +525,7 @@ class SimulatorNode(Node):
     def _publish_sonar(self, spec: SonarSpec, pub: object, stamp: object) -> None:
         if spec.steerable:
             angle = self.sonar_angle[spec.name]
-            reading = self.sim.sonar(spec, angle=angle)
+            reading = self._faulty(spec, self.sim.sonar(spec, angle=angle))
             ping = SonarPing()
             ping.header.stamp = stamp
             ping.header.frame_id = "base_link_frd"
@@ -520,7 +537,7 @@ class SimulatorNode(Node):
             ping.trusted = bool(reading.trusted)
             pub.publish(ping)  # type: ignore[attr-defined]
             return
-        reading = self.sim.sonar(spec)
+        reading = self._faulty(spec, self.sim.sonar(spec))
         msg = Range()
         msg.header.stamp = stamp
         msg.header.frame_id = f"sonar_{spec.name}"
@@ -531,6 +548,13 @@ class SimulatorNode(Node):
         # sensor_msgs/Range: +Inf means nothing detected within max_range.
         msg.range = range_message_value(reading.range, reading.valid)
         pub.publish(msg)  # type: ignore[attr-defined]
+
+    def _faulty(self, spec: SonarSpec, reading: SonarReading) -> SonarReading:
+        """The reading as the sonar reports it, its faults (``sensor_faults``) applied."""
+        if not self.sensor_faults:
+            return reading
+        t_ns = self.sim.step_count * self.dt_ns
+        return self.sensor_faults.apply(spec.name, t_ns, reading, spec.max_range)
 
     def _publish_state(self, stamp: object) -> None:
         sample = self.sim.sample()
