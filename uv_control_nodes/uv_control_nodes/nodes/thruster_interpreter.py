@@ -13,6 +13,12 @@ In ``sync`` pacing (docs/sync.md) the time is the round's instead: the commands 
 judged at its time, then the watchdog ticks, and the interpreter asks the world to stop at the
 watchdog's deadline, so that it fires at the same sim time however slow the machine.
 
+Every command's header is judged first (``uv_sim_node.core.contracts``): a frame other than
+``base_link_frd``, a stamp more than 1 s ahead or older than ``command_max_age`` (default the
+``watchdog_timeout``: a command that old is as good as none; 5 s over an acoustic link, whose
+realtime commands are stamped with the IMU sample they answer, two propagation delays back) is
+refused as stale, counted in ``InterpreterStatus.rejected`` and logged with the reason.
+
 Topics:
     sub /clock, /vehicle/body_command (uv_msgs/BodyCommand), /sync/done (sync)
     pub /vehicle/thruster_command (uv_msgs/ThrusterCommand),
@@ -45,6 +51,9 @@ from uv_sim_node.nodes.shell import (
 from uv_sim_node.nodes.sync import Participant, declare_pacing, declare_timeout
 
 STATUS_PERIOD = 0.2  # s of sim time: 5 Hz
+# s of sim time: the oldest body command taken over an acoustic link (the supervisor's default
+# link_timeout there); on a tether the watchdog_timeout.
+ACOUSTIC_COMMAND_MAX_AGE = 5.0
 
 
 class ThrusterInterpreterNode(Node):
@@ -85,8 +94,17 @@ class ThrusterInterpreterNode(Node):
             self.sync.gate.now = lambda: (
                 None if self.clock is None else stamp_ns(self.clock.clock) or None
             )
-        # A command older than the watchdog's timeout is as good as none: refused as stale.
-        contract = Contract(BODY_FRAME, max_age=timeout, age_limit="watchdog_timeout")
+        # A command older than the watchdog's timeout is as good as none: refused as stale. Over
+        # an acoustic link a realtime command is stamped with the IMU sample it answers, which
+        # came up the link: it is two propagation delays old when it arrives (1 s at 750 m),
+        # so there the limit is the supervisor's own for a lost link (5 s).
+        acoustic = scenario.link.mode.value == "acoustic"
+        max_age = declare_float(
+            self, "command_max_age", ACOUSTIC_COMMAND_MAX_AGE if acoustic else timeout,
+            minimum=0.0, strict=True,
+        )  # fmt: skip
+        limit = "command_max_age" if acoustic or max_age != timeout else "watchdog_timeout"
+        contract = Contract(BODY_FRAME, max_age=max_age, age_limit=limit)
         self.sync.gate.on_refused = self._on_refused
         self.sync.subscribe(
             BodyCommand, "/vehicle/body_command", self._on_command, RELIABLE, hold=False,
