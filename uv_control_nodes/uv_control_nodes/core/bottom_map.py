@@ -9,7 +9,7 @@ the shortest distance from the level hull rectangle to that outline and the unit
 the bottom to the hull: what the bottom follower (:mod:`~uv_control_nodes.core.bottom_follow`)
 holds at the set distance.
 
-No rclpy: pure Python.
+No rclpy: Python, and a numba walk over the points for :meth:`BottomMap.clearance`.
 
 References:
     Kazerooni and Sheridan, MITSG 82-19 (1982), ch. 6 (Fig. 6.1: the sonars A-D; the report
@@ -19,9 +19,11 @@ References:
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
+from numba import njit
 
 from uv_sim_node.core.types import FloatArray
 
@@ -62,6 +64,7 @@ class BottomMap:
         self.spacing = spacing
         self._tracks: dict[str, list[tuple[float, float, float]]] = {}  # sonar -> [(s, z, t)]
         self._down: dict[str, bool] = {}
+        _load_kernels()  # at construction (a node's start), not in its first sample
 
     def __len__(self) -> int:
         return sum(len(v) for v in self._tracks.values())
@@ -148,6 +151,69 @@ class BottomMap:
             ``(clearance m, n_s, n_z)``: ``n`` the unit vector from the bottom's nearest point
             to the hull's (NED: ``n_z < 0`` when the bottom is below); clearance 0 when the
             bottom as seen touches or enters the hull; NaN and zeros with no points.
+
+        The distance to every vertex and every segment of :meth:`polylines` (each piece's
+        vertices, then its segments, in that order: the first nearest wins), walked by the
+        compiled :func:`_pieces` and :func:`_nearest` instead of numpy's small arrays (~0.4 ms
+        a sample, most of the bottom follower's update). The same operations on the same
+        numbers as :meth:`clearance_reference`, so the same bits (tested); the extension's
+        length is taken by Python's ``math.hypot`` here, as ``_extended`` does (numba's and
+        numpy's hypot round differently from it in ~0.2 % of cases).
+        """
+        names = [name for name, track in self._tracks.items() if track]
+        if not names:
+            return math.nan, 0.0, 0.0
+        lengths = np.array([len(self._tracks[name]) for name in names], dtype=np.int64)
+        # [s, z, t] rows of every track in turn: fromiter over the flat numbers is ~2x cheaper
+        # than np.array of the tuples.
+        flat = itertools.chain.from_iterable(
+            itertools.chain.from_iterable(self._tracks[name] for name in names)
+        )
+        points = np.fromiter(flat, np.float64, count=3 * int(lengths.sum())).reshape(-1, 3)
+        new_piece = np.empty(len(points), dtype=np.bool_)
+        ends = np.empty((len(names), 5))
+        _pieces(points, lengths, self.gap, _EXTEND_BASE, new_piece, ends)
+        extension = np.zeros((len(names), 2))
+        extended = np.zeros(len(names), dtype=np.bool_)
+        if self.extend > 0.0:
+            for k, name in enumerate(names):
+                has_two, end_s, end_z, ds, dz = ends[k].tolist()
+                if not has_two:
+                    continue
+                norm = math.hypot(ds, dz)  # as _extended (CPython's hypot)
+                if norm < 1e-6:
+                    continue
+                ok = ds > 0.0 and -dz > _RISE * ds if self._down[name] else dz > 0.0
+                if ok:  # end + d / norm * extend, element by element
+                    extension[k] = (end_s + ds / norm * self.extend,
+                                    end_z + dz / norm * self.extend)  # fmt: skip
+                    extended[k] = True
+        out = np.empty(6)
+        lo_s, hi_s = s - half_length, s + half_length
+        lo_z, hi_z = z - half_height, z + half_height
+        _nearest(points, lengths, new_piece, extension, extended, lo_s, hi_s, lo_z, hi_z, out)
+        dist0, ds, dz, found, es, ez = out.tolist()
+        if dist0 > 1e-9:
+            return dist0, ds / dist0, dz / dist0
+        if found:
+            return (0.0, *_segment_normal(np.array([es, ez])))
+        return 0.0, 0.0, -1.0
+
+    def clearance_reference(
+        self, s: float, z: float, half_length: float, half_height: float
+    ) -> tuple[float, float, float]:
+        """:meth:`clearance` by numpy over :meth:`polylines` (the reference it is tested against).
+
+        Args:
+            s: m, the hull centre's along-track (odometry) distance.
+            z: m, the hull centre's depth (NED z).
+            half_length: m, half the rectangle's length (along s).
+            half_height: m, half the rectangle's height (along z).
+
+        Returns:
+            ``(clearance m, n_s, n_z)``: ``n`` the unit vector from the bottom's nearest point
+            to the hull's (NED: ``n_z < 0`` when the bottom is below); clearance 0 when the
+            bottom as seen touches or enters the hull; NaN and zeros with no points.
         """
         pieces = self.polylines()
         if not pieces:
@@ -194,3 +260,164 @@ def _segment_normal(e: FloatArray) -> tuple[float, float]:
         return 0.0, -1.0
     # Rotate the direction (es, ez) by -90 deg in (s, z-down): (ez, -es) points up for es > 0.
     return ez / n, -es / n
+
+
+@njit(cache=True)
+def _pieces(
+    points: FloatArray,
+    lengths: np.ndarray,
+    gap: float,
+    base: float,
+    new_piece: np.ndarray,
+    ends: FloatArray,
+) -> None:
+    """Where the tracks break into pieces, and how each track's newest piece ends.
+
+    ``points`` (n, 3) are the tracks' [s, z, t] one after the other, ``lengths`` their counts.
+    Sets ``new_piece[i]`` where point i starts a piece (a track's first point, or a step
+    longer than ``gap`` from the one before: ``polylines``), and per track ``ends[k]`` =
+    [newest piece has >= 2 points, its end s, end z, d_s, d_z] with ``d`` from the last point
+    at least ``base`` back from the end (else the piece's first) to the end: ``_extended``'s.
+    """
+    at = 0
+    for k in range(lengths.shape[0]):
+        stop = at + lengths[k]
+        last = at
+        new_piece[at] = True
+        for i in range(at + 1, stop):
+            step = np.hypot(points[i, 0] - points[i - 1, 0], points[i, 1] - points[i - 1, 1])
+            new_piece[i] = step > gap
+            if step > gap:
+                last = i
+        end = stop - 1
+        ends[k, 0] = 1.0 if stop - last >= 2 else 0.0
+        ends[k, 1] = points[end, 0]
+        ends[k, 2] = points[end, 1]
+        ref = last
+        for i in range(last, stop):
+            if np.hypot(points[i, 0] - points[end, 0], points[i, 1] - points[end, 1]) >= base:
+                ref = i
+        ends[k, 3] = points[end, 0] - points[ref, 0]
+        ends[k, 4] = points[end, 1] - points[ref, 1]
+        at = stop
+
+
+@njit(cache=True)
+def _clip(value: float, low: float, high: float) -> float:
+    """np.clip of one float as numpy gives it.
+
+    The value itself unless beyond a bound (an equal one is kept: signed zeros as numpy's),
+    a NaN kept.
+    """
+    if np.isnan(value):
+        return value
+    v = value if value >= low else low
+    return v if v <= high else high
+
+
+@njit(cache=True)
+def _nearest(
+    points: FloatArray,
+    lengths: np.ndarray,
+    new_piece: np.ndarray,
+    extension: FloatArray,
+    extended: np.ndarray,
+    lo_s: float,
+    hi_s: float,
+    lo_z: float,
+    hi_z: float,
+    out: FloatArray,
+) -> None:
+    """The rectangle's nearest vertex, then its nearest segment if nearer.
+
+    ``out`` = [distance, d_s, d_z, 1.0 if a segment was nearest else 0.0, its e_s, e_z].
+
+    The vertices are the tracks' points, each track followed by its extension point when
+    ``extended[k]``; a segment joins two consecutive vertices of one piece (the extension
+    belongs to the track's newest piece). The order and the operations are
+    :meth:`BottomMap.clearance_reference`'s: the vertices first (the first nearest), then the
+    segments corner by corner (the first nearest, if strictly nearer than the vertex).
+    """
+    best = np.inf
+    best_s = 0.0
+    best_z = 0.0
+    at = 0
+    for k in range(lengths.shape[0]):
+        stop = at + lengths[k] + (1 if extended[k] else 0)
+        for i in range(at, stop):
+            vs, vz = _vertex(points, extension, k, at, lengths[k], i)
+            cs = _clip(vs, lo_s, hi_s)
+            cz = _clip(vz, lo_z, hi_z)
+            dv = np.hypot(cs - vs, cz - vz)
+            if dv < best:
+                best, best_s, best_z = dv, cs - vs, cz - vz
+        at += lengths[k]
+    found = 0.0
+    seg_s = 0.0
+    seg_z = 0.0
+    best_seg = np.inf
+    for corner in range(4):
+        c_s = lo_s if corner in (0, 3) else hi_s
+        c_z = lo_z if corner <= 1 else hi_z
+        at = 0
+        for k in range(lengths.shape[0]):
+            n = lengths[k]
+            stop = at + n + (1 if extended[k] else 0)
+            for i in range(at + 1, stop):
+                if i < at + n and new_piece[i]:
+                    continue  # i starts a piece: no segment from the point before
+                a_s, a_z = _vertex(points, extension, k, at, n, i - 1)
+                b_s, b_z = _vertex(points, extension, k, at, n, i)
+                e_s = b_s - a_s
+                e_z = b_z - a_z
+                ee = e_s * e_s + e_z * e_z
+                if ee < 1e-18:  # noqa: PLR1730  # np.maximum's rule: a NaN stays
+                    ee = 1e-18
+                w_s = c_s - a_s
+                w_z = c_z - a_z
+                u = _clip((w_s * e_s + w_z * e_z) / ee, 0.0, 1.0)
+                d_s = w_s - e_s * u
+                d_z = w_z - e_z * u
+                dist = np.hypot(d_s, d_z)
+                if dist < best_seg:
+                    best_seg = dist
+                    if dist < best:
+                        found, seg_s, seg_z = 1.0, e_s, e_z
+                        best_s, best_z = d_s, d_z
+                        best_out = dist
+            at += n
+    out[0] = best
+    if found:
+        out[0] = best_out
+    out[1] = best_s
+    out[2] = best_z
+    out[3] = found
+    out[4] = seg_s
+    out[5] = seg_z
+
+
+@njit(cache=True)
+def _vertex(
+    points: FloatArray, extension: FloatArray, k: int, at: int, n: int, i: int
+) -> tuple[float, float]:
+    """Vertex i of track k (its points from ``at``, then its extension point)."""
+    if i < at + n:
+        return points[i, 0], points[i, 1]
+    return extension[k, 0], extension[k, 1]
+
+
+def _load_kernels() -> None:
+    """Load (or, the first time on a machine, compile) :meth:`BottomMap.clearance`'s kernels."""
+    if _LOADED:
+        return
+    points = np.array([[0.0, 1.0, 0.0], [1.0, 1.0, 0.0]])
+    lengths = np.array([2], dtype=np.int64)
+    new_piece = np.empty(2, dtype=np.bool_)
+    ends = np.empty((1, 5))
+    _pieces(points, lengths, 1.0, _EXTEND_BASE, new_piece, ends)
+    _nearest(points, lengths, new_piece, np.zeros((1, 2)), np.zeros(1, dtype=np.bool_),
+             0.0, 0.5, 0.0, 0.5, np.empty(6))  # fmt: skip
+    _LOADED.append(True)
+
+
+_LOADED: list[bool] = []
