@@ -38,7 +38,7 @@ def test_ci_fault(run: Run, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> 
     if run.two_hosts and _netns_missing():
         pytest.skip(_netns_missing())
     env = isolated_env()
-    monkeypatch.setenv("ROS_DOMAIN_ID", env["ROS_DOMAIN_ID"])
+    monkeypatch.setenv("UV_FAULTS_DOMAIN", env["ROS_DOMAIN_ID"])
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     monkeypatch.delenv("UV_FAULTS_NETNS", raising=False)
     verdicts = Campaign(tmp_path).run(run)

@@ -123,6 +123,7 @@ def test_the_drives_stop_counts_from_the_applied_thrust_within_1_percent() -> No
         status=[(11.6, "manual", "link lost: no /surface/interpreter/status", 11.6)],
     )
     rec.commands = []
+    rec.lag = 0.2
     rec.applied = [
         (10.0 + 0.1 * i, [100.0 * math.exp(-max(0.0, 0.1 * i - 1.0) / 0.2)] * 2, 10.0)
         for i in range(80)
@@ -130,7 +131,21 @@ def test_the_drives_stop_counts_from_the_applied_thrust_within_1_percent() -> No
     v = judge(fault, rec)
     assert v.handled, v.leaks
     # 100 N * exp(-(t - 1) / 0.2) <= 13.94 N (1 % of 1394 N) from t = 1.4 s
-    assert "thrust zero at +1.40 s" in v.seen
+    assert "thrust below 1 % at +1.40 s" in v.seen
+    slow = _record(requests=rec.requests, status=rec.status)
+    # mdl6's 2 s motors from 1000 N: 1 % (13.9 N) 8.5 s after the stop, past the 8 s window
+    slow.commands, slow.lag = [], 2.0
+    slow.applied = [
+        (10.0 + 0.1 * i, [1000.0 * math.exp(-max(0.0, 0.1 * i - 1.0) / 2.0)] * 2, 10.0)
+        for i in range(80)
+    ]
+    assert "the thrusters never stopped" in judge(fault, slow).leaks
+    slow.end = 20.0
+    slow.applied += [
+        (18.0 + 0.1 * i, [1000.0 * math.exp(-(7.0 + 0.1 * i) / 2.0)] * 2, 10.0) for i in range(20)
+    ]
+    late = judge(fault, slow)
+    assert late.handled, late.leaks  # 9.5 s <= 1.5 s + ln(100) * 2 s = 10.7 s
 
 
 def test_recovery_must_be_asked_and_accepted() -> None:

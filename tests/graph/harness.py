@@ -7,9 +7,7 @@ never hear each other (or a user's graph).
 from __future__ import annotations
 
 import atexit
-import itertools
 import os
-import random
 import signal
 import subprocess
 import time
@@ -26,6 +24,9 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Empty
 
 from uv_control_nodes.core.graph_plan import GraphPlan
+from uv_sim_node.core.domains import next_domain
+
+__all__ = ["Graph", "executable", "graph_fixture", "isolated_env", "next_domain"]
 
 ROOT = Path(__file__).resolve().parents[2]
 INSTALL = ROOT / "ros_ws" / "install"
@@ -37,54 +38,7 @@ LATEST = QoSProfile(
 )
 GATE = "/test/gate"
 """A topic the test subscribes to when it is ready to hear the run (see Graph.open_gate)."""
-# Domain ids are reserved across processes with lock files, so that two test runs on one
-# machine (a developer's and a helper's, say) never share a graph; a lock whose process is gone
-# is taken over.
-_LOCKS = Path(os.environ.get("TMPDIR", "/tmp")) / "uv-sim-test-domains"
-_domains = itertools.count(random.SystemRandom().randrange(120))
 _live: list[subprocess.Popen[bytes]] = []
-_held: list[Path] = []
-
-
-def _pid_alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
-
-
-def _reserve(domain: int) -> bool:
-    _LOCKS.mkdir(parents=True, exist_ok=True)
-    lock = _LOCKS / f"{domain}.lock"
-    for _ in range(2):
-        try:
-            fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
-        except FileExistsError:
-            try:
-                owner = int(lock.read_text() or "0")
-            except (OSError, ValueError):
-                owner = 0
-            if owner == os.getpid() or (owner and _pid_alive(owner)):
-                return False
-            lock.unlink(missing_ok=True)  # stale: its process is gone
-            continue
-        with os.fdopen(fd, "w") as out:
-            out.write(str(os.getpid()))
-        _held.append(lock)
-        return True
-    return False
-
-
-def next_domain() -> int:
-    """A domain id (110-229, valid for Fast DDS) that no other graph on this machine uses."""
-    for _ in range(120):
-        domain = 110 + next(_domains) % 120
-        if _reserve(domain):
-            return domain
-    raise RuntimeError(f"no free ROS domain id: all 120 are locked in {_LOCKS}")
 
 
 @atexit.register
@@ -92,8 +46,6 @@ def _kill_leftovers() -> None:
     for proc in _live:
         if proc.poll() is None:
             proc.kill()
-    for lock in _held:
-        lock.unlink(missing_ok=True)
 
 
 def isolated_env() -> dict[str, str]:

@@ -14,6 +14,7 @@ from uv_sim_node.core.errors import ConfigError
 from uv_sim_node.core.scenario import scenario_from_mapping
 from uv_sim_node.core.sync import (
     JOINED,
+    MAX_ROUND_NS,
     NEVER,
     WORLD,
     Done,
@@ -224,6 +225,22 @@ def test_world_round_next_stop_and_drop() -> None:
     assert world.announce().participants == ("a",)
     world.heard(Done("b", 100 * MS))
     assert world.open(200 * MS).participants == ("a", "b"), "back from the next round"
+
+
+def test_a_world_nobody_stops_still_ticks_every_max_round() -> None:
+    """Members that only react (or none left after a drop): the next round is at most
+    MAX_ROUND_NS after the open one, never the run's end in one leap."""
+    dt = 10 * MS
+    world = WorldLedger({}, ())
+    world.heard(Done("a", JOINED))
+    world.open(0)
+    world.heard(Done("a", 0, next_ns=NEVER))
+    assert world.complete()
+    assert world.next_stop(dt, end_ns=10**18) == MAX_ROUND_NS
+    assert world.next_stop(dt, end_ns=300 * MS) == 300 * MS, "the end comes first"
+    world.open(2 * MAX_ROUND_NS + 5 * MS)
+    world.heard(Done("a", 2 * MAX_ROUND_NS + 5 * MS, next_ns=NEVER))
+    assert world.next_stop(dt, end_ns=10**18) == 3 * MAX_ROUND_NS + 10 * MS, "on the step grid"
 
 
 @dataclass

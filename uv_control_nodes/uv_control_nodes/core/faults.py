@@ -403,9 +403,11 @@ class Record:
         requests: (what, accepted, reason) of the campaign's requests (the mode again, an
             injected service call).
         limits: (max reverse, max forward) N per thruster.
+        lag: s, the slowest thruster's time constant (the applied thrust decays with it).
         tracebacks: node -> the first traceback line seen in its log.
         exits: node -> exit code of processes that ended unasked (None: still up).
         lost: messages on the compared topics the bag lacks at the end (None: not compared).
+        held: s of sim time the world went on while the node was stopped (SIGSTOP only).
         refused: the log line of the node that refused an injected message ("" none found).
     """
 
@@ -416,10 +418,12 @@ class Record:
     status: list[tuple[float, str, str, float]] = field(default_factory=list)
     requests: list[tuple[str, bool, str]] = field(default_factory=list)
     limits: Sequence[tuple[float, float]] = ()
+    lag: float = 0.0
     tracebacks: dict[str, str] = field(default_factory=dict)
     exits: dict[str, int | None] = field(default_factory=dict)
     lost: int | None = None
     refused: str = ""
+    held: float | None = None
 
 
 @dataclass(frozen=True)
@@ -472,27 +476,45 @@ def _fallbacks(rec: Record) -> list[tuple[float, str]]:
     return sorted(seen.items())
 
 
-def _thrust_stopped(rec: Record) -> float | None:
-    """When the thrusters were stopped (None: never).
+def _thrust_stopped(rec: Record) -> tuple[float, float] | None:
+    """When the thrusters were stopped, and the allowance for how it was seen (None: never).
 
-    The interpreter's command all zero (its watchdog), or the applied thrust within 1 % of the
-    limits (the drives' failsafe; the motors' lag makes it decay, never land on zero).
+    Either the interpreter's command all zero (its watchdog: seen at once), or the applied
+    thrust within 1 % of the limits (the drives' failsafe, with no command to see): a
+    first-order lag of time constant ``lag`` takes ln(100) ``lag`` to bring full thrust to 1 %,
+    so that much is allowed on top of the expected time.
     """
-    times = [t for t, thrust in rec.commands if t >= rec.start and not any(thrust)]
+    seen: list[tuple[float, float]] = []
+    for t, thrust in rec.commands:
+        if t >= rec.start and not any(thrust):
+            seen.append((t, 0.0))
+            break
     for t, thrust, _z in rec.applied:
         small = [
             abs(f) <= 0.01 * max(rec.limits[i]) if i < len(rec.limits) else abs(f) < 1e-9
             for i, f in enumerate(thrust)
         ]
         if t >= rec.start and all(small):
-            times.append(t)
+            seen.append((t, math.log(100.0) * rec.lag))
             break
-    return min(times) if times else None
+    # Whichever shows the stop earliest once its allowance is taken off.
+    return min(seen, key=lambda s: s[0] - s[1]) if seen else None
 
 
 def judge(fault: Fault, rec: Record) -> Verdict:
     """The verdict on ``fault`` from what was seen in its window."""
     want = expect(fault)
+    if fault.kind == "stop" and rec.held is not None and rec.held < want.within:
+        # In sync the world waits for a stopped participant (and its readers for its
+        # messages) until their sync_timeout: the graph stood still with it, and no time-out of
+        # sim time can have run out. Nothing is owed but the invariants.
+        want = Expectation(
+            None if want.fallback is None else "any",
+            want.within,
+            False,
+            want.recover,
+            f"the world waited for it ({rec.held:.2f} s of sim time went by): rides through",
+        )
     leaks = _thrust_leaks("/vehicle/thruster_command", rec.commands, rec.limits)
     leaks += _thrust_leaks("/sim/state", ((t, th) for t, th, _z in rec.applied), rec.limits)
     leaks += [f"{node} wrote a traceback: {line}" for node, line in rec.tracebacks.items()]
@@ -520,16 +542,18 @@ def judge(fault: Fault, rec: Record) -> Verdict:
                 f"later than {want.within:g} s"
             )
     if want.thrust_stop:
-        stop = _thrust_stopped(rec)
-        if stop is None:
+        stopped = _thrust_stopped(rec)
+        if stopped is None:
             leaks.append("the thrusters never stopped")
         else:
-            seen.append(f"thrust zero at +{stop - rec.start:.2f} s")
+            stop, allowance = stopped
+            how = "thrust zero" if allowance == 0.0 else "thrust below 1 %"
+            seen.append(f"{how} at +{stop - rec.start:.2f} s")
             react = stop - rec.start if react is None else min(react, stop - rec.start)
-            if stop - rec.start > want.within:
+            if stop - rec.start > want.within + allowance:
                 leaks.append(
                     f"the thrusters stopped {stop - rec.start:.2f} s after, later than "
-                    f"{want.within:g} s"
+                    f"{want.within + allowance:g} s"
                 )
     for what, ok, reason in rec.requests:
         injected = what.startswith("injected")

@@ -23,7 +23,6 @@ import fnmatch
 import json
 import math
 import os
-import random
 import shutil
 import signal
 import subprocess
@@ -70,6 +69,7 @@ from uv_msgs.msg import (
 )
 from uv_msgs.srv import SetMode, SetSetpoint
 from uv_sim_node.core.bags import typestore
+from uv_sim_node.core.domains import next_domain
 from uv_sim_node.core.errors import UvError
 from uv_sim_node.core.scenario import load_scenario
 from uv_sim_node.core.vehicle import load_vehicle
@@ -398,12 +398,15 @@ def applicable(fault: Fault, thrusters: Sequence[str]) -> bool:
 
 
 def _domain() -> int:
-    """The caller's ROS_DOMAIN_ID (a test's own), else one picked at random: the runs are
-    one after another, each graph stopped before the next starts."""
-    given = os.environ.get("UV_FAULTS_DOMAIN") or os.environ.get("ROS_DOMAIN_ID", "")
+    """``UV_FAULTS_DOMAIN`` (a test's own domain), else one reserved for this campaign
+    (core/domains.py, as the tests do): the runs are one after another, each graph stopped
+    before the next starts."""
+    given = os.environ.get("UV_FAULTS_DOMAIN", "")
     if given.isdigit():
         return int(given)
-    return 140 + random.SystemRandom().randrange(90)
+    domain = next_domain()
+    os.environ["UV_FAULTS_DOMAIN"] = str(domain)
+    return domain
 
 
 def _network() -> Network:
@@ -563,6 +566,7 @@ class Campaign:
         vehicle = load_vehicle(scenario.vehicle)
         thrusters = [t.name for t in vehicle.thrusters]
         limits = [(t.max_reverse, t.max_forward) for t in vehicle.thrusters]
+        lag = max(t.time_constant for t in vehicle.thrusters)
         sonars = [s.name for s in vehicle.sonars]
         bag = workdir / "bag"
         plan = _plan(run, scenario_file, str(bag), sonars)
@@ -601,7 +605,7 @@ class Campaign:
             for i, fault in enumerate(faults):
                 start = FIRST + i * run.window
                 obs.spin_until(lambda s=start: obs.now >= s, 120.0)  # type: ignore[misc]
-                rec = Record(start=obs.now, end=math.inf, limits=limits)
+                rec = Record(start=obs.now, end=math.inf, limits=limits, lag=lag)
                 offsets = {name: len(text) for name, text in graph.logs().items()}
                 self._inject(run, fault, graph, obs, network, rec, thrusters)
                 end = start + run.window
@@ -658,6 +662,22 @@ class Campaign:
         have = set(stamps)
         return sum(1 for t in seen if t not in have)
 
+    @staticmethod
+    def _recover(obs: Observer, rec: Record, mode: str) -> None:
+        """Ask for the mode again once the cause is gone: 3 s of sim time after, then every
+        2 s while it is refused (a restarted node takes a few rounds to be heard), up to 20 s;
+        the last answer counts, with how long it took."""
+        t0 = obs.now
+        ok, reason = False, "never asked"
+        for attempt in range(10):
+            ask_at = t0 + 3.0 + 2.0 * attempt
+            obs.spin_until(lambda a=ask_at: obs.now >= a, 20.0)  # type: ignore[misc]
+            ok, reason = obs.ask_mode(mode)
+            if ok:
+                break
+        what = f"mode {mode}" + (f" (after {obs.now - t0:.1f} s)" if ok else "")
+        rec.requests.append((what, ok, reason))
+
     def _inject(
         self,
         run: Run,
@@ -685,18 +705,19 @@ class Campaign:
                 t_react = rec.start + want.within + 1.0
                 obs.spin_until(lambda: obs.now >= t_react, 30.0)
                 proc.wait(timeout=5)
-                restart = (
-                    {"mode": "manual", "owner": "operator"} if fault.target == "supervisor" else {}
-                )
                 if fault.target != "bag_record":
-                    graph.restart(fault.target, **restart)
+                    # A restarted surface computer comes up in manual: recovery is explicit.
+                    manual = {"mode": "manual", "owner": "operator"}
+                    graph.restart(fault.target, **(manual if fault.target == "supervisor" else {}))
             else:
-                obs.spin_until(lambda: False, STOP_WALL_S)
+                # Stopped until the world has gone on past the time-outs, or it stands still
+                # (in sync it waits for the node, and its readers for its messages).
+                t0, until = obs.now, obs.now + want.within + 1.0
+                obs.spin_until(lambda: obs.now >= until, STOP_WALL_S * 4)
+                rec.held = obs.now - t0
                 proc.send_signal(signal.SIGCONT)
             if want.recover:
-                back = obs.now + 3.0
-                obs.spin_until(lambda: obs.now >= back, 30.0)
-                rec.requests.append((f"mode {mode}", *obs.ask_mode(mode)))
+                self._recover(obs, rec, mode)
         elif fault.kind in ("partition", "loss", "rate"):
             assert network is not None, "network faults run in the two-hosts layout"
             if fault.kind == "partition":
@@ -722,9 +743,7 @@ class Campaign:
             for cmd in heal:
                 subprocess.run(cmd, capture_output=True, check=False)
             if expect(fault).recover:
-                back = obs.now + 3.0
-                obs.spin_until(lambda: obs.now >= back, 30.0)
-                rec.requests.append((f"mode {mode}", *obs.ask_mode(mode)))
+                self._recover(obs, rec, mode)
         elif fault.kind == "value":
             if fault.target.startswith("/surface/supervisor/"):
                 req = bad_request(fault.target, fault.value, mode)
@@ -739,7 +758,7 @@ class Campaign:
             after = rec.start + fault.amount + 3.0
             obs.spin_until(lambda: obs.now >= after, 60.0)
             if obs.mode != mode:
-                rec.requests.append((f"mode {mode}", *obs.ask_mode(mode)))
+                self._recover(obs, rec, mode)
             else:
                 rec.requests.append((f"mode {mode} (still in force)", True, ""))
         elif fault.kind == "delay":

@@ -64,6 +64,8 @@ NEVER = -1
 JOINED = -1
 """``through_ns`` of a participant's hello: it has joined, and is done with no time yet."""
 WORLD = "simulator"
+MAX_ROUND_NS = 1_000_000_000
+"""ns of sim time: the longest round; a world nobody stops still ticks ``/clock`` this often."""
 """The world's participant name."""
 HELLO_TOPIC = "/sync/hello"
 """Where each participant says once what it reads and publishes (uv_msgs/SyncDone, JOINED)."""
@@ -541,9 +543,13 @@ class WorldLedger(_Counts):
         """The next round's time (ns of sim time): on the step grid ``dt_ns``, at most ``end_ns``.
 
         It is the earliest ``next_ns`` after the open round among the members (one already past:
-        the next step).
+        the next step), and no later than :data:`MAX_ROUND_NS` after the open round: a world
+        that nobody asks to stop (every participant dropped, or all waiting on their inputs)
+        would otherwise run to its end in one round, with no ``/clock`` for the nodes on sim
+        time and no round for a dropped participant to come back at (found by the fault
+        campaign: a stopped supervisor left the world running alone, unstoppable).
         """
-        stop = end_ns
+        stop = min(end_ns, ceil_to_step(self.round_ns + MAX_ROUND_NS, dt_ns))
         for name in self.members:
             done = self.latest.get(name)
             if done is None or done.next_ns == NEVER:
