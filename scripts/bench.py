@@ -7,7 +7,9 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import math
 import os
+import resource
 import signal
 import subprocess
 import sys
@@ -16,15 +18,25 @@ import time
 from pathlib import Path
 from typing import Any
 
-import numpy as np
+# This process's batch runs use OpenBLAS on one thread, as the batch command does
+# (uv_control_nodes/tools/batch.py: a threaded expm of a 4x4 costs ~100x more on a busy
+# machine, the same bits). Read when numpy loads OpenBLAS; the graph's processes started below
+# get the environment as run.sh would.
+_BLAS_THREADS = os.environ.get("OPENBLAS_NUM_THREADS")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-from uv_sim_node.core.allocation import Allocator
-from uv_sim_node.core.batch import run_open_loop
-from uv_sim_node.core.current import CurrentModel, CurrentSpec
-from uv_sim_node.core.disturbance import wrench_schedule_from_rows
-from uv_sim_node.core.scenario import scenario_from_mapping
-from uv_sim_node.core.simulation import Simulation
-from uv_sim_node.core.vehicle import load_vehicle, shipped_vehicles
+import numpy as np  # noqa: E402
+
+if _BLAS_THREADS is None:
+    del os.environ["OPENBLAS_NUM_THREADS"]
+
+from uv_sim_node.core.allocation import Allocator  # noqa: E402
+from uv_sim_node.core.batch import run_open_loop  # noqa: E402
+from uv_sim_node.core.current import CurrentModel, CurrentSpec  # noqa: E402
+from uv_sim_node.core.disturbance import wrench_schedule_from_rows  # noqa: E402
+from uv_sim_node.core.scenario import scenario_from_mapping  # noqa: E402
+from uv_sim_node.core.simulation import Simulation  # noqa: E402
+from uv_sim_node.core.vehicle import load_vehicle, shipped_vehicles  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 INSTALL = ROOT / "ros_ws" / "install"
@@ -98,8 +110,40 @@ def bench_batch(name: str) -> None:
     )
 
 
+def bench_batch_command(repeats: int = 3) -> None:
+    """``scripts/batch.sh`` of an 1800 s open-loop RCV-150 run writing its 180,001-row CSV, as
+    a whole process (Python's start, the imports, numba's cache, the run, the CSV): the best
+    of ``repeats`` wall times, with the CPU seconds of that run (issue 10's goal: >= 1000x)."""
+    import yaml  # noqa: PLC0415
+
+    scenario = {
+        "vehicle": "rcv150", "duration": 1800.0, "dt": DT,
+        "initial": {"position": [0, 0, 10]},
+        "inputs": {"body_wrench": [[0.0, 100.0, 0, 0, 0, 0, 0], [5.0, 0, 0, 0, 0, 0, 0]]},
+    }  # fmt: skip
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "open_loop_1800.yaml"
+        path.write_text(yaml.safe_dump(scenario))
+        args = ["bash", str(ROOT / "scripts" / "batch.sh"), str(path), "--csv", f"{tmp}/run.csv"]
+        best = (float("inf"), 0.0)
+        for _ in range(repeats):
+            before = resource.getrusage(resource.RUSAGE_CHILDREN)
+            start = time.perf_counter()
+            subprocess.run(args, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            wall = time.perf_counter() - start
+            after = resource.getrusage(resource.RUSAGE_CHILDREN)
+            cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+            best = min(best, (wall, cpu))
+    wall, cpu = best
+    print(
+        f"  scripts/batch.sh rcv150 open loop, 1800 s, 180,001-row CSV, whole process: "
+        f"{wall:5.2f} s = {1800.0 / wall:5.0f}x real time ({cpu:.2f} s CPU; best of {repeats})"
+    )
+
+
 def bench_closed_loop() -> None:
-    """Closed-loop batch runs of the shipped control scenarios, and one controller update."""
+    """Closed-loop batch runs of the shipped control scenarios (best of 3 each), and one
+    controller update."""
     from uv_control_nodes.core.closed_loop import run_closed_loop  # noqa: PLC0415
     from uv_control_nodes.core.measurement import Measurement  # noqa: PLC0415
     from uv_control_nodes.core.orientation import OrientationController  # noqa: PLC0415
@@ -110,7 +154,7 @@ def bench_closed_loop() -> None:
         if not scenario.control:
             continue
         run_closed_loop(scenario)  # warm up
-        result = run_closed_loop(scenario)
+        result = min((run_closed_loop(scenario) for _ in range(3)), key=lambda r: r.wall_time)
         print(
             f"  {name:24s} {scenario.vehicle:7s} {scenario.duration:5.0f} s: "
             f"{result.wall_time * 1e3:7.1f} ms = {result.realtime_factor:5.0f}x real time"
@@ -360,11 +404,13 @@ def bench_ensemble(quick: bool) -> None:
             scenario = ensemble.nominal_scenario(study)
             run = run_open_loop if not scenario.control else run_closed_loop
             run(scenario)  # warm up
-            start = time.perf_counter()
-            run(scenario)
-            single = time.perf_counter() - start
+            single = math.inf
+            for _ in range(3):  # the best of 3: the machine is shared
+                start = time.perf_counter()
+                run(scenario)
+                single = min(single, time.perf_counter() - start)
             print(f"  {label}: one batch run {scenario.steps / single:9.3g} steps/s "
-                  f"({scenario.duration / single:5.0f}x real time)")  # fmt: skip
+                  f"({scenario.duration / single:5.0f}x real time, best of 3)")  # fmt: skip
             ensemble.run_chunk(study, [0])  # warm up (the batched kernel's cache)
             ways = [(1, 0), (threads, 0)] if not scenario.control else [(1, 0)]
             for n_threads, workers in [*ways, (1, cores)]:
@@ -585,6 +631,7 @@ def main() -> int:
     print("batch (in-process, no DDS):")
     for name in shipped_vehicles():
         bench_batch(name)
+    bench_batch_command()
     # The target (tests/uv_control_nodes/core/test_closed_loop.py keeps only a compiled-or-not
     # floor): orientation_step at >= 500x real time on the project's 2-core VM.
     print("closed loop (in-process, no DDS; target >= 500x real time):")
