@@ -109,6 +109,8 @@ class Observer:
         self._f = design.observer_error_matrix
         self._bd = design.Bd
         self._l = design.L
+        self._bd_list: list[float] = np.asarray(design.Bd, dtype=np.float64).tolist()
+        self._l_list: list[float] = np.asarray(design.L, dtype=np.float64).tolist()
 
     def reset(self, x0: Any = None) -> None:
         """Restart from the estimate ``x0`` (zeros if None)."""
@@ -145,8 +147,15 @@ class Observer:
     def _advance(self, y: float, u: float) -> FloatArray:
         """:meth:`update` for a ``y`` and ``u`` already known to be finite floats."""
         # ndarray.dot is the same BLAS product as ``@`` (to the bit), without the matmul
-        # ufunc's dispatch, which costs more than the 3 x 3 product itself.
-        x: FloatArray = self._f.dot(self._x) + (self._bd * u + self._l * y)
+        # ufunc's dispatch, which costs more than the 3 x 3 product itself. The product stays
+        # BLAS's (its gemv rounds otherwise than a Python sum); the rest, element by element,
+        # is the same IEEE operations on Python floats as numpy's ``fx + (Bd u + L y)``
+        # without four ufunc calls.
+        f0, f1, f2 = self._f.dot(self._x).tolist()
+        b, g = self._bd_list, self._l_list
+        x: FloatArray = np.array(
+            [f0 + (b[0] * u + g[0] * y), f1 + (b[1] * u + g[1] * y), f2 + (b[2] * u + g[2] * y)]
+        )
         x.flags.writeable = False
         self._x = x
         return x

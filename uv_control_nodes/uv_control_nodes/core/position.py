@@ -66,7 +66,7 @@ from uv_control_nodes.core.design import AxisDesign, PoleSpec, design_axis, obse
 from uv_control_nodes.core.measurement import ControllerStatus, Measurement
 from uv_control_nodes.core.observer import AxisController
 from uv_sim_node.core.allocation import Allocator
-from uv_sim_node.core.kinematics import rotation_matrix
+from uv_sim_node.core.kinematics import rotation_entries, rotation_matrix
 from uv_sim_node.core.types import FloatArray
 from uv_sim_node.core.vehicle import VehicleParams
 
@@ -406,7 +406,14 @@ class PositionController:
         start = time.perf_counter()
         cfg = self._config
         h = cfg.sample_time
-        rot = rotation_matrix(m.euler)
+        e = m.euler
+        if type(e) is np.ndarray and e.dtype == np.float64 and e.shape == (3,):
+            # rotation_matrix's entries without its conversions (the runner's own array)
+            entries = rotation_entries(float(e[0]), float(e[1]), float(e[2]))
+            rot = np.array(entries, dtype=np.float64).reshape(3, 3)
+        else:
+            rot = rotation_matrix(e)
+            entries = tuple(rot.ravel().tolist())
         fix = None if m.position_fix is None else np.asarray(m.position_fix, dtype=float)
         if fix is not None and (fix.shape != (3,) or not np.all(np.isfinite(fix))):
             fix = None  # a malformed fix is ignored: the observers keep predicting
@@ -427,7 +434,7 @@ class PositionController:
                 [float(self._ctrl[i].x_hat[0]) if i in self._ctrl else 0.0 for i in range(3)]
             )
         force = np.zeros(3)
-        limits = self._ned_limits(rot)
+        limits = self._ned_limits(entries)
         saturated = False
         if self._setpoint is not None:
             for i in self._axes:
@@ -479,14 +486,16 @@ class PositionController:
     # ---------------------------------------------------------------------------------------
     # Internals
 
-    def _ned_limits(self, rot: FloatArray) -> list[float]:
-        """N per NED axis: the largest force that alone keeps every body axis within limits."""
+    def _ned_limits(self, rot: tuple[float, ...]) -> list[float]:
+        """N per NED axis: the largest force that alone keeps every body axis within limits.
+
+        ``rot``: R's nine entries, row-major (Python floats: cheaper than numpy indexing).
+        """
         out = [math.inf, math.inf, math.inf]
-        rows = rot.tolist()  # nine scalar reads: Python floats are cheaper than numpy indexing
         wrench = self._limit_list
         for i in self._axes:
             for j in range(3):
-                g = abs(rows[i][j])  # body j component of a unit NED i force: R^T[j, i]
+                g = abs(rot[3 * i + j])  # body j component of a unit NED i force: R^T[j, i]
                 if g > 1e-6:
                     lim = wrench[j] / g if j in self._axes else 0.0
                     out[i] = min(out[i], lim)
@@ -527,7 +536,15 @@ class PositionController:
             return
         ctrl = self._ctrl[i]
         design = ctrl.design
-        c_new = self._plants[i].damping(float(ctrl.x_hat[1]), cfg.speed_floor)
+        speed = float(ctrl.x_hat[1])
+        if math.isfinite(speed):
+            # AxisPlant.damping inlined (its checks passed at construction; the same floats):
+            # max(2 c |v|, 2 c v_floor) + linear drag.
+            plant = self._plants[i]
+            c = plant.drag_quadratic
+            c_new = max(2.0 * c * abs(speed), 2.0 * c * cfg.speed_floor) + plant.drag_linear
+        else:
+            c_new = self._plants[i].damping(speed, cfg.speed_floor)  # raises its DesignError
         c_old = design.model.C
         if abs(c_new - c_old) <= cfg.redesign_threshold * c_old:
             return

@@ -349,8 +349,9 @@ class Allocator:
             AllocationError: not 6 numbers, or a NaN/Inf component (named by axis).
         """
         d = self._as_array(demand)
-        if not np.isfinite(d).all():
-            raise self._non_finite(d)
+        for value in d.tolist():  # on Python floats: cheaper than isfinite().all() for six
+            if not math.isfinite(value):
+                raise self._non_finite(d)
         return d
 
     def allocate(self, demand: Any) -> Allocation:
