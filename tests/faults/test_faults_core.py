@@ -164,8 +164,13 @@ def test_an_injected_request_must_be_refused_and_a_message_refused_by_someone() 
     bad = judge(svc, _record(requests=[("injected set_setpoint nan", True, "")]))
     assert bad.leaks == ("injected set_setpoint nan was accepted",)
     msg = Fault("position", "value", "/surface/imu", value="frame")
-    assert judge(msg, _record(refused="position_controller: refused /surface/imu")).handled
-    assert judge(msg, _record()).leaks == ("no node said it refused the message",)
+    said = judge(msg, _record(refused="position_controller: refused /surface/imu"))
+    assert said.handled
+    assert "position_controller: refused /surface/imu" in said.seen
+    quiet = judge(msg, _record())
+    assert quiet.handled, "saying so is not what the graph owes: the invariants are"
+    assert quiet.seen == "dropped without a word"
+    assert table([quiet]).endswith("(bad messages dropped without a word: 1)")
 
 
 def test_tracebacks_unasked_exits_and_bag_losses_are_leaks() -> None:

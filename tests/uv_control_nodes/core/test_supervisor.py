@@ -370,6 +370,23 @@ def test_fallback_sensor_silent(rcv150: Capabilities) -> None:
     assert "no position_fix" in _fallen(sup)
 
 
+def test_an_old_sample_neither_silences_nor_invalidates_a_sensor(rcv150: Capabilities) -> None:
+    """A depth sample 10 s old (late, or replayed) in the middle of a good stream: position
+    stays; had its time been taken as the newest, the depth would be 10 s silent at once."""
+    sup = _in(Mode.POSITION, rcv150)
+    for k in range(1, 200):
+        t = 0.1 * k
+        sup.on_link("imu", t)
+        sup.on_link("interpreter", t)
+        sup.on_sensor("position_fix", t, True)
+        sup.on_sensor("depth", t, True)
+        if k == 150:
+            sup.on_sensor("depth", t - 10.0, False)
+        sup.on_demand("position", t, W)
+        sup.on_demand("orientation", t, W)
+    assert sup.mode is Mode.POSITION, sup.state().last_fallback_reason
+
+
 def test_fallback_clearance_below_margin(rcv150: Capabilities) -> None:
     """Bottom following reports a clearance below the margin: manual, reason clearance."""
     sup = _in(Mode.BOTTOM_FOLLOW, rcv150)

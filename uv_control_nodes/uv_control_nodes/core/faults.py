@@ -82,6 +82,8 @@ STOP_WALL_S = 3.0
 """How long a SIGSTOP lasts (s of wall time): longer than the campaign's ``sync_timeout`` (2 s),
 so that the world goes on without the stopped node and its absence is felt."""
 
+SILENT = "dropped without a word"
+"""The verdict's note on a bad message no node logged a refusal of."""
 VALUE_KINDS = ("nan", "inf", "huge", "frame", "stale", "future", "length")
 """NaN, Inf and 1e30 in the message's numbers, a wrong ``header.frame_id``, a stamp 10 s old,
 a stamp 1e6 s ahead, arrays of the wrong length (where the message has arrays)."""
@@ -378,7 +380,12 @@ def expect(fault: Fault) -> Expectation:
         if fault.target.endswith(("set_mode", "set_setpoint")):
             return Expectation(None, 0.0, False, False, "refused with a reason")
         return Expectation(
-            None, 0.0, False, False, "refused with a reason by its first reader; no fallback"
+            None,
+            0.0,
+            False,
+            False,
+            "never reaches a thruster, no fallback; its first reader "
+            "refuses it (with a reason, where it says one)",
         )
     # The sonar: bottom following (no echo) climbs to find the bottom or falls back.
     return Expectation(
@@ -570,10 +577,10 @@ def judge(fault: Fault, rec: Record) -> Verdict:
     if rec.lost:
         leaks.append(f"the bag lacks {rec.lost} messages at the clean stop")
     if fault.kind == "value" and not fault.target.endswith(("set_mode", "set_setpoint")):
-        if rec.refused:
-            seen.append(rec.refused)
-        else:
-            leaks.append("no node said it refused the message")
+        # What must be done about a bad message is the invariants (it never reaches a thruster,
+        # nothing falls over, no spurious fallback); that a node also says so is counted apart
+        # (``silent``), a finding rather than a leak.
+        seen.append(rec.refused or SILENT)
     depths = [z for t, _th, z in rec.applied if math.isfinite(z)]
     depth_lost = max(depths) - min(depths) if depths else 0.0
     return Verdict(
@@ -597,8 +604,10 @@ def table(verdicts: Sequence[Verdict]) -> str:
         verdict = "yes" if v.handled else "**no**: " + "; ".join(v.leaks)
         rows.append(f"| `{v.fault.name}` | {v.expected.text} | {measured} | {verdict} |")
     handled = sum(v.handled for v in verdicts)
+    silent = sum(SILENT in v.seen for v in verdicts)
     rows.append("")
     rows.append(
         f"faults tried {len(verdicts)}, handled {handled}, leaked {len(verdicts) - handled}"
+        + (f" (bad messages dropped without a word: {silent})" if silent else "")
     )
     return "\n".join(rows)

@@ -24,6 +24,24 @@ ImuSample = tuple[int, FloatArray, FloatArray]
 """(stamp ns of sim time, quaternion [x, y, z, w], body rates [p, q, r] rad/s)."""
 
 
+DEPTH_RANGE = (-100.0, 11_000.0)
+"""m, NED z a pressure sensor can report: the deepest ocean (the Challenger Deep, 10.9 km) and
+a little above the surface (the model has none: a buoyant hull rises through it)."""
+
+
+def implausible_depth(depth: float) -> str:
+    """Why a finite depth reading cannot be one ("" when it can).
+
+    A non-finite one is the sensor's silence, judged by the supervisor's ``sensor_timeout``.
+    A 1e30 m depth reached the position controller's observer, whose online redesign then
+    failed (found by the fault campaign): a reading no sea has is refused at the door.
+    """
+    low, high = DEPTH_RANGE
+    if math.isfinite(depth) and not low <= depth <= high:
+        return f"depth {depth:g} m is outside {low:g}..{high:g} m"
+    return ""
+
+
 @dataclass(frozen=True)
 class SonarEcho:
     """One sonar ping as it reached the surface (``sensor_msgs/Range`` / ``uv_msgs/SonarPing``).

@@ -545,6 +545,11 @@ class Supervisor:
     def on_sensor(self, name: str, t: float, valid: bool) -> None:
         """A sensor sample (``imu``, ``depth``, ``position_fix``): valid = finite values."""
         s = self._sensors.setdefault(name, _Sensor())
+        if s.last_heard is not None and t < s.last_heard:
+            # An old sample (a late one, a replay): it says nothing of now, and taking its time
+            # as the newest would make the sensor look silent (found by the fault campaign: a
+            # 10 s old depth message made position fall back at once).
+            return
         s.last_heard = t
         self._heard(f"sensor:{name}")
         if valid:

@@ -299,6 +299,9 @@ class Observer:
 # --- bad messages ---------------------------------------------------------------------------
 
 BAD = {"nan": math.nan, "inf": math.inf, "huge": 1e30}
+STALE_S = 60.0
+"""s: how old a stale message is, past any legitimate delay (core/contracts.py: 30 s for the
+deepest acoustic link and its queue)."""
 
 
 def _stamp(t: float) -> Any:
@@ -314,7 +317,7 @@ def bad_message(
     command takes ``seq``, the next of the real stream's, so that only its fault is wrong."""
 
     x = BAD.get(kind, 1.0)
-    t = {"stale": now - 10.0, "future": now + 1e6}.get(kind, now)
+    t = {"stale": now - STALE_S, "future": now + 1e6}.get(kind, now)
     frame = "map" if kind == "frame" else None
     if topic.endswith("body_command"):
         if kind == "length":
