@@ -53,3 +53,22 @@ def test_clearance_of_a_level_bottom_and_of_no_points() -> None:
     assert c == pytest.approx(3.0, abs=1e-12)
     assert (ns, nz) == (0.0, -1.0)
     assert _same((c, ns, nz), m.clearance_reference(0.0, 10.0 - 3.0 - HULL[1], *HULL))
+
+
+def test_prune_drops_what_the_rule_drops_and_clearance_follows() -> None:
+    """prune keeps exactly the points within memory and window (each track in order), and the
+    clearance after it (from the packed points) equals the reference (from the tracks)."""
+    rng = np.random.default_rng(7)
+    for _ in range(300):
+        m = _random_map(rng)
+        t, s_now = rng.uniform(0.0, 40.0), rng.uniform(-6.0, 6.0)
+        m.memory, m.window = float(rng.uniform(0.0, 14.0)), float(rng.uniform(0.0, 8.0))
+        expected = {
+            name: [p for p in track if t - p[2] <= m.memory and abs(p[0] - s_now) <= m.window]
+            for name, track in m._tracks.items()
+        }
+        m.prune(t, s_now)
+        assert m._tracks == expected
+        assert _same(m.clearance(s_now, 10.0, *HULL), m.clearance_reference(s_now, 10.0, *HULL))
+        m.add("A", s_now, 9.0, t, False)  # a new point after a prune counts
+        assert _same(m.clearance(s_now, 10.0, *HULL), m.clearance_reference(s_now, 10.0, *HULL))

@@ -64,6 +64,9 @@ class BottomMap:
         self.spacing = spacing
         self._tracks: dict[str, list[tuple[float, float, float]]] = {}  # sonar -> [(s, z, t)]
         self._down: dict[str, bool] = {}
+        # The points as clearance's kernels take them, made by prune and kept until the next
+        # change: (names of the non-empty tracks, their counts, the (n, 3) [s, z, t] rows).
+        self._packed: tuple[list[str], np.ndarray, FloatArray] | None = None
         _load_kernels()  # at construction (a node's start), not in its first sample
 
     def __len__(self) -> int:
@@ -72,6 +75,7 @@ class BottomMap:
     def clear(self) -> None:
         """Forget every point."""
         self._tracks.clear()
+        self._packed = None
 
     def add(self, sonar: str, s: float, z: float, t: float, down: bool) -> None:
         """Add a bottom point seen by ``sonar`` at sim time ``t`` (s).
@@ -84,13 +88,41 @@ class BottomMap:
         if track and math.hypot(s - track[-1][0], z - track[-1][1]) < self.spacing:
             return
         track.append((s, z, t))
+        self._packed = None
 
     def prune(self, t: float, s_now: float) -> None:
         """Drop points older than ``memory`` or farther than ``window`` from ``s_now``."""
-        for name, track in self._tracks.items():
-            self._tracks[name] = [
-                p for p in track if t - p[2] <= self.memory and abs(p[0] - s_now) <= self.window
-            ]
+        names, lengths, points = self._pack()
+        # The same comparisons as on each tuple, on the packed rows at once; the lists are
+        # rebuilt only when a point goes (most samples drop none).
+        keep = (t - points[:, 2] <= self.memory) & (np.abs(points[:, 0] - s_now) <= self.window)
+        if keep.all():
+            return
+        at = 0
+        packed: list[str] = []
+        counts: list[int] = []
+        for name, n in zip(names, lengths.tolist(), strict=True):
+            kept = keep[at : at + n].tolist()
+            track = [p for p, k in zip(self._tracks[name], kept, strict=True) if k]
+            self._tracks[name] = track
+            if track:
+                packed.append(name)
+                counts.append(len(track))
+            at += n
+        self._packed = (packed, np.array(counts, dtype=np.int64), points[keep])
+
+    def _pack(self) -> tuple[list[str], np.ndarray, FloatArray]:
+        """The non-empty tracks' names, counts and [s, z, t] rows, in the tracks' order."""
+        if self._packed is None:
+            names = [name for name, track in self._tracks.items() if track]
+            lengths = np.array([len(self._tracks[name]) for name in names], dtype=np.int64)
+            # fromiter over the flat numbers: ~2x cheaper than np.array of the tuples.
+            flat = itertools.chain.from_iterable(
+                itertools.chain.from_iterable(self._tracks[name] for name in names)
+            )
+            rows = np.fromiter(flat, np.float64, count=3 * int(lengths.sum())).reshape(-1, 3)
+            self._packed = (names, lengths, rows)
+        return self._packed
 
     def polylines(self) -> list[FloatArray]:
         """The pieces of the bottom as seen: (k, 2) arrays of [s, z] in time order."""
@@ -160,16 +192,9 @@ class BottomMap:
         length is taken by Python's ``math.hypot`` here, as ``_extended`` does (numba's and
         numpy's hypot round differently from it in ~0.2 % of cases).
         """
-        names = [name for name, track in self._tracks.items() if track]
+        names, lengths, points = self._pack()
         if not names:
             return math.nan, 0.0, 0.0
-        lengths = np.array([len(self._tracks[name]) for name in names], dtype=np.int64)
-        # [s, z, t] rows of every track in turn: fromiter over the flat numbers is ~2x cheaper
-        # than np.array of the tuples.
-        flat = itertools.chain.from_iterable(
-            itertools.chain.from_iterable(self._tracks[name] for name in names)
-        )
-        points = np.fromiter(flat, np.float64, count=3 * int(lengths.sum())).reshape(-1, 3)
         new_piece = np.empty(len(points), dtype=np.bool_)
         ends = np.empty((len(names), 5))
         _pieces(points, lengths, self.gap, _EXTEND_BASE, new_piece, ends)
