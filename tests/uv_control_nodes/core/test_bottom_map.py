@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from tests.fresh_python import fresh_python
 from uv_control_nodes.core.bottom_map import BottomMap
 
 HULL = (0.743, 0.565)  # m, the RCV-150's half length and half height
@@ -72,3 +73,15 @@ def test_prune_drops_what_the_rule_drops_and_clearance_follows() -> None:
         assert _same(m.clearance(s_now, 10.0, *HULL), m.clearance_reference(s_now, 10.0, *HULL))
         m.add("A", s_now, 9.0, t, False)  # a new point after a prune counts
         assert _same(m.clearance(s_now, 10.0, *HULL), m.clearance_reference(s_now, 10.0, *HULL))
+
+
+def test_simulation_warm_up_compiles_the_map_kernels_in_a_fresh_process() -> None:
+    """setup.sh's warm-up fills numba's cache for the map too (a cold compile is ~3 s, which a
+    bottom follower node would otherwise spend at its start)."""
+    code = (
+        "from uv_sim_node.core import simulation\n"
+        "simulation.warm_up()\n"
+        "from uv_control_nodes.core import bottom_map\n"
+        "print(bool(bottom_map._pieces.signatures), bool(bottom_map._nearest.signatures))\n"
+    )
+    assert fresh_python(code).endswith("True True")

@@ -67,7 +67,7 @@ class BottomMap:
         # The points as clearance's kernels take them, made by prune and kept until the next
         # change: (names of the non-empty tracks, their counts, the (n, 3) [s, z, t] rows).
         self._packed: tuple[list[str], np.ndarray, FloatArray] | None = None
-        _load_kernels()  # at construction (a node's start), not in its first sample
+        warm_up()  # at construction (a node's start), not in its first sample
 
     def __len__(self) -> int:
         return sum(len(v) for v in self._tracks.values())
@@ -431,8 +431,11 @@ def _vertex(
     return extension[k, 0], extension[k, 1]
 
 
-def _load_kernels() -> None:
-    """Load (or, the first time on a machine, compile) :meth:`BottomMap.clearance`'s kernels."""
+def warm_up() -> None:
+    """Load (or, the first time on a machine, compile: ~3 s) the map's kernels.
+
+    ``uv_sim_node.core.simulation.warm_up`` (setup.sh) calls it to fill numba's cache.
+    """
     if _LOADED:
         return
     points = np.array([[0.0, 1.0, 0.0], [1.0, 1.0, 0.0]])

@@ -9,6 +9,7 @@ of its own.
 
 from __future__ import annotations
 
+import importlib.util
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -639,3 +640,9 @@ def warm_up() -> None:
     from uv_sim_node.core.csv_text import format_rows  # noqa: PLC0415
 
     format_rows(np.array([[0.5, -1e-40, math.nan]]))
+    # The control side's kernels (the bottom follower's map: its batch runs and its node),
+    # when that package is installed beside this one.
+    if importlib.util.find_spec("uv_control_nodes") is not None:
+        from uv_control_nodes.core import bottom_map  # noqa: PLC0415
+
+        bottom_map.warm_up()
