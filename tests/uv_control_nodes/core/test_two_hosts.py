@@ -80,6 +80,14 @@ def test_loss_rate_and_netem_commands() -> None:
     alone = [" ".join(c) for c in net.impair(Impairments(delay_ms=5.0), netem=True)]
     assert any("rate 10gbit" in c for c in alone)
     assert any("netem delay 5ms" in c for c in alone)
+    # Taken off again: the loss's table and the rate's root qdisc, on both sides.
+    off = [" ".join(c) for c in net.unimpair()]
+    assert off == [
+        "ip netns exec uvx-vehicle nft delete table inet uv_tether",
+        "ip netns exec uvx-vehicle tc qdisc del dev tether0 root",
+        "ip netns exec uvx-surface nft delete table inet uv_tether",
+        "ip netns exec uvx-surface tc qdisc del dev tether0 root",
+    ]
 
 
 def test_partition_commands_cut_both_ways_and_heal() -> None:
@@ -143,3 +151,5 @@ def test_fastdds_profile_is_the_side_address_only() -> None:
     assert "<address>10.1.2.2</address>" in xml
     assert "<useBuiltinTransports>false</useBuiltinTransports>" in xml
     assert 'is_default_profile="true"' in xml
+    # Lost samples repaired within 50 ms, not Fast DDS's 3 s heartbeat.
+    assert "<heartbeatPeriod><sec>0</sec><nanosec>50000000</nanosec></heartbeatPeriod>" in xml

@@ -328,6 +328,16 @@ class Network:
                                  "handle", "10:", "netem", "delay", *delay])  # fmt: skip
         return cmds
 
+    def unimpair(self) -> list[list[str]]:
+        """The commands that take :meth:`impair`'s loss and rate limit off again (each may fail
+        harmlessly where there was none)."""
+        cmds: list[list[str]] = []
+        for side in (VEHICLE, SURFACE):
+            ns = self.netns(side)
+            cmds.append(["ip", "netns", "exec", ns, "nft", "delete", "table", "inet", TABLE])
+            cmds.append(["ip", "netns", "exec", ns, "tc", "qdisc", "del", "dev", TETHER, "root"])
+        return cmds
+
     def netem_probe(self) -> list[list[str]]:
         """Add and remove a netem qdisc on the vehicle's tether.
 
@@ -355,6 +365,9 @@ class Network:
         return cmds
 
 
+HEARTBEAT_NS = 50_000_000
+"""ns: the reliable writers' heartbeat period across the tether (Fast DDS's default is 3 s)."""
+
 _PROFILE = """<?xml version="1.0" encoding="UTF-8" ?>
 <!-- scripts/two_hosts.sh: this side's Fast DDS on its own address only (UDPv4, no shared
      memory, no loopback), so that everything it says to the other side crosses the network. -->
@@ -373,6 +386,14 @@ _PROFILE = """<?xml version="1.0" encoding="UTF-8" ?>
         <useBuiltinTransports>false</useBuiltinTransports>
       </rtps>
     </participant>
+    <!-- A reliable writer repairs a lost sample when its reader answers a heartbeat, and
+         holds the newer ones back until then: at Fast DDS's default 3 s period a 0.5 s cut of
+         the tether, or 5 % loss, stalled the link's streams for seconds (fault campaign). -->
+    <data_writer profile_name="uv_{side}_writer" is_default_profile="true">
+      <times>
+        <heartbeatPeriod><sec>0</sec><nanosec>{heartbeat_ns}</nanosec></heartbeatPeriod>
+      </times>
+    </data_writer>
   </profiles>
 </dds>
 """
@@ -387,7 +408,7 @@ def fastdds_profile(network: Network, side: str) -> str:
     locators would point into the sender's own namespace. The profile keeps one transport,
     UDPv4 on the side's own address.
     """
-    return _PROFILE.format(address=network.address(side), side=side)
+    return _PROFILE.format(address=network.address(side), side=side, heartbeat_ns=HEARTBEAT_NS)
 
 
 def launch_lines(plan: GraphPlan, network: Network) -> list[Sequence[str]]:

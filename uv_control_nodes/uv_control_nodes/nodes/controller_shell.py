@@ -56,6 +56,7 @@ from uv_control_nodes.core.measurement import (
     SonarEcho,
     echo_from_ping,
     echo_from_range,
+    implausible_depth,
     interpolate,
 )
 from uv_control_nodes.core.supervisor import control_section
@@ -268,6 +269,10 @@ class ControllerShell(Node):
         return ceil_to_step(max(self.next_ns, t_ns + 1), self.imu_period_ns)
 
     def _on_depth(self, msg: Depth) -> None:
+        why = implausible_depth(float(msg.depth))
+        if why:
+            self.get_logger().warning(f"refused /surface/depth: {why}", throttle_duration_sec=5.0)
+            return
         self.depth = float(msg.depth)
         self.depths = [*self.depths[-(DEPTHS_KEPT - 1) :], (stamp_ns(msg.header.stamp), self.depth)]
 

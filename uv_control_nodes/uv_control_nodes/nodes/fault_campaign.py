@@ -738,11 +738,7 @@ class Campaign:
             hold = fault.amount if fault.kind == "partition" else 15.0
             until = obs.now + hold
             obs.spin_until(lambda: obs.now >= until, hold * 3 + 10)
-            heal = (
-                network.partition(False)
-                if fault.kind == "partition"
-                else network.impair(Impairments(), netem=False)
-            )
+            heal = network.partition(False) if fault.kind == "partition" else network.unimpair()
             for cmd in heal:
                 subprocess.run(cmd, capture_output=True, check=False)
             if expect(fault).recover:

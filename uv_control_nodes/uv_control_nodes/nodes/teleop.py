@@ -188,10 +188,17 @@ class TeleopNode(Node):
             self.controller_setpoints[mode] = sp
 
     def _on_imu(self, msg: Imu) -> None:
-        q = msg.orientation
-        euler = quaternion_to_euler(np.array([q.x, q.y, q.z, q.w]))
-        if math.isfinite(float(euler[2])):
-            self.heading = float(euler[2])
+        q = np.array([msg.orientation.x, msg.orientation.y, msg.orientation.z, msg.orientation.w])
+        norm = float(np.linalg.norm(q))
+        if not (math.isfinite(norm) and norm > 0.5):
+            # A quaternion with no orientation (NaN, zero): the heading stays the last good one
+            # (it had stopped the node: found by the fault campaign).
+            self.get_logger().warning(
+                f"ignored /surface/imu: orientation {q.tolist()} is not a rotation",
+                throttle_duration_sec=5.0,
+            )
+            return
+        self.heading = float(quaternion_to_euler(q)[2])
 
     # -- acting ------------------------------------------------------------------------------
 
