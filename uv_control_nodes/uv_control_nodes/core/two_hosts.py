@@ -329,8 +329,10 @@ class Network:
         return cmds
 
     def unimpair(self) -> list[list[str]]:
-        """The commands that take :meth:`impair`'s loss and rate limit off again (each may fail
-        harmlessly where there was none)."""
+        """The commands that take :meth:`impair`'s loss and rate limit off again.
+
+        Each may fail harmlessly where there was none.
+        """
         cmds: list[list[str]] = []
         for side in (VEHICLE, SURFACE):
             ns = self.netns(side)
