@@ -377,40 +377,55 @@ def _nearest(
             if dv < best:
                 best, best_s, best_z = dv, cs - vs, cz - vz
         at += lengths[k]
+    # The segments once (start a, edge e, |e|^2 floored as np.maximum does), then corner by
+    # corner over them: the reference's (4, segments) order.
+    size = points.shape[0] + lengths.shape[0]
+    seg = np.empty((size, 5))
+    count = 0
+    at = 0
+    for k in range(lengths.shape[0]):
+        n = lengths[k]
+        stop = at + n + (1 if extended[k] else 0)
+        for i in range(at + 1, stop):
+            if i < at + n and new_piece[i]:
+                continue  # i starts a piece: no segment from the point before
+            a_s, a_z = _vertex(points, extension, k, at, n, i - 1)
+            b_s, b_z = _vertex(points, extension, k, at, n, i)
+            e_s = b_s - a_s
+            e_z = b_z - a_z
+            ee = e_s * e_s + e_z * e_z
+            if ee < 1e-18:  # noqa: PLR1730  # np.maximum's rule: a NaN stays
+                ee = 1e-18
+            seg[count, 0] = a_s
+            seg[count, 1] = a_z
+            seg[count, 2] = e_s
+            seg[count, 3] = e_z
+            seg[count, 4] = ee
+            count += 1
+        at += n
     found = 0.0
     seg_s = 0.0
     seg_z = 0.0
+    best_out = best
     best_seg = np.inf
     for corner in range(4):
         c_s = lo_s if corner in (0, 3) else hi_s
         c_z = lo_z if corner <= 1 else hi_z
-        at = 0
-        for k in range(lengths.shape[0]):
-            n = lengths[k]
-            stop = at + n + (1 if extended[k] else 0)
-            for i in range(at + 1, stop):
-                if i < at + n and new_piece[i]:
-                    continue  # i starts a piece: no segment from the point before
-                a_s, a_z = _vertex(points, extension, k, at, n, i - 1)
-                b_s, b_z = _vertex(points, extension, k, at, n, i)
-                e_s = b_s - a_s
-                e_z = b_z - a_z
-                ee = e_s * e_s + e_z * e_z
-                if ee < 1e-18:  # noqa: PLR1730  # np.maximum's rule: a NaN stays
-                    ee = 1e-18
-                w_s = c_s - a_s
-                w_z = c_z - a_z
-                u = _clip((w_s * e_s + w_z * e_z) / ee, 0.0, 1.0)
-                d_s = w_s - e_s * u
-                d_z = w_z - e_z * u
-                dist = np.hypot(d_s, d_z)
-                if dist < best_seg:
-                    best_seg = dist
-                    if dist < best:
-                        found, seg_s, seg_z = 1.0, e_s, e_z
-                        best_s, best_z = d_s, d_z
-                        best_out = dist
-            at += n
+        for j in range(count):
+            e_s = seg[j, 2]
+            e_z = seg[j, 3]
+            w_s = c_s - seg[j, 0]
+            w_z = c_z - seg[j, 1]
+            u = _clip((w_s * e_s + w_z * e_z) / seg[j, 4], 0.0, 1.0)
+            d_s = w_s - e_s * u
+            d_z = w_z - e_z * u
+            dist = np.hypot(d_s, d_z)
+            if dist < best_seg:
+                best_seg = dist
+                if dist < best:
+                    found, seg_s, seg_z = 1.0, e_s, e_z
+                    best_s, best_z = d_s, d_z
+                    best_out = dist
     out[0] = best
     if found:
         out[0] = best_out
