@@ -53,6 +53,10 @@ def _scenarios() -> list[Scenario]:
         _scenario("rcv150", duration=1.0),
         scenario_from_mapping(over_terrain, source="test"),
         _scenario("rcv150"),
+        # The same steady current on another vehicle, and a -0.0 one: shared input rows only
+        # where they are the same bits.
+        _scenario("rcv150", current={"velocity_ned": [0.1, -0.05, 0.0]}),
+        _scenario("rcv150", current={"velocity_ned": [-0.0, 0.0, 0.0]}),
     ]
 
 

@@ -104,6 +104,7 @@ def _world_steps_many(
     steered: FloatArray,
     disturbance: FloatArray,
     currents: FloatArray,
+    inputs: IntArray,
     dt: float,
     P: FloatArray,
     tau: FloatArray,
@@ -112,17 +113,18 @@ def _world_steps_many(
     """:func:`_world_steps` for B vehicles, in parallel over the vehicles (numba's threads).
 
     Vehicle b is exactly ``_world_steps`` on the b-th slice of every array (its commands
-    ``thrust_cmd[which[b]]``, shared by vehicles with the same ones): the one step loop, so the
-    same bits as a single run. Arrays carry a leading vehicle axis of length B (the commands
-    one of length U, the distinct command sets); ``result[b]`` gets (status, failing step,
-    rejected commands).
+    ``thrust_cmd[which[b]]``, its disturbance ``disturbance[inputs[b, 0]]`` and currents
+    ``currents[inputs[b, 1]]``, each shared by the vehicles with the same ones): the one step
+    loop, so the same bits as a single run. Arrays carry a leading vehicle axis of length B
+    (the shared ones a length of their distinct sets); ``result[b]`` gets (status, failing
+    step, rejected commands).
     """
     for b in prange(traj.shape[0]):
         c = which[b]
         status, k, rejected = _world_steps(
             traj[b], thrust_rec[b], thrust[b], angle[b], thrust_cmd[c], angle_cmd[c],
-            limits[b], unit_wrench[b], geometry[b], steered[b], disturbance[b], currents[b],
-            dt, P[b], tau[b],
+            limits[b], unit_wrench[b], geometry[b], steered[b], disturbance[inputs[b, 0]],
+            currents[inputs[b, 1]], dt, P[b], tau[b],
         )  # fmt: skip
         result[b, 0] = status
         result[b, 1] = k
@@ -383,6 +385,16 @@ class Simulation:
         currents[1:] = later[:-1]
         return disturbance, currents, np.array(later[-1], dtype=np.float64)
 
+    def _block_keys(self) -> tuple[bytes | None, bytes | None]:
+        """Keys of the next block's disturbance and current rows (None: this world's own).
+
+        Worlds with equal keys have the same rows for a block of the same length: a zero
+        schedule's rows are zeros, a steady current's its current now (``_block_inputs``).
+        """
+        disturbance = b"zero" if self.disturbance.is_zero else None
+        current = self._current.tobytes() if self.current_model is self._steady_model else None
+        return disturbance, current
+
     def _block_done(self, state: FloatArray, n: int, after: FloatArray) -> None:
         """The world after a block of ``n`` steps that ended in ``state``."""
         self.state = state.copy()
@@ -520,6 +532,21 @@ def _advance_group(
         which[b] = first.setdefault((id(thrust), id(angle)), len(first))
     unique = [commands[int(np.flatnonzero(which == c)[0])] for c in range(len(first))]
     inputs = [w._block_inputs(n) for w in worlds]
+    # The disturbance and current blocks, each stacked once however many worlds have it: a
+    # zero schedule, and a steady current of the same value, are the same n rows for every
+    # world (stacking a copy per world cost ~7 % of an open-loop study's time).
+    shared: list[dict[bytes, int]] = [{}, {}]
+    blocks: list[list[FloatArray]] = [[], []]
+    index = np.empty((len(worlds), 2), dtype=np.int64)
+    for b, (w, block) in enumerate(zip(worlds, inputs, strict=True)):
+        for j, key in enumerate(w._block_keys()):
+            if key is None or key not in shared[j]:
+                if key is not None:
+                    shared[j][key] = len(blocks[j])
+                index[b, j] = len(blocks[j])
+                blocks[j].append(block[j])
+            else:
+                index[b, j] = shared[j][key]
     m = len(worlds[0].thruster_names)
     traj = np.empty((len(worlds), n + 1, 12))
     rec = np.empty((len(worlds), n + 1, m))
@@ -535,7 +562,7 @@ def _advance_group(
         traj, rec, thrust, angle,
         np.stack([c[0] for c in unique]), np.stack([c[1] for c in unique]), which,
         limits, unit, geometry, steered,
-        np.stack([i[0] for i in inputs]), np.stack([i[1] for i in inputs]),
+        np.stack(blocks[0]), np.stack(blocks[1]), index,
         worlds[0].dt, np.stack([w._packed for w in worlds]), np.zeros((len(worlds), 6)), result,
     )  # fmt: skip
     out: list[tuple[FloatArray, FloatArray] | ModelError] = []
