@@ -20,12 +20,14 @@ from typing import Any
 
 # This process's batch runs use OpenBLAS on one thread, as the batch command does
 # (uv_control_nodes/tools/batch.py: a threaded expm of a 4x4 costs ~100x more on a busy
-# machine, the same bits). Read when numpy loads OpenBLAS; the graph's processes started below
-# get the environment as run.sh would.
+# machine, the same bits). Read when numpy and scipy load their OpenBLAS libraries (each its
+# own), so both are loaded here; the graph's processes started below get the environment as
+# run.sh would.
 _BLAS_THREADS = os.environ.get("OPENBLAS_NUM_THREADS")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
+import scipy.linalg  # noqa: E402, F401  # scipy's own OpenBLAS, loaded now while the variable is set
 
 if _BLAS_THREADS is None:
     del os.environ["OPENBLAS_NUM_THREADS"]
