@@ -17,6 +17,7 @@ from uv_control_nodes.core.faults import (
     campaign,
     expect,
     judge,
+    soak,
     table,
 )
 
@@ -223,3 +224,17 @@ def test_the_table_counts_tried_handled_and_leaked() -> None:
     assert text.splitlines()[-1] == "faults tried 2, handled 1, leaked 1"
     assert "| `position/kill/teleop` |" in text
     assert "**no**: the bag lacks 1" in text
+
+
+def test_the_soak_is_a_fault_every_period_in_turn() -> None:
+    run = soak(2.0, 300.0)
+    assert len(run.faults) == 24
+    assert run.window == 300.0
+    assert run.pacing == "sync"
+    assert run.scenario == "position_step"
+    kinds = [f.kind for f in run.faults]
+    assert kinds[:10] == kinds[10:20]
+    assert {"kill", "value"} == set(kinds)
+    for bad in ((0.0, 300.0), (2.0, -1.0), (math.inf, 300.0), (0.01, 300.0)):
+        with pytest.raises(ValueError, match="--soak"):
+            soak(*bad)

@@ -42,6 +42,7 @@ __all__ = [
     "campaign",
     "expect",
     "judge",
+    "soak",
     "table",
 ]
 
@@ -242,8 +243,11 @@ def campaign(profile: str = "full") -> list[Run]:
     runs: list[Run] = []
     for mode in MODES:
         for node in nodes_of(mode):
-            kinds = ("stop", "kill")  # a kill ends the world: the simulator's stop goes first
-            runs.append(Run(mode, tuple(Fault(mode, k, node) for k in kinds)))
+            # A kill in sync: the node is gone, and what follows is fixed in sim time. A stop
+            # in realtime: it is a stalled computer, a matter of wall time (in sync the world
+            # would wait for it, and whether it goes on without it depends on the moment).
+            runs.append(Run(mode, (Fault(mode, "kill", node),)))
+            runs.append(Run(mode, (Fault(mode, "stop", node),), pacing="realtime"))
         runs.append(
             Run(
                 mode,
@@ -262,6 +266,46 @@ def campaign(profile: str = "full") -> list[Run]:
             Run(mode, tuple(Fault(mode, k, "all", 10.0) for k in ("blind", "stuck")), window=25.0)
         )
     return runs
+
+
+SOAK_FAULTS: tuple[tuple[str, str, str], ...] = (
+    ("kill", "position_controller", ""),
+    ("value", "/vehicle/body_command", "nan"),
+    ("kill", "thruster_interpreter", ""),
+    ("value", "/surface/imu", "frame"),
+    ("kill", "link", ""),
+    ("value", "/surface/depth", "huge"),
+    ("kill", "teleop", ""),
+    ("value", "/vehicle/thruster_command", "inf"),
+    ("kill", "supervisor", ""),
+    ("value", "/surface/position_fix", "stale"),
+)
+"""(kind, target, value) of the soak's faults, in turn (issue 14.4): kills and bad messages,
+whose reactions are fixed in sim time (the soak runs in sync; SIGSTOP is the campaign's, in
+realtime)."""
+
+SOAK_MEMORY_MIB = 20.0
+"""MiB a node's memory may grow over the soak (issue 14.4)."""
+
+
+def soak(hours: float = 2.0, every: float = 300.0) -> Run:
+    """The soak: ``position_step`` for ``hours`` of sim time in sync, a fault every ``every`` s.
+
+    The first comes after a few seconds, the others in turn from :data:`SOAK_FAULTS`; recorded.
+
+    Raises:
+        ValueError: hours or every not > 0, or fewer than one fault in the run.
+    """
+    if not (hours > 0.0 and every > 0.0 and math.isfinite(hours) and math.isfinite(every)):
+        raise ValueError(f"--soak {hours!r} and --every {every!r} must be > 0")
+    n = int(hours * 3600.0 // every)
+    if n < 1:
+        raise ValueError(f"--soak: {hours:g} h holds no fault every {every:g} s")
+    faults = tuple(
+        Fault("position", kind, target, value=value)
+        for kind, target, value in (SOAK_FAULTS[i % len(SOAK_FAULTS)] for i in range(n))
+    )
+    return Run("position", faults, window=every)
 
 
 @dataclass(frozen=True)

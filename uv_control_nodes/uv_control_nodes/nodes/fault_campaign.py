@@ -47,6 +47,7 @@ from sensor_msgs.msg import Imu, Joy, Range
 from std_msgs.msg import Empty
 
 from uv_control_nodes.core.faults import (
+    SOAK_MEMORY_MIB,
     STOP_WALL_S,
     Fault,
     Record,
@@ -55,6 +56,7 @@ from uv_control_nodes.core.faults import (
     campaign,
     expect,
     judge,
+    soak,
     table,
 )
 from uv_control_nodes.core.graph_plan import GraphPlan, NodeLaunch, plan_graph
@@ -99,6 +101,21 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--only", default="*", help="runs whose name matches this glob")
     p.add_argument("--out", default="", help="results and logs (default runs/faults-DATE)")
     p.add_argument("--list", action="store_true", help="list the runs and faults, run nothing")
+    p.add_argument(
+        "--soak",
+        type=float,
+        default=0.0,
+        metavar="HOURS",
+        help="the soak instead: HOURS of sim time of position_step, a fault every "
+        "--every s (issue 14.4)",
+    )
+    p.add_argument(
+        "--every",
+        type=float,
+        default=300.0,
+        metavar="S",
+        help="s of sim time between the soak's faults (default 300)",
+    )
     p.add_argument("--run-one", default="", help=argparse.SUPPRESS)  # a run inside a netns
     return p
 
@@ -209,6 +226,7 @@ class Observer:
         self.status: list[tuple[float, str, str, float]] = []
         self.states = 0
         self.body_seq = 0
+        self.bodies = 0
         self.subs = [
             self.node.create_subscription(Clock, "/clock", self._on_clock, 10),
             self.node.create_subscription(VehicleState, "/sim/state", self._on_state, qos),
@@ -241,6 +259,7 @@ class Observer:
 
     def _on_body(self, msg: Any) -> None:
         self.body_seq = int(msg.seq)
+        self.bodies += 1
 
     def _on_status(self, msg: Any) -> None:
         self.status.append(
@@ -493,6 +512,16 @@ class Campaign:
     def __init__(self, out: Path) -> None:
         self.out = out
         self.verdicts: list[Verdict] = []
+        # pid -> (node, [(sim s, RSS MiB)]): every process's memory at each fault and the end.
+        self.memory: dict[int, tuple[str, list[tuple[float, float]]]] = {}
+        # topic -> (messages the observer heard, messages in the bag), at the clean stop.
+        self.bag_counts: dict[str, tuple[int, int]] = {}
+
+    def _sample_memory(self, graph: Graph, t: float) -> None:
+        for name, proc in graph.procs.items():
+            rss = _rss_mib(proc.pid) if proc.poll() is None else None
+            if rss is not None:
+                self.memory.setdefault(proc.pid, (name, []))[1].append((t, rss))
 
     def run(self, run: Run) -> list[Verdict]:
         slug = run.name.replace("/", "_")
@@ -607,7 +636,8 @@ class Campaign:
                 raise RuntimeError(f"the world never reached {FIRST:g} s of sim time")
             for i, fault in enumerate(faults):
                 start = FIRST + i * run.window
-                obs.spin_until(lambda s=start: obs.now >= s, 120.0)  # type: ignore[misc]
+                obs.spin_until(lambda s=start: obs.now >= s, 120.0 + run.window)  # type: ignore[misc]
+                self._sample_memory(graph, obs.now)
                 rec = Record(start=obs.now, end=math.inf, limits=limits, lag=lag)
                 offsets = {name: len(text) for name, text in graph.logs().items()}
                 self._inject(run, fault, graph, obs, network, rec, thrusters)
@@ -628,12 +658,14 @@ class Campaign:
             _log(f"{run.name}: {exc}")
             records += [Record(start=math.nan, end=math.nan) for _ in faults[len(records) :]]
         finally:
+            self._sample_memory(graph, obs.now)
             codes = graph.stop()
             obs_states = [t for t, _th, _z in obs.applied]
+            heard_bodies = obs.bodies
             obs.close()
         logs = graph.logs()
         tracebacks = _tracebacks(logs)
-        lost = self._bag_loss(bag, obs_states, faults)
+        lost = self._bag_loss(bag, obs_states, faults, heard_bodies)
         verdicts = []
         for fault, rec in zip(faults, records, strict=False):
             if math.isnan(rec.start):
@@ -653,17 +685,25 @@ class Campaign:
         (workdir / "verdicts.json").write_text(json.dumps([_verdict_json(v) for v in verdicts]))
         return verdicts
 
-    def _bag_loss(self, bag: Path, seen: Sequence[float], faults: Sequence[Fault]) -> int | None:
-        """/sim/state messages the observer heard and the bag lacks (None: not compared)."""
+    def _bag_loss(
+        self, bag: Path, seen: Sequence[float], faults: Sequence[Fault], bodies: int
+    ) -> int | None:
+        """Messages the observer heard and the bag lacks (None: not compared): every
+        ``/sim/state`` by its stamp, and the count of ``/surface/body_command``."""
         if any(f.target == "bag_record" for f in faults) or not bag.exists():
             return None
         try:
-            stamps = _bag_counts(bag, ["/sim/state"])["/sim/state"]
+            stamps = _bag_counts(bag, ["/sim/state", "/surface/body_command"])
         except Exception as exc:
             _log(f"the bag {bag} cannot be read: {exc}")
             return len(seen)
-        have = set(stamps)
-        return sum(1 for t in seen if t not in have)
+        self.bag_counts = {
+            "/sim/state": (len(seen), len(stamps["/sim/state"])),
+            "/surface/body_command": (bodies, len(stamps["/surface/body_command"])),
+        }
+        have = set(stamps["/sim/state"])
+        missing = sum(1 for t in seen if t not in have)
+        return missing + max(0, bodies - len(stamps["/surface/body_command"]))
 
     @staticmethod
     def _recover(obs: Observer, rec: Record, mode: str) -> None:
@@ -764,6 +804,17 @@ class Campaign:
             pass  # the link delays everything from the start
 
 
+def _rss_mib(pid: int) -> float | None:
+    """The resident memory of a process (MiB), None if it is gone."""
+    try:
+        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024.0
+    except OSError:
+        return None
+    return None
+
+
 def _asked(fault: Fault, node: str) -> bool:
     return fault.kind == "kill" and fault.target == node
 
@@ -807,10 +858,72 @@ def _run_one(spec: str, out: Path) -> int:
     return 0 if all(v.handled for v in verdicts) else 1
 
 
+def _soak(args: argparse.Namespace) -> int:
+    """The soak: one long run, then its faults, the memory of every node and the bag."""
+    try:
+        run = soak(args.soak, args.every)
+    except ValueError as exc:
+        print(f"faults.sh: error: {exc}", file=sys.stderr)
+        return 2
+    out = Path(args.out or Path("runs") / time.strftime("soak-%Y%m%d-%H%M%S")).absolute()
+    out.mkdir(parents=True, exist_ok=True)
+    _log(
+        f"soak: {args.soak:g} h of sim time of {run.scenario}, {len(run.faults)} faults, one "
+        f"every {args.every:g} s; results in {out}"
+    )
+    campaign_ = Campaign(out)
+    started = time.monotonic()
+    verdicts = campaign_.run(run)
+    wall = time.monotonic() - started
+    growth = _memory_growth(campaign_.memory, args.every)
+    lines = [
+        f"# Soak: {args.soak:g} h of sim time in {wall / 60:.1f} min of wall time",
+        "",
+        table(verdicts),
+        "",
+        "| node | RSS at the baseline MiB | at the end MiB | growth MiB |",
+        "|---|---|---|---|",
+    ]
+    lines += [f"| {name} | {a:.1f} | {b:.1f} | {b - a:+.1f} |" for name, a, b in growth]
+    lines += ["", "| topic | heard by the campaign | in the bag |", "|---|---|---|"]
+    lines += [f"| {t} | {h} | {b} |" for t, (h, b) in campaign_.bag_counts.items()]
+    worst = max((b - a for _n, a, b in growth), default=0.0)
+    complete = bool(campaign_.bag_counts) and all(b >= h for h, b in campaign_.bag_counts.values())
+    ok = all(v.handled for v in verdicts) and worst < SOAK_MEMORY_MIB and complete
+    lines += [
+        "",
+        f"memory: the most a node grew {worst:+.1f} MiB (limit {SOAK_MEMORY_MIB:g}); "
+        f"bag complete: {'yes' if complete else 'NO'}; "
+        f"{'passed' if ok else 'FAILED'}",
+    ]
+    text = "\n".join(lines)
+    (out / "soak.md").write_text(text + "\n")
+    print(text)
+    return 0 if ok else 1
+
+
+def _memory_growth(
+    memory: dict[int, tuple[str, list[tuple[float, float]]]], baseline_after: float
+) -> list[tuple[str, float, float]]:
+    """(node, baseline MiB, end MiB) per process: the baseline its first sample from
+    ``baseline_after`` s of sim time on (start-up and first allocations done), or, for a
+    process started later (a restarted node), its first sample."""
+    out = []
+    for _pid, (name, samples) in sorted(memory.items(), key=lambda kv: kv[1][0]):
+        if len(samples) < 2:
+            continue
+        later = [s for s in samples if s[0] >= baseline_after]
+        base = later[0] if len(later) >= 2 and samples[0][0] < baseline_after else samples[0]
+        out.append((name, base[1], samples[-1][1]))
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     if args.run_one:
         return _run_one(args.run_one, Path(args.out))
+    if args.soak:
+        return _soak(args)
     runs = [r for r in campaign(args.profile) if fnmatch.fnmatch(r.name, args.only)]
     if not runs:
         print(f"faults.sh: error: --only: no run matches {args.only!r}", file=sys.stderr)
