@@ -44,7 +44,18 @@ def test_latency_adds_to_the_propagation_on_either_mode() -> None:
     assert acoustic.poll(13.0999) == []
     assert acoustic.poll(13.1 + 1e-9) == [("up", "ping")]
     assert LinkSpec(latency=2.0).delay(3000.0) == 2.0
-    assert LinkSpec(latency=2.0).delayed and not LinkSpec().delayed
+    assert LinkSpec(latency=2.0).delayed
+    assert not LinkSpec().delayed
+
+
+def test_each_directions_clock_is_its_latest_submission() -> None:
+    link = LinkModel(LinkSpec())
+    assert link.clock("up") == 0.0
+    link.submit(3.5, "up", "imu", 10, 0.0)
+    link.submit(1.0, "down", "cmd", 10, 0.0)
+    assert (link.clock("up"), link.clock("down")) == (3.5, 1.0)
+    with pytest.raises(ConfigError, match="direction"):
+        link.clock("sideways")
 
 
 def test_acoustic_default_bit_rate_and_overhead() -> None:

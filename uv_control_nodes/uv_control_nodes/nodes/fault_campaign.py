@@ -638,7 +638,9 @@ class Campaign:
                 start = FIRST + i * run.window
                 obs.spin_until(lambda s=start: obs.now >= s, 120.0 + run.window)  # type: ignore[misc]
                 self._sample_memory(graph, obs.now)
-                rec = Record(start=obs.now, end=math.inf, limits=limits, lag=lag)
+                # The link's delay is there from t = 0: so is its window.
+                begun = 0.0 if fault.kind == "delay" else obs.now
+                rec = Record(start=begun, end=math.inf, limits=limits, lag=lag)
                 offsets = {name: len(text) for name, text in graph.logs().items()}
                 self._inject(run, fault, graph, obs, network, rec, thrusters)
                 end = start + run.window

@@ -326,6 +326,11 @@ class LinkModel:
                 "direction", f"must be one of {', '.join(DIRECTIONS)}", direction
             ) from None
 
+    def clock(self, direction: str) -> float:
+        """s: the time of the latest submission in ``direction`` (0 before any)."""
+        self._channel(direction)  # names a bad direction
+        return self._t[direction]
+
     def _advance(self, t: float, direction: str) -> None:
         # Each direction's clock on its own: in sync pacing the two are served in their own
         # rounds (docs/sync.md), and only each channel's order matters.

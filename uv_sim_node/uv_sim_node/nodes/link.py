@@ -191,7 +191,11 @@ class LinkNode(Node):
             stamp = raw_stamp_ns(data) if self.stamped[(direction, name)] else None
             if direction == "up" and stamp is not None:
                 t_ns = min(t_ns, stamp)
-            self.model.submit(t_ns * 1e-9, direction, (name, data), len(data), self.range)
+            # Never before the direction's previous message: a lagged input (the interpreter's
+            # status, a round late) can carry a stamp older than the IMU already sent (found
+            # by the fault campaign: the link with a latency stopped on "t goes backwards").
+            t = max(t_ns * 1e-9, self.model.clock(direction))
+            self.model.submit(t, direction, (name, data), len(data), self.range)
             return
         if self.spec.delayed and not self.heard_clock:
             self.before_clock.append((direction, name, data))
