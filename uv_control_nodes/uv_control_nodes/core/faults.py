@@ -329,6 +329,15 @@ class Expectation:
     text: str
 
 
+def _recorder_loss(fault: Fault) -> str:
+    if fault.target != "bag_record":
+        return ""
+    if fault.kind == "kill":
+        return "; the bag, recovered, lacks nothing older than 2 s of wall time (README: "
+        "flush_period 1 s + the recorder's lag)"
+    return "; nothing lost at the clean stop"
+
+
 def expect(fault: Fault) -> Expectation:
     """The reaction :func:`judge` asserts for ``fault`` (docs/reliability.md's column)."""
     auto = fault.mode != "manual"
@@ -383,8 +392,7 @@ def expect(fault: Fault) -> Expectation:
             0.0,
             False,
             False,
-            "rides through: no fallback"
-            + (", nothing lost at the clean stop" if node == "bag_record" else ""),
+            "rides through: no fallback" + _recorder_loss(fault),
         )
     if fault.kind == "partition":
         if fault.amount < LINK_TIMEOUT:

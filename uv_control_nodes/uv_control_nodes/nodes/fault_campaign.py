@@ -70,7 +70,7 @@ from uv_msgs.msg import (
     VehicleState,
 )
 from uv_msgs.srv import SetMode, SetSetpoint
-from uv_sim_node.core.bags import typestore
+from uv_sim_node.core.bags import recover, typestore
 from uv_sim_node.core.domains import next_domain
 from uv_sim_node.core.errors import UvError
 from uv_sim_node.core.scenario import load_scenario
@@ -227,6 +227,8 @@ class Observer:
         self.states = 0
         self.body_seq = 0
         self.bodies = 0
+        self.state_walls: list[float] = []  # when each /sim/state came (wall s)
+        self.kill_wall = math.nan  # when the recorder was killed (wall s), if it was
         self.subs = [
             self.node.create_subscription(Clock, "/clock", self._on_clock, 10),
             self.node.create_subscription(VehicleState, "/sim/state", self._on_state, qos),
@@ -251,6 +253,7 @@ class Observer:
         t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
         self.states += 1
         self.applied.append((t, list(msg.thrust), float(msg.position[2])))
+        self.state_walls.append(time.monotonic())
 
     def _on_command(self, msg: Any) -> None:
         if msg.body_seq >= INJECTED_SEQ:
@@ -318,6 +321,8 @@ class Observer:
 # --- bad messages ---------------------------------------------------------------------------
 
 BAD = {"nan": math.nan, "inf": math.inf, "huge": 1e30}
+KILL_LOSS_WALL_S = 2.0
+"""s of wall time a killed recorder may lose (README "Bags": flush_period 1 s + its lag)."""
 STALE_S = 60.0
 """s: how old a stale message is, past any legitimate delay (core/contracts.py: 30 s for the
 deepest acoustic link and its queue)."""
@@ -664,10 +669,16 @@ class Campaign:
             codes = graph.stop()
             obs_states = [t for t, _th, _z in obs.applied]
             heard_bodies = obs.bodies
+            killed_wall = obs.kill_wall
+            state_walls = list(obs.state_walls)
             obs.close()
         logs = graph.logs()
         tracebacks = _tracebacks(logs)
-        lost = self._bag_loss(bag, obs_states, faults, heard_bodies)
+        lost: int | None
+        if math.isfinite(killed_wall):
+            lost = self._killed_bag_loss(bag, workdir, obs_states, state_walls, killed_wall)
+        else:
+            lost = self._bag_loss(bag, obs_states, faults, heard_bodies)
         verdicts = []
         for fault, rec in zip(faults, records, strict=False):
             if math.isnan(rec.start):
@@ -708,6 +719,23 @@ class Campaign:
         return missing + max(0, bodies - len(stamps["/surface/body_command"]))
 
     @staticmethod
+    def _killed_bag_loss(
+        bag: Path, workdir: Path, seen: Sequence[float], walls: Sequence[float], killed: float
+    ) -> int:
+        """``/sim/state`` messages the recorder had for longer than the README's bound when it
+        was killed (its ``flush_period``, 1 s, plus its lag, up to 0.85 s measured: 2 s of wall
+        time), and which the bag recovered from its complete chunks lacks."""
+        fixed = workdir / "recovered"
+        try:
+            recover(bag, fixed)
+            stamps = set(_bag_counts(fixed, ["/sim/state"])["/sim/state"])
+        except (UvError, OSError) as exc:
+            _log(f"the killed recorder's bag {bag} cannot be recovered: {exc}")
+            stamps = set()
+        due = [t for t, w in zip(seen, walls, strict=True) if w < killed - KILL_LOSS_WALL_S]
+        return sum(1 for t in due if t not in stamps)
+
+    @staticmethod
     def _recover(obs: Observer, rec: Record, mode: str) -> None:
         """Ask for the mode again once the cause is gone: 3 s of sim time after, then every
         2 s while it is refused (a restarted node takes a few rounds to be heard), up to 20 s;
@@ -737,6 +765,8 @@ class Campaign:
         if fault.kind in ("kill", "stop"):
             proc = graph.procs[fault.target]
             proc.send_signal(signal.SIGKILL if fault.kind == "kill" else signal.SIGSTOP)
+            if fault.kind == "kill" and fault.target == "bag_record":
+                obs.kill_wall = time.monotonic()
             _log(f"{fault.name}: {fault.kind} at {obs.now:.2f} s")
             if fault.target == "simulator":
                 if fault.kind == "stop":
