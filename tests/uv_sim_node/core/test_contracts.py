@@ -16,6 +16,8 @@ from uv_sim_node.core.contracts import (
     RefusalLog,
     contract_for,
     judge,
+    thrust_problem,
+    wrench_problem,
 )
 
 NS = 1_000_000_000
@@ -175,3 +177,27 @@ def test_log_is_throttled_per_topic_and_kind_and_counts_all() -> None:
     )
     assert log.counts == {"/a": 5, "/b": 1}
     assert log.total == 6
+
+
+def test_a_wrench_must_be_six_finite_numbers() -> None:
+    assert wrench_problem("/surface/teleop/body_command", [1.0, 0, 0, 0, 0, -2.0]) is None
+    bad = wrench_problem("/surface/teleop/body_command", [1.0, 0, 0, 0, float("inf"), 0])
+    assert bad == Refusal(
+        Kind.VALUE, "refused /surface/teleop/body_command: wrench M = inf is not finite"
+    )
+
+
+def test_a_thrust_must_be_finite_and_within_the_drive_by_1_percent() -> None:
+    limits = [(784.0, 1394.0), (784.0, 1394.0)]
+    topic = "/vehicle/thruster_command"
+    assert thrust_problem(topic, [1394.0 * 1.0099, -784.0 * 1.0099], limits) is None
+    nan = thrust_problem(topic, [0.0, float("nan")], limits)
+    assert nan is not None
+    assert nan.reason == "refused /vehicle/thruster_command: thrust[1] = nan is not finite"
+    big = thrust_problem(topic, [1e30, 0.0], limits)
+    assert big is not None
+    assert big.kind is Kind.VALUE
+    assert big.reason == (
+        "refused /vehicle/thruster_command: thrust[0] = 1e+30 N is beyond the drive's -784..1394 N"
+    )
+    assert thrust_problem(topic, [0.0, -784.0 * 1.02], limits) is not None

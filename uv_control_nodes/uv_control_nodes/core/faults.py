@@ -333,8 +333,10 @@ def _recorder_loss(fault: Fault) -> str:
     if fault.target != "bag_record":
         return ""
     if fault.kind == "kill":
-        return "; the bag, recovered, lacks nothing older than 2 s of wall time (README: "
-        "flush_period 1 s + the recorder's lag)"
+        return (
+            "; the bag, recovered, lacks nothing older than 2 s of wall time (README: "
+            "flush_period 1 s + the recorder's lag)"
+        )
     return "; nothing lost at the clean stop"
 
 

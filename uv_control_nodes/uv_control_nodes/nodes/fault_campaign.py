@@ -82,7 +82,7 @@ FIRST = 6.0  # s of sim time before the first fault: the loop settled, the mode 
 SYNC_TIMEOUT = 2.0  # s of wall time the world waits for a silent participant (default 10)
 INJECTED_SEQ = 4_000_000_000
 """The body_seq of the campaign's bad thruster commands (the interpreter's count from 1)."""
-REFUSAL_WORDS = ("clip", "refus", "reject", "invalid", "not finite", "ignor", "bad ")
+REFUSAL_WORDS = ("no update", "clip", "refus", "reject", "invalid", "not finite", "ignor", "bad ")
 
 
 def _log(text: str) -> None:

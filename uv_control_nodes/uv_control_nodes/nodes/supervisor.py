@@ -84,6 +84,7 @@ from uv_msgs.msg import (
     SupervisorStatus,
 )
 from uv_msgs.srv import SetMode, SetSetpoint
+from uv_sim_node.core.contracts import wrench_problem
 from uv_sim_node.core.errors import ConfigError
 from uv_sim_node.core.kinematics import quaternion_to_euler, warm_up
 from uv_sim_node.core.scenario import publish_every
@@ -289,7 +290,11 @@ class SupervisorNode(Node):
     def _on_demand(self, source: str, msg: BodyCommand) -> None:
         self.heard_from.add(source)
         self._wall()
-        out = self.core.on_demand(source, stamp_s(msg.header.stamp), wrench_of(msg))
+        wrench = wrench_of(msg)
+        refusal = wrench_problem(self._topic(source), wrench.tolist())
+        if refusal is not None:
+            self.part.gate.refuse(self._topic(source), refusal)  # the core drops it too
+        out = self.core.on_demand(source, stamp_s(msg.header.stamp), wrench)
         if out is not None:
             self._forward(out, msg.header.stamp)
         self._publish_status_if_due()

@@ -28,6 +28,7 @@ command 3 s (it comes straight from the interpreter: only the realtime skew make
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import Enum
 
@@ -43,6 +44,8 @@ __all__ = [
     "RefusalLog",
     "contract_for",
     "judge",
+    "thrust_problem",
+    "wrench_problem",
 ]
 
 BODY_FRAME = "base_link_frd"
@@ -85,6 +88,7 @@ class Kind(Enum):
     FRAME = "frame"
     STALE = "stale"
     AHEAD = "ahead"
+    VALUE = "value"  # the header is good, a number of the body is not (non-finite, too big)
 
 
 @dataclass(frozen=True)
@@ -179,6 +183,36 @@ def contract_for(topic: str) -> Contract | None:
     for n in (2, 1):
         if len(parts) > n and "/".join(parts[-n:]) in TABLE:
             return TABLE["/".join(parts[-n:])]
+    return None
+
+
+def wrench_problem(topic: str, wrench: Sequence[float]) -> Refusal | None:
+    """A body command's wrench that is not six finite numbers, as a refusal (None: it is)."""
+    for i, w in enumerate(wrench):
+        if not math.isfinite(w):
+            axis = "XYZKMN"[i] if i < 6 else str(i)
+            return Refusal(Kind.VALUE, f"refused {topic}: wrench {axis} = {w!r} is not finite")
+    return None
+
+
+def thrust_problem(
+    topic: str, thrust: Sequence[float], limits: Sequence[tuple[float, float]]
+) -> Refusal | None:
+    """A thruster command beyond what the drives can do (None: it is within).
+
+    Non-finite thrusts, and thrusts beyond a thruster's limits by more than 1 % (the interpreter
+    never sends those: it saturates keeping the direction), as a refusal naming the first.
+    """
+    for i, f in enumerate(thrust):
+        low, high = limits[i] if i < len(limits) else (math.inf, math.inf)
+        if not math.isfinite(f):
+            return Refusal(Kind.VALUE, f"refused {topic}: thrust[{i}] = {f!r} is not finite")
+        if not -1.01 * low <= f <= 1.01 * high:
+            return Refusal(
+                Kind.VALUE,
+                f"refused {topic}: thrust[{i}] = {f:g} N is beyond the drive's "
+                f"-{low:g}..{high:g} N",
+            )
     return None
 
 

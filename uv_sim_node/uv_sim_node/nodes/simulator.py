@@ -56,6 +56,7 @@ from sensor_msgs.msg import Imu, Range
 from std_msgs.msg import Float64
 
 from uv_msgs.msg import Depth, SonarPing, SupervisorStatus, ThrusterCommand, VehicleState
+from uv_sim_node.core.contracts import thrust_problem
 from uv_sim_node.core.drive_failsafe import DriveFailsafe
 from uv_sim_node.core.errors import ConfigError
 from uv_sim_node.core.kinematics import euler_to_quaternion
@@ -245,6 +246,14 @@ class SimulatorNode(Node):
                 f"{list(msg.name)}; ignored",
                 throttle_duration_sec=5.0,
             )
+            return
+        limits = [(t.max_reverse, t.max_forward) for t in self.sim.vehicle.thrusters]
+        refusal = thrust_problem("/vehicle/thruster_command", list(msg.thrust), limits)
+        if refusal is not None:
+            # The drives ignore a corrupt frame and keep the last good one (their failsafe
+            # stops them if no good one follows); the interpreter never sends such a command.
+            self.rejected_commands += 1
+            self.gate.refuse("/vehicle/thruster_command", refusal)
             return
         try:
             self.sim.command_thrusters(np.asarray(msg.thrust), np.asarray(msg.angle))
