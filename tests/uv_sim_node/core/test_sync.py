@@ -227,6 +227,25 @@ def test_world_round_next_stop_and_drop() -> None:
     assert world.open(200 * MS).participants == ("a", "b"), "back from the next round"
 
 
+def test_a_late_joiner_stops_waiting_for_a_member_never_heard_from() -> None:
+    """A restarted participant in a round listing "c", whose hello it never got: it waits, gives
+    up on c (the node does so after sync_timeout), closes; once c is heard from, c counts."""
+    ledger = Ledger("b", {"/cmd": 0})
+    ledger.heard(Done(WORLD, 500 * MS, world=True, participants=("a", "b", "c")))
+    ledger.heard(Done("a", 500 * MS, topics=("/cmd",), sent=(0,)))
+    assert not ledger.complete()
+    assert ledger.missing() == ["c: not heard from"]
+    ledger.give_up_on(["c", "a"])  # a has been heard from: it stays waited for
+    assert ledger.complete()
+    assert ledger.members() == (WORLD, "a")
+    ledger.finish(NEVER)
+    ledger.heard(Done(WORLD, 600 * MS, world=True, participants=("a", "b", "c")))
+    ledger.heard(Done("a", 600 * MS, topics=("/cmd",), sent=(0,)))
+    ledger.heard(Done("c", JOINED, topics=("/cmd",), sent=(1,)))
+    assert "c" in ledger.members(), "heard from again: waited for"
+    assert not ledger.complete(), "c's message has not come"
+
+
 def test_a_world_nobody_stops_still_ticks_every_max_round() -> None:
     """Members that only react (or none left after a drop): the next round is at most
     MAX_ROUND_NS after the open one, never the run's end in one leap."""

@@ -641,7 +641,7 @@ class Campaign:
                 raise RuntimeError(f"the world never reached {FIRST:g} s of sim time")
             for i, fault in enumerate(faults):
                 start = FIRST + i * run.window
-                obs.spin_until(lambda s=start: obs.now >= s, 120.0 + run.window)  # type: ignore[misc]
+                self._wait_for(obs, start, 120.0 + run.window, chatty=run.window > 60.0)
                 self._sample_memory(graph, obs.now)
                 # The link's delay is there from t = 0: so is its window.
                 begun = 0.0 if fault.kind == "delay" else obs.now
@@ -734,6 +734,20 @@ class Campaign:
             stamps = set()
         due = [t for t, w in zip(seen, walls, strict=True) if w < killed - KILL_LOSS_WALL_S]
         return sum(1 for t in due if t not in stamps)
+
+    @staticmethod
+    def _wait_for(obs: Observer, t: float, wall_s: float, *, chatty: bool) -> None:
+        """Spin until sim time ``t`` (at most ``wall_s`` of wall time without progress); a
+        long wait (the soak's) says where the world is every minute."""
+        last, last_t = time.monotonic(), obs.now
+        while obs.now < t:
+            obs.spin_until(lambda: obs.now >= t, 60.0 if chatty else wall_s)
+            if obs.now > last_t:
+                last, last_t = time.monotonic(), obs.now
+            elif time.monotonic() - last > wall_s:
+                return
+            if chatty and obs.now < t:
+                _log(f"  t = {obs.now:.0f} s of sim time")
 
     @staticmethod
     def _recover(obs: Observer, rec: Record, mode: str) -> None:

@@ -260,6 +260,8 @@ class Ledger(_Counts):
         self._rounds: list[_Round] = []
         self.finished_ns = JOINED
         self._newest_ns = JOINED  # the newest round the world has opened
+        # Members never heard from that we stopped waiting for (see give_up_on).
+        self._unheard: set[str] = set()
 
     def heard(self, done: Done) -> bool:
         """As :meth:`_Counts.heard`; a world's done also opens its round or renews its list.
@@ -268,6 +270,7 @@ class Ledger(_Counts):
             Whether anything changed.
         """
         changed = super().heard(done)
+        self._unheard.discard(done.node)
         if done.world and done.through_ns > self._newest_ns:
             self._newest_ns = done.through_ns
             self._rounds.append(_Round(done.through_ns, tuple(done.participants)))
@@ -293,7 +296,19 @@ class Ledger(_Counts):
         round that opened before it was dropped.
         """
         others = self._rounds[-1].participants if self._rounds else ()
-        return (WORLD, *(n for n in others if n not in (self.name, WORLD)))
+        skip = (self.name, WORLD, *self._unheard)
+        return (WORLD, *(n for n in others if n not in skip))
+
+    def give_up_on(self, names: Sequence[str]) -> None:
+        """Stop waiting for members never heard from (no hello, no done) until they are.
+
+        A participant that joins late (restarted) hears the others' hellos from their latched
+        topic, but one can be missing: then the round waited for ever for "position_controller:
+        not heard from" (found by the fault campaign's soak: a restarted interpreter stalled
+        every round for ``sync_timeout``). A member that fed us would have been heard from; one
+        never heard from in ``sync_timeout`` does not feed us, or is gone.
+        """
+        self._unheard.update(n for n in names if n not in self.latest)
 
     def complete(self) -> bool:
         """Whether the pending round may close now (the fast check; see :meth:`missing`)."""

@@ -454,12 +454,17 @@ class Participant:
             return
         self._warned_at = now
         missing = self.ledger.missing()
+        unheard = [m.split(":", 1)[0] for m in missing if m.endswith(": not heard from")]
+        if len(unheard) != len(missing):
+            unheard = []  # others are waited for too: not yet
+        self.ledger.give_up_on(unheard)
         lost = self.ledger.rebase() if all(": done" not in m and "heard" not in m
                                            for m in missing) else []  # fmt: skip
         self.node.get_logger().warning(
             f"sync: round t={_sec(self.ledger.pending())} s still waits after "
             f"{now - self._waiting_since:.1f} s for {missing}"
             + (f"; written off as lost: {lost}" if lost else "")
+            + (f"; no longer waiting for {unheard}, never heard from" if unheard else "")
         )
         self.advance()
 
