@@ -24,7 +24,7 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Empty
 
 from uv_control_nodes.core.graph_plan import GraphPlan
-from uv_sim_node.core.domains import next_domain
+from uv_sim_node.core.domains import next_domain, release_domain
 
 __all__ = ["Graph", "executable", "graph_fixture", "isolated_env", "next_domain"]
 
@@ -233,6 +233,7 @@ def graph_fixture(tmp_path: Path) -> Iterator[Graph]:
         yield graph
     finally:
         codes = graph.stop()
+        release_domain(graph.domain)
     # -SIGALRM: stopped cleanly, and the middleware's teardown hung past the node's 1 s alarm
     # (uv_sim_node.nodes.shell.run_node); a Fast DDS fault, not the node's.
     hung = [n for n, c in codes.items() if c == -signal.SIGALRM]

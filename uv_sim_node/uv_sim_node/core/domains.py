@@ -13,11 +13,11 @@ import os
 import random
 from pathlib import Path
 
-__all__ = ["LOCKS", "next_domain", "release_domains"]
+__all__ = ["LOCKS", "next_domain", "release_domain", "release_domains"]
 
 LOCKS = Path(os.environ.get("TMPDIR", "/tmp")) / "uv-sim-test-domains"
-FIRST, COUNT = 110, 120
-"""Ids 110-229: valid for Fast DDS (its port arithmetic allows up to 232) and clear of the
+FIRST, COUNT = 20, 210
+"""Ids 20-229: valid for Fast DDS (its port arithmetic allows up to 232) and clear of the
 low ids a user's own graph is likely on."""
 
 _domains = itertools.count(random.SystemRandom().randrange(COUNT))
@@ -67,6 +67,17 @@ def next_domain() -> int:
         if _reserve(domain):
             return domain
     raise RuntimeError(f"no free ROS domain id: all {COUNT} are locked in {LOCKS}")
+
+
+def release_domain(domain: int) -> None:
+    """Give back one of this process's domains, once its graph has stopped.
+
+    A test session starts more graphs than there are ids.
+    """
+    lock = LOCKS / f"{domain}.lock"
+    if lock in _held:
+        _held.remove(lock)
+        lock.unlink(missing_ok=True)
 
 
 @atexit.register
