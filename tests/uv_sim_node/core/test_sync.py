@@ -246,6 +246,32 @@ def test_a_late_joiner_stops_waiting_for_a_member_never_heard_from() -> None:
     assert not ledger.complete(), "c's message has not come"
 
 
+def test_a_late_joiner_writes_off_what_was_sent_before_it_listened() -> None:
+    """Restarted at t = 12 s: the world's IMU count runs from its start (1200); the joiner's
+    first round closes once the senders are done, without waiting for the 1200; from then on
+    every message counts again."""
+    ledger = Ledger("c", {"/imu": 0})
+    ledger.heard(Done(WORLD, 12_000 * MS, world=True, participants=("c",),
+                      topics=("/imu",), sent=(1200,)))  # fmt: skip
+    ledger.received("/imu")  # the round's own message came
+    assert ledger.complete(), ledger.missing()
+    ledger.finish(NEVER)
+    ledger.heard(Done(WORLD, 12_100 * MS, world=True, participants=("c",),
+                      topics=("/imu",), sent=(1210,)))  # fmt: skip
+    assert not ledger.complete(), "the next round's messages are waited for"
+    for _ in range(9):
+        ledger.received("/imu")
+    assert ledger.missing() == ["/imu: 1 message(s) not received"]
+    ledger.received("/imu")
+    assert ledger.complete()
+
+
+def test_a_participant_there_from_the_start_writes_nothing_off() -> None:
+    ledger = Ledger("c", {"/imu": 0})
+    ledger.heard(Done(WORLD, 0, world=True, participants=("c",), topics=("/imu",), sent=(1,)))
+    assert not ledger.complete(), "the t = 0 IMU is waited for"
+
+
 def test_a_world_nobody_stops_still_ticks_every_max_round() -> None:
     """Members that only react (or none left after a drop): the next round is at most
     MAX_ROUND_NS after the open one, never the run's end in one leap."""

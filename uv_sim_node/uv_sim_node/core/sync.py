@@ -262,6 +262,8 @@ class Ledger(_Counts):
         self._newest_ns = JOINED  # the newest round the world has opened
         # Members never heard from that we stopped waiting for (see give_up_on).
         self._unheard: set[str] = set()
+        # Joined a world already under way (restarted): what was sent before is not ours.
+        self._late = False
 
     def heard(self, done: Done) -> bool:
         """As :meth:`_Counts.heard`; a world's done also opens its round or renews its list.
@@ -272,6 +274,8 @@ class Ledger(_Counts):
         changed = super().heard(done)
         self._unheard.discard(done.node)
         if done.world and done.through_ns > self._newest_ns:
+            if self._newest_ns == JOINED and done.through_ns > 0:
+                self._late = True
             self._newest_ns = done.through_ns
             self._rounds.append(_Round(done.through_ns, tuple(done.participants)))
         elif done.world:
@@ -325,6 +329,12 @@ class Ledger(_Counts):
             lag = self.feeds(who)
             if lag is not None and done.through_ns < (t_ns if lag == 0 else self.finished_ns):
                 return False
+        if self._late:
+            # A late joiner's first round: the senders' counts run from their start, ours from
+            # ours; what they sent before we listened will never come (a restarted controller
+            # waited sync_timeout for 747 IMU messages of before its time, and fell silent).
+            self._late = False
+            self.rebase()
         return all(self.shortfall(topic, members) <= 0 for topic in self.inputs)
 
     def missing(self) -> list[str]:
@@ -367,6 +377,7 @@ class Ledger(_Counts):
             raise ValueError("no open round to finish")
         if not self.takes_part():
             self.rebase()
+        self._late = False  # aligned: by that rebase, or by complete()'s for a listed round
         r = self._rounds.pop(0)
         self.finished_ns = r.t_ns
         return self.own(r.t_ns, next_ns)
