@@ -42,6 +42,24 @@ def implausible_depth(depth: float) -> str:
     return ""
 
 
+FIX_RANGE = 1.0e6
+"""m, the farthest a ship's tracking fix may place the vehicle from the map's origin in north
+or east (1000 km: the map is a local NED frame, ch. 5.4's fix a few hundred metres off)."""
+
+
+def implausible_fix(x: float, y: float, z: float) -> str:
+    """Why a finite position fix cannot be one ("" when it can, or when it is not finite).
+
+    A fix at 1e30 m reached the position observer, whose redesign failed as with the depth
+    (found by the fault campaign in position and bottom following).
+    """
+    if all(math.isfinite(v) for v in (x, y, z)):
+        if abs(x) > FIX_RANGE or abs(y) > FIX_RANGE:
+            return f"position fix ({x:g}, {y:g}) m is beyond {FIX_RANGE:g} m of the origin"
+        return implausible_depth(z).replace("depth", "position fix depth", 1)
+    return ""
+
+
 @dataclass(frozen=True)
 class SonarEcho:
     """One sonar ping as it reached the surface (``sensor_msgs/Range`` / ``uv_msgs/SonarPing``).

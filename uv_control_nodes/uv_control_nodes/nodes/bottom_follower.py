@@ -57,7 +57,7 @@ import numpy as np
 from geometry_msgs.msg import PointStamped, Vector3Stamped
 
 from uv_control_nodes.core.bottom_follow import MODE, BottomFollower, make_controller
-from uv_control_nodes.core.measurement import BodyController, take_fix
+from uv_control_nodes.core.measurement import BodyController, implausible_fix, take_fix
 from uv_control_nodes.nodes.controller_shell import ControllerShell
 from uv_msgs.msg import BottomFollowStatus
 from uv_msgs.srv import SetSetpoint
@@ -142,6 +142,12 @@ class BottomFollowerNode(ControllerShell):
 
     def _on_fix(self, msg: PointStamped) -> None:
         p = msg.point
+        why = implausible_fix(float(p.x), float(p.y), float(p.z))
+        if why:
+            self.get_logger().warning(
+                f"refused /surface/position_fix: {why}", throttle_duration_sec=5.0
+            )
+            return
         self.fixes.append((stamp_ns(msg.header.stamp), np.array([p.x, p.y, p.z], dtype=float)))
 
 

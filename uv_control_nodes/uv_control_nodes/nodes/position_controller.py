@@ -48,7 +48,7 @@ import numpy as np
 from geometry_msgs.msg import PointStamped
 
 from uv_control_nodes.core.closed_loop import ControlSpec, position_controller
-from uv_control_nodes.core.measurement import BodyController, take_fix
+from uv_control_nodes.core.measurement import BodyController, implausible_fix, take_fix
 from uv_control_nodes.nodes.controller_shell import ControllerShell
 from uv_sim_node.core.allocation import Allocator, exclusive_with_orientation
 from uv_sim_node.core.scenario import Scenario
@@ -100,6 +100,12 @@ class PositionControllerNode(ControllerShell):
 
     def _on_fix(self, msg: PointStamped) -> None:
         p = msg.point
+        why = implausible_fix(float(p.x), float(p.y), float(p.z))
+        if why:
+            self.get_logger().warning(
+                f"refused /surface/position_fix: {why}", throttle_duration_sec=5.0
+            )
+            return
         self.fixes.append((stamp_ns(msg.header.stamp), np.array([p.x, p.y, p.z], dtype=float)))
 
 
