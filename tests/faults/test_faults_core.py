@@ -238,3 +238,10 @@ def test_the_soak_is_a_fault_every_period_in_turn() -> None:
     for bad in ((0.0, 300.0), (2.0, -1.0), (math.inf, 300.0), (0.01, 300.0)):
         with pytest.raises(ValueError, match="--soak"):
             soak(*bad)
+
+
+def test_in_manual_a_lost_link_owes_no_fallback_but_the_thrusters_stop() -> None:
+    want = expect(Fault("manual", "kill", "link"))
+    assert want.fallback is None
+    assert want.thrust_stop
+    assert expect(Fault("position", "kill", "link")).fallback == "link lost"

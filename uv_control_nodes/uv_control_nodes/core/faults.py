@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from enum import StrEnum
 
 __all__ = [
@@ -342,6 +342,18 @@ def _recorder_loss(fault: Fault) -> str:
 
 def expect(fault: Fault) -> Expectation:
     """The reaction :func:`judge` asserts for ``fault`` (docs/reliability.md's column)."""
+    want = _expect(fault)
+    if fault.mode == "manual" and want.fallback not in (None, "any"):
+        # In manual there is no mode to fall back from: the rest of the reaction stands.
+        return replace(
+            want,
+            fallback=None,
+            text=want.text.split("; ", 1)[-1] + " (in manual: no mode to fall back from)",
+        )
+    return want
+
+
+def _expect(fault: Fault) -> Expectation:
     auto = fault.mode != "manual"
     slack = 0.5  # s of sim time: a round or two, and the kill landing inside one
     if fault.kind in ("kill", "stop"):

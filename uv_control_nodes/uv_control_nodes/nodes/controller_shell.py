@@ -63,7 +63,7 @@ from uv_control_nodes.core.supervisor import control_section
 from uv_control_nodes.nodes.supervised import Supervision
 from uv_msgs.msg import BodyCommand, ControllerStatus, Depth, SonarPing
 from uv_sim_node.core.allocation import Allocator
-from uv_sim_node.core.errors import MISSING, ConfigError, ModelError
+from uv_sim_node.core.errors import MISSING, ConfigError, UvError
 from uv_sim_node.core.kinematics import quaternion_to_euler, warm_up
 from uv_sim_node.core.scenario import Scenario, publish_every
 from uv_sim_node.core.sync import NEVER, ceil_to_step
@@ -222,11 +222,26 @@ class ControllerShell(Node):
                 lambda msg, spec=sonar: self._on_range(spec, msg), SENSOR, hold=False,
             )  # fmt: skip
 
+    def _refused_ping(self, spec: SonarSpec, *values: float) -> bool:
+        # NaN is no reading (Inf is a Range's "no echo"): it reached the ALVIN servo's line fit
+        # and stopped the node (found by the fault campaign).
+        if any(math.isnan(v) for v in values):
+            self.get_logger().warning(
+                f"refused the {spec.name} sonar's ping: {list(values)} is not a reading",
+                throttle_duration_sec=5.0,
+            )
+            return True
+        return False
+
     def _on_range(self, spec: SonarSpec, msg: Range) -> None:
+        if self._refused_ping(spec, float(msg.range)):
+            return
         t_ns = stamp_ns(msg.header.stamp)
         self.pings[spec.name].append((t_ns, echo_from_range(spec, t_ns, float(msg.range))))
 
     def _on_ping(self, spec: SonarSpec, msg: SonarPing) -> None:
+        if self._refused_ping(spec, float(msg.range), float(msg.angle)):
+            return
         t_ns = stamp_ns(msg.header.stamp)
         echo = echo_from_ping(
             spec, t_ns, float(msg.range), float(msg.angle), bool(msg.valid), bool(msg.trusted)
@@ -314,7 +329,9 @@ class ControllerShell(Node):
             pings = self._take_pings(grid_ns)
             depth = self._depth_at(now_ns)
             demand = self.core.update(Measurement(t, euler, rates, depth, fix, pings))
-        except (DesignError, ModelError) as exc:
+        except UvError as exc:
+            # Any sample a core cannot use (a design, model, servo or line-fit error: a NaN from
+            # a bad message had stopped the ALVIN autopilot, found by the fault campaign).
             # No command: the interpreter's watchdog stops the thrusters if this persists.
             self.get_logger().warning(f"no update at t={t:.3f} s: {exc}", throttle_duration_sec=2.0)
             self._publish_status(msg.header.stamp, reason=f"no update: {exc}")
