@@ -40,7 +40,7 @@ from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PointStamped
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.highlevel import AnyReader
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, Joy, Range
@@ -75,6 +75,7 @@ from uv_sim_node.core.domains import next_domain
 from uv_sim_node.core.errors import UvError
 from uv_sim_node.core.scenario import load_scenario
 from uv_sim_node.core.vehicle import load_vehicle
+from uv_sim_node.nodes.shell import LATCHED
 
 PREFIX = "[faults] "
 GATE = "/faults/gate"
@@ -203,7 +204,6 @@ class Observer:
     """The campaign's node: hears the graph, asks the supervisor, injects bad messages."""
 
     def __init__(self, domain: int) -> None:
-
         self.rclpy = rclpy
         self.context = Context()
         rclpy.init(context=self.context, domain_id=domain)
@@ -213,12 +213,7 @@ class Observer:
         qos = QoSProfile(
             history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE
         )
-        latched = QoSProfile(
-            history=HistoryPolicy.KEEP_LAST,
-            depth=1,
-            reliability=ReliabilityPolicy.RELIABLE,
-            durability=DurabilityPolicy.TRANSIENT_LOCAL,
-        )
+        latched = LATCHED  # the supervisor's status is latched
         self.now = 0.0
         self.wall_of_last_clock = time.monotonic()
         self.commands: list[tuple[float, list[float]]] = []
