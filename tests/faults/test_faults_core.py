@@ -14,6 +14,7 @@ from uv_control_nodes.core.faults import (
     Fault,
     FaultClass,
     Record,
+    bag_shortfall,
     campaign,
     expect,
     judge,
@@ -245,3 +246,54 @@ def test_in_manual_a_lost_link_owes_no_fallback_but_the_thrusters_stop() -> None
     assert want.fallback is None
     assert want.thrust_stop
     assert expect(Fault("position", "kill", "link")).fallback == "link lost"
+
+
+# -- the bag's shortfall ---------------------------------------------------------------------
+
+
+def _heard(
+    seqs: list[int], t0: float = 0.0, wall0: float = 100.0
+) -> list[tuple[int, float, float]]:
+    """Messages ``seqs`` at 10 Hz of sim time from ``t0``, heard 0.1 s of wall time apart."""
+    return [(s, t0 + 0.1 * i, wall0 + 0.1 * i) for i, s in enumerate(seqs)]
+
+
+def test_a_bag_with_everything_heard_lacks_nothing() -> None:
+    heard = _heard(list(range(1, 51)))
+    assert bag_shortfall(heard, [(s, t) for s, t, _w in heard]) == 0
+    assert bag_shortfall(heard, [(s, t) for s, t, _w in heard] + [(99, 9.9)]) == 0  # more: fine
+
+
+def test_every_hole_of_one_life_counts_first_middle_and_last() -> None:
+    heard = _heard(list(range(1, 51)))
+    recorded = [(s, t) for s, t, _w in heard]
+    assert bag_shortfall(heard, recorded[1:]) == 1  # the first life owes its first message
+    assert bag_shortfall(heard, recorded[:20] + recorded[23:]) == 3
+    assert bag_shortfall(heard, recorded[:-2]) == 2  # no kill: its last ones count too
+    assert bag_shortfall(heard, []) == 50
+
+
+def test_a_restarted_publisher_owes_nothing_before_the_bag_first_heard_it() -> None:
+    before = _heard(list(range(1, 31)))
+    after = _heard(list(range(1, 21)), t0=10.0, wall0=110.0)  # seq from 1 again: a restart
+    recorded = [(s, t) for s, t, _w in before] + [(s, t) for s, t, _w in after[2:]]
+    assert bag_shortfall(before + after, recorded) == 0
+    # ... but a hole after it counts, and so does a life the bag has nothing of.
+    assert bag_shortfall(before + after, recorded[:35] + recorded[36:]) == 1
+    assert bag_shortfall(before + after, recorded[:30]) == 20
+
+
+def test_a_killed_publisher_owes_only_what_it_sent_about_its_kill() -> None:
+    heard = _heard(list(range(1, 31)))  # heard from wall 100.0 to 102.9
+    recorded = [(s, t) for s, t, _w in heard][:-3]
+    assert bag_shortfall(heard, recorded, kills=[103.0]) == 0
+    assert bag_shortfall(heard, recorded, kills=[110.0]) == 3  # killed long after: a loss
+    assert bag_shortfall(heard, recorded[:10] + recorded[11:], kills=[103.0]) == 1
+
+
+def test_same_stamp_other_seq_is_another_message() -> None:
+    heard = [(1, 0.0, 100.0), (2, 0.0, 100.1), (3, 0.0, 100.2)]
+    assert bag_shortfall(heard, [(1, 0.0), (3, 0.0)]) == 1
+    states = [(0, 0.02 * i, 100.0 + 0.02 * i) for i in range(100)]  # no seq: one life
+    recorded = [(0, t) for _s, t, _w in states]
+    assert bag_shortfall(states, recorded[:25] + recorded[26:]) == 1

@@ -26,7 +26,8 @@ from sensor_msgs.msg import Range
 from tests.graph.harness import Graph, executable, isolated_env
 from uv_control_nodes.core.graph_plan import plan_graph
 from uv_msgs.msg import ThrusterCommand, VehicleState
-from uv_sim_node.core.scenario import load_scenario
+from uv_sim_node.core.scenario import load_scenario, publish_every
+from uv_sim_node.core.vehicle import load_vehicle
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 THRUSTER_TIMEOUT = 1.0  # s of sim time: the simulator's default
@@ -34,6 +35,12 @@ THRUSTER_TIMEOUT = 1.0  # s of sim time: the simulator's default
 
 def _t(stamp: Any) -> float:
     return int(stamp.sec) + int(stamp.nanosec) * 1e-9
+
+
+def _lacking(msgs: list[Range], period: float, until: float) -> list[float]:
+    """The ping times from 0 through ``until`` (one every ``period`` s) of which no message came."""
+    have = {round(_t(m.header.stamp) / period) for m in msgs}
+    return [k * period for k in range(int(until / period + 1e-9) + 1) if k not in have]
 
 
 def test_the_drives_cut_the_thrust_when_the_interpreter_dies(graph: Graph) -> None:
@@ -107,8 +114,16 @@ def test_sonar_blind_and_stuck_in_their_windows_only(graph: Graph) -> None:
     plan = plan_graph(scenario, pacing="sync", realtime_factor=0.0, duration=9.0)
     graph.start_plan(plan, {"simulator": (f"sensor_faults:={faults}",)})
     graph.open_gate()
-    assert graph.spin_until(lambda: bool(d_msgs) and _t(d_msgs[-1].header.stamp) >= 8.5, 120.0), (
-        "the run did not reach 8.5 s"
+    # Every ping through 8.5 s, of both: a reliable sample lost on the way is repaired at the
+    # writer's next heartbeat, seconds later, after newer ones of the other sonar (a CI run
+    # judged C's window before its pings came).
+    vehicle = load_vehicle(scenario.vehicle)
+    period = {s.name: publish_every(s.rate, scenario.dt) * scenario.dt for s in vehicle.sonars}
+    lacking = lambda: {  # noqa: E731
+        name: _lacking(msgs, period[name], 8.5) for name, msgs in (("C", c_msgs), ("D", d_msgs))
+    }
+    assert graph.spin_until(lambda: not any(lacking().values()), 120.0), (
+        f"pings through 8.5 s never came: {lacking()}"
     )
     c = [(_t(m.header.stamp), float(m.range)) for m in c_msgs]
     d = [(_t(m.header.stamp), float(m.range)) for m in d_msgs]

@@ -16,7 +16,10 @@ What every fault is judged on, whatever it is (the campaign's invariants):
   simulator applies (``/sim/state``) is finite and within the thruster's limits;
 * no node writes a Python traceback, and every node still up at the end exits with code 0;
 * on a clean stop the bag has every message the campaign's own observer heard on the topics
-  it compares (the recorder's loss on a SIGKILL is bounded in the README: one flush period).
+  it compares (the recorder's loss on a SIGKILL is bounded in the README: one flush period),
+  but for what no recorder can have (:func:`bag_shortfall`): a restarted publisher's first
+  messages, sent before discovery matched it to the recorder, and a killed one's last, which
+  it sent to some readers only.
 
 What each fault adds (:func:`expect`): the supervisor's fallback and its reason, the thrusters'
 stop (the interpreter's watchdog when the surface's commands stop; the drives' own failsafe
@@ -39,6 +42,7 @@ __all__ = [
     "Record",
     "Run",
     "Verdict",
+    "bag_shortfall",
     "campaign",
     "expect",
     "judge",
@@ -338,6 +342,63 @@ def _recorder_loss(fault: Fault) -> str:
             "flush_period 1 s + the recorder's lag)"
         )
     return "; nothing lost at the clean stop"
+
+
+KILL_TAIL_WALL_S = 1.0
+"""s of wall time around a publisher's SIGKILL in which what the observer heard from it may be
+missing from the bag: DDS sends a sample to each matched reader in turn, and a writer killed
+between two of them leaves the rest without it."""
+
+
+def _incarnations(
+    heard: Sequence[tuple[int, float, float]],
+) -> list[list[tuple[int, float, float]]]:
+    """``heard`` cut where the sequence number goes back: a restarted sender counts from 1."""
+    out: list[list[tuple[int, float, float]]] = []
+    for item in heard:
+        if not out or item[0] < out[-1][-1][0]:
+            out.append([])
+        out[-1].append(item)
+    return out
+
+
+def bag_shortfall(
+    heard: Sequence[tuple[int, float, float]],
+    recorded: Iterable[tuple[int, float]],
+    kills: Sequence[float] = (),
+) -> int:
+    """Messages the observer heard that the bag lacks, of one topic with one publisher.
+
+    Args:
+        heard: ``(seq, stamp s, wall s received)`` in the order heard (``seq`` 0 for a topic
+            without one); a message is its ``(seq, stamp)``.
+        recorded: the bag's ``(seq, stamp)`` of the topic.
+        kills: wall times the publisher was SIGKILLed.
+
+    A restarted publisher (its ``seq`` starts again) owes the bag nothing before the bag's first
+    message of it: those went out before discovery had matched it to the recorder, which no
+    recorder can have (DDS's volatile durability; rosbag2 is no different). A killed one owes
+    nothing after the bag's last message of it that the observer heard within
+    :data:`KILL_TAIL_WALL_S` of the kill. Every other hole counts, and so does all of a
+    publisher's life of which the bag has nothing, and anything the first one sent.
+    """
+    have = set(recorded)
+    missing = 0
+    for k, life in enumerate(_incarnations(heard)):
+        got = [(seq, stamp) in have for seq, stamp, _w in life]
+        if not any(got):
+            missing += len(life)
+            continue
+        first = got.index(True) if k > 0 else 0
+        last = len(got) - 1 - got[::-1].index(True)
+        tail = [
+            w for (_s, _t, w), g in zip(life[last + 1 :], got[last + 1 :], strict=True) if not g
+        ]
+        missing += sum(1 for g in got[first : last + 1] if not g)
+        missing += sum(
+            1 for w in tail if not any(abs(w - kill) <= KILL_TAIL_WALL_S for kill in kills)
+        )
+    return missing
 
 
 def expect(fault: Fault) -> Expectation:

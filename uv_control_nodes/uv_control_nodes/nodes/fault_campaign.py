@@ -53,6 +53,7 @@ from uv_control_nodes.core.faults import (
     Record,
     Run,
     Verdict,
+    bag_shortfall,
     campaign,
     expect,
     judge,
@@ -221,9 +222,10 @@ class Observer:
         self.status: list[tuple[float, str, str, float]] = []
         self.states = 0
         self.body_seq = 0
-        self.bodies = 0
+        self.bodies: list[tuple[int, float, float]] = []  # (seq, stamp s, wall s) as heard
         self.state_walls: list[float] = []  # when each /sim/state came (wall s)
         self.kill_wall = math.nan  # when the recorder was killed (wall s), if it was
+        self.kills: dict[str, list[float]] = {}  # node -> when it was SIGKILLed (wall s)
         self.subs = [
             self.node.create_subscription(Clock, "/clock", self._on_clock, 10),
             self.node.create_subscription(VehicleState, "/sim/state", self._on_state, qos),
@@ -257,7 +259,8 @@ class Observer:
 
     def _on_body(self, msg: Any) -> None:
         self.body_seq = int(msg.seq)
-        self.bodies += 1
+        stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        self.bodies.append((self.body_seq, stamp, time.monotonic()))
 
     def _on_status(self, msg: Any) -> None:
         self.status.append(
@@ -317,6 +320,7 @@ class Observer:
 
 BAD = {"nan": math.nan, "inf": math.inf, "huge": 1e30}
 KILL_LOSS_WALL_S = 2.0
+RETRY_WALL_S = 1.0  # s of wall time at least between two asks for the mode (_recover)
 """s of wall time a killed recorder may lose (README "Bags": flush_period 1 s + its lag)."""
 STALE_S = 60.0
 """s: how old a stale message is, past any legitimate delay (core/contracts.py: 30 s for the
@@ -496,14 +500,16 @@ def _tracebacks(logs: dict[str, str]) -> dict[str, str]:
     return out
 
 
-def _bag_counts(bag: Path, topics: Sequence[str]) -> dict[str, list[float]]:
-    stamps: dict[str, list[float]] = {t: [] for t in topics}
+def _bag_counts(bag: Path, topics: Sequence[str]) -> dict[str, list[tuple[int, float]]]:
+    """Per topic, the bag's messages as ``(seq, stamp s)`` (``seq`` 0 for a type without)."""
+    found: dict[str, list[tuple[int, float]]] = {t: [] for t in topics}
     with AnyReader([bag], default_typestore=typestore()) as reader:
-        conns = [c for c in reader.connections if c.topic in stamps]
+        conns = [c for c in reader.connections if c.topic in found]
         for conn, _t, raw in reader.messages(connections=conns):
             msg: Any = reader.deserialize(raw, conn.msgtype)
-            stamps[conn.topic].append(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
-    return stamps
+            stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+            found[conn.topic].append((int(getattr(msg, "seq", 0)), stamp))
+    return found
 
 
 class Campaign:
@@ -514,8 +520,8 @@ class Campaign:
         self.verdicts: list[Verdict] = []
         # pid -> (node, [(sim s, RSS MiB)]): every process's memory at each fault and the end.
         self.memory: dict[int, tuple[str, list[tuple[float, float]]]] = {}
-        # topic -> (messages the observer heard, messages in the bag), at the clean stop.
-        self.bag_counts: dict[str, tuple[int, int]] = {}
+        # topic -> (messages the observer heard, in the bag, heard and lacking), at the clean stop.
+        self.bag_counts: dict[str, tuple[int, int, int]] = {}
 
     def _sample_memory(self, graph: Graph, t: float) -> None:
         for name, proc in graph.procs.items():
@@ -663,7 +669,8 @@ class Campaign:
             self._sample_memory(graph, obs.now)
             codes = graph.stop()
             obs_states = [t for t, _th, _z in obs.applied]
-            heard_bodies = obs.bodies
+            heard_bodies = list(obs.bodies)
+            kills = dict(obs.kills)
             killed_wall = obs.kill_wall
             state_walls = list(obs.state_walls)
             obs.close()
@@ -673,7 +680,8 @@ class Campaign:
         if math.isfinite(killed_wall):
             lost = self._killed_bag_loss(bag, workdir, obs_states, state_walls, killed_wall)
         else:
-            lost = self._bag_loss(bag, obs_states, faults, heard_bodies)
+            heard_states = [(0, t, w) for t, w in zip(obs_states, state_walls, strict=True)]
+            lost = self._bag_loss(bag, heard_states, heard_bodies, faults, kills)
         verdicts = []
         for fault, rec in zip(faults, records, strict=False):
             if math.isnan(rec.start):
@@ -694,24 +702,37 @@ class Campaign:
         return verdicts
 
     def _bag_loss(
-        self, bag: Path, seen: Sequence[float], faults: Sequence[Fault], bodies: int
+        self,
+        bag: Path,
+        states: Sequence[tuple[int, float, float]],
+        bodies: Sequence[tuple[int, float, float]],
+        faults: Sequence[Fault],
+        kills: dict[str, list[float]],
     ) -> int | None:
-        """Messages the observer heard and the bag lacks (None: not compared): every
-        ``/sim/state`` by its stamp, and the count of ``/surface/body_command``."""
+        """Messages the observer heard and the bag lacks (None: not compared), of
+        ``/sim/state`` (by stamp) and ``/surface/body_command`` (by seq and stamp), but for
+        what a restart or a kill of their publisher keeps from any recorder
+        (:func:`~uv_control_nodes.core.faults.bag_shortfall`)."""
         if any(f.target == "bag_record" for f in faults) or not bag.exists():
             return None
         try:
-            stamps = _bag_counts(bag, ["/sim/state", "/surface/body_command"])
+            found = _bag_counts(bag, ["/sim/state", "/surface/body_command"])
         except Exception as exc:
             _log(f"the bag {bag} cannot be read: {exc}")
-            return len(seen)
-        self.bag_counts = {
-            "/sim/state": (len(seen), len(stamps["/sim/state"])),
-            "/surface/body_command": (bodies, len(stamps["/surface/body_command"])),
+            return len(states)
+        heard = {
+            "/sim/state": (states, "simulator"),
+            "/surface/body_command": (bodies, "supervisor"),
         }
-        have = set(stamps["/sim/state"])
-        missing = sum(1 for t in seen if t not in have)
-        return missing + max(0, bodies - len(stamps["/surface/body_command"]))
+        self.bag_counts = {
+            topic: (
+                len(msgs),
+                len(found[topic]),
+                bag_shortfall(msgs, found[topic], kills.get(publisher, [])),
+            )
+            for topic, (msgs, publisher) in heard.items()
+        }
+        return sum(lacking for _h, _b, lacking in self.bag_counts.values())
 
     @staticmethod
     def _killed_bag_loss(
@@ -723,7 +744,7 @@ class Campaign:
         fixed = workdir / "recovered"
         try:
             recover(bag, fixed)
-            stamps = set(_bag_counts(fixed, ["/sim/state"])["/sim/state"])
+            stamps = {t for _seq, t in _bag_counts(fixed, ["/sim/state"])["/sim/state"]}
         except (UvError, OSError) as exc:
             _log(f"the killed recorder's bag {bag} cannot be recovered: {exc}")
             stamps = set()
@@ -747,13 +768,20 @@ class Campaign:
     @staticmethod
     def _recover(obs: Observer, rec: Record, mode: str) -> None:
         """Ask for the mode again once the cause is gone: 3 s of sim time after, then every
-        2 s while it is refused (a restarted node takes a few rounds to be heard), up to 20 s;
-        the last answer counts, with how long it took."""
+        2 s while it is refused (a restarted node takes a few rounds to be heard), 10 times;
+        the last answer counts, with how long it took.
+
+        The asks are also 1 s of wall time apart: a restarted node is heard once discovery
+        has matched it, which takes wall time, and a world in sync may run 20 s of sim time
+        in less (seen: a restarted supervisor not yet seeing the position controller)."""
         t0 = obs.now
         ok, reason = False, "never asked"
+        asked = -math.inf
         for attempt in range(10):
             ask_at = t0 + 3.0 + 2.0 * attempt
             obs.spin_until(lambda a=ask_at: obs.now >= a, 20.0)  # type: ignore[misc]
+            obs.spin_until(lambda w=asked: time.monotonic() >= w + RETRY_WALL_S, 2.0)  # type: ignore[misc]
+            asked = time.monotonic()
             ok, reason = obs.ask_mode(mode)
             if ok:
                 break
@@ -774,6 +802,8 @@ class Campaign:
         if fault.kind in ("kill", "stop"):
             proc = graph.procs[fault.target]
             proc.send_signal(signal.SIGKILL if fault.kind == "kill" else signal.SIGSTOP)
+            if fault.kind == "kill":
+                obs.kills.setdefault(fault.target, []).append(time.monotonic())
             if fault.kind == "kill" and fault.target == "bag_record":
                 obs.kill_wall = time.monotonic()
             _log(f"{fault.name}: {fault.kind} at {obs.now:.2f} s")
@@ -926,10 +956,16 @@ def _soak(args: argparse.Namespace) -> int:
         "|---|---|---|---|",
     ]
     lines += [f"| {name} | {a:.1f} | {b:.1f} | {b - a:+.1f} |" for name, a, b in growth]
-    lines += ["", "| topic | heard by the campaign | in the bag |", "|---|---|---|"]
-    lines += [f"| {t} | {h} | {b} |" for t, (h, b) in campaign_.bag_counts.items()]
+    lines += [
+        "",
+        "| topic | heard by the campaign | in the bag | heard, not in the bag |",
+        "|---|---|---|---|",
+    ]
+    lines += [f"| {t} | {h} | {b} | {n} |" for t, (h, b, n) in campaign_.bag_counts.items()]
     worst = max((b - a for _n, a, b in growth), default=0.0)
-    complete = bool(campaign_.bag_counts) and all(b >= h for h, b in campaign_.bag_counts.values())
+    complete = bool(campaign_.bag_counts) and not any(
+        n for _h, _b, n in campaign_.bag_counts.values()
+    )
     ok = all(v.handled for v in verdicts) and worst < SOAK_MEMORY_MIB and complete
     lines += [
         "",

@@ -200,9 +200,10 @@ class SimulatorNode(Node):
 
         # Don't start the world before the graph can hear it: commands sent before discovery
         # completes would be lost, and the run would not be the scenario. While waiting, the
-        # world stands at t = 0 and says so on /clock (and its sensors), so that the command
-        # path can prove itself end to end: with wait_for_command, the first thruster command
-        # that comes back (the answer to t = 0) starts the clock.
+        # world stands at t = 0 and says so on /clock (and, once every awaited subscriber is
+        # there, its sensors), so that the command path can prove itself end to end: with
+        # wait_for_command, the first thruster command that comes back (the answer to t = 0)
+        # starts the clock.
         self.wait_for = parse_wait_for(self.declare_parameter("wait_for_subscribers", [""]).value)
         self.wait_for_command = bool(self.declare_parameter("wait_for_command", False).value)
         self.startup_timeout = declare_float(self, "startup_timeout", 20.0, minimum=0.0)
@@ -300,7 +301,11 @@ class SimulatorNode(Node):
             ready = True
         if not ready:
             self._publish_clock()
-            self._publish_sensors()
+            if not missing:
+                # The first command is asked for (t = 0's sensors) only once everyone awaited
+                # listens: the surface answers at once, and a recorder not yet subscribed
+                # would lack its answers (fault campaign: the bag short of 6 commands).
+                self._publish_sensors()
             return False
         self.started = True
         self.wall_start = time.monotonic()
