@@ -3,6 +3,7 @@ first node that reads them, with the reason in its log, and never reach the thru
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 from typing import Any
 
@@ -97,9 +98,11 @@ def test_wrong_frame_stale_and_future_messages_are_refused(graph: Graph) -> None
     )
     graph.spin_for(1.0)
     interp = graph.log("thruster_interpreter")
-    assert "s is stale: 5.0 s older than now" in interp or "s is stale: 5.1 s older" in interp, (
-        interp[-1500:]
-    )
+    # 5 s older when sent; the interpreter judges it at its own time, later by the link's and
+    # the middleware's delay (more on a loaded machine: realtime pacing).
+    age = re.search(r"s is stale: ([0-9.]+) s older than now", interp)
+    assert age is not None, interp[-1500:]
+    assert 5.0 <= float(age.group(1)) < 6.0, age.group(0)
     assert "(max 1 s, the watchdog_timeout)" in interp
     sim = graph.log("simulator")
     assert "s is 1e+09 s ahead of now" in sim, sim[-1500:]

@@ -214,3 +214,19 @@ def test_bad_config_names_the_field() -> None:
         TeleopConfig(gains=GAINS, dead_zone=1.0)
     with pytest.raises(ConfigError, match="intervention_threshold"):
         TeleopConfig(gains=GAINS, intervention_threshold=0.0)
+
+
+def test_a_joy_no_gamepad_can_send_is_refused_naming_the_axis_and_value() -> None:
+    """Axes are in -1..1 (a driver's rounding allowed) and the mapping's axes must be there."""
+    core = Teleop(load_mapping("xbox"), TeleopConfig(gains=GAINS))
+    need = max(m.axis for m in core.mapping.axes.values())
+    good = [0.0] * (need + 1)
+    assert core.joy_problem(good) == ""
+    assert core.joy_problem([1.005, *good[1:]]) == ""
+    for bad in (math.nan, math.inf, -math.inf, 1e30, -1.5):
+        axes = list(good)
+        axes[need] = bad
+        assert core.joy_problem(axes) == f"axes[{need}] = {bad!r} is not in -1..1"
+    short = core.joy_problem(good[:need])
+    assert f"{need} axes" in short
+    assert f"axes[{need}]" in short

@@ -42,6 +42,50 @@ def implausible_depth(depth: float) -> str:
     return ""
 
 
+def depth_problem(depth: float) -> str:
+    """Why a depth message carries no reading ("" when it does): not finite, or implausible.
+
+    The supervisor judges the sensor by it: such a sample is not fresh (``sensor_timeout``
+    runs on), and it says so.
+    """
+    if not math.isfinite(depth):
+        return f"depth {depth!r} is not finite"
+    return implausible_depth(depth)
+
+
+def rotation_problem(q: Sequence[float]) -> str:
+    """Why an IMU quaternion ``[x, y, z, w]`` is no attitude ("" when it is one).
+
+    An IMU's quaternion is a unit one; within a factor of 2 (a driver's rounding, a filter's
+    drift) it is normalised, beyond (NaN, zero, 1e30) it says nothing of the attitude: teleop
+    stopped on a NaN one, and a 1e30 one normalised to any heading (fault campaign).
+    """
+    norm = math.sqrt(sum(float(v) * float(v) for v in q))
+    if not (math.isfinite(norm) and 0.5 < norm < 2.0):
+        return f"orientation {[float(v) for v in q]} is not a rotation (norm {norm:g})"
+    return ""
+
+
+RANGE_SLACK = 0.01
+"""How far past its ``max_range`` a sonar's finite range may be (a driver's rounding)."""
+
+
+def ping_problem(spec: SonarSpec, rng: float, angle: float = 0.0) -> str:
+    """Why a sonar message is no ping of ``spec`` ("" when it is one).
+
+    +Inf is a Range's "no echo" and a ping; NaN, -Inf and a finite range outside
+    0..max_range are none: a NaN reached the ALVIN servo's line fit and stopped the node, and
+    a 1e30 m one would be taken as an echo (fault campaign). So is an angle that is not finite.
+    """
+    if math.isnan(rng) or rng == -math.inf:
+        return f"range {rng!r} is not a reading"
+    if math.isfinite(rng) and not 0.0 <= rng <= spec.max_range * (1.0 + RANGE_SLACK):
+        return f"range {rng:g} m is outside the sonar's 0..{spec.max_range:g} m"
+    if not math.isfinite(angle):
+        return f"angle {angle!r} is not finite"
+    return ""
+
+
 FIX_RANGE = 1.0e6
 """m, the farthest a ship's tracking fix may place the vehicle from the map's origin in north
 or east (1000 km: the map is a local NED frame, ch. 5.4's fix a few hundred metres off)."""
@@ -58,6 +102,14 @@ def implausible_fix(x: float, y: float, z: float) -> str:
             return f"position fix ({x:g}, {y:g}) m is beyond {FIX_RANGE:g} m of the origin"
         return implausible_depth(z).replace("depth", "position fix depth", 1)
     return ""
+
+
+def fix_problem(x: float, y: float, z: float) -> str:
+    """Why a position fix message carries no fix ("" when it does): not finite, or implausible."""
+    for name, v in zip("xyz", (x, y, z), strict=True):
+        if not math.isfinite(v):
+            return f"position fix {name} = {v!r} is not finite"
+    return implausible_fix(x, y, z)
 
 
 @dataclass(frozen=True)

@@ -56,6 +56,9 @@ __all__ = [
 
 JOY_DIR = Path(__file__).resolve().parent.parent / "data" / "joy"
 """The shipped mapping files (``xbox.yaml``...)."""
+AXIS_SLACK = 0.01
+"""How far past +-1 a Joy axis may be and still be a stick (drivers round their scaling)."""
+
 DEMANDS = ("surge", "sway", "heave", "roll", "pitch", "yaw")
 """The demands in wrench order X, Y, Z, K, M, N (body FRD)."""
 
@@ -306,6 +309,22 @@ class Teleop:
                 continue
             out[i] = apply_dead_zone(m.scale * float(joy.axes[m.axis]), self.config.dead_zone)
         return out
+
+    def joy_problem(self, axes: Sequence[float]) -> str:
+        """Why a Joy message's axes cannot be a gamepad's ("" when they can).
+
+        sensor_msgs/Joy axes are in [-1, 1] (with :data:`AXIS_SLACK` for a driver's rounding),
+        and the mapping's axes must be there: a NaN, an Inf or a 1e30 stick, or a pad with fewer
+        axes than its mapping, is refused at the door with the field and the value named (the
+        fault campaign had seen them dropped without a word).
+        """
+        for i, a in enumerate(axes):
+            if not (math.isfinite(a) and abs(a) <= 1.0 + AXIS_SLACK):
+                return f"axes[{i}] = {a!r} is not in -1..1"
+        need = max((m.axis for m in self.mapping.axes.values()), default=-1)
+        if need >= len(axes):
+            return f"{len(axes)} axes, the mapping {self.mapping.name!r} reads axes[{need}]"
+        return ""
 
     def on_joy(self, t: float, axes: Sequence[float], buttons: Sequence[int]) -> list[Mode]:
         """A Joy message at sim time ``t``: the modes whose button was just pressed.

@@ -58,6 +58,7 @@ from uv_control_nodes.core.measurement import (
     echo_from_range,
     implausible_depth,
     interpolate,
+    ping_problem,
 )
 from uv_control_nodes.core.supervisor import control_section
 from uv_control_nodes.nodes.supervised import Supervision
@@ -222,16 +223,13 @@ class ControllerShell(Node):
                 lambda msg, spec=sonar: self._on_range(spec, msg), SENSOR, hold=False,
             )  # fmt: skip
 
-    def _refused_ping(self, spec: SonarSpec, *values: float) -> bool:
-        # NaN is no reading (Inf is a Range's "no echo"): it reached the ALVIN servo's line fit
-        # and stopped the node (found by the fault campaign).
-        if any(math.isnan(v) for v in values):
+    def _refused_ping(self, spec: SonarSpec, rng: float, angle: float = 0.0) -> bool:
+        why = ping_problem(spec, rng, angle)
+        if why:
             self.get_logger().warning(
-                f"refused the {spec.name} sonar's ping: {list(values)} is not a reading",
-                throttle_duration_sec=5.0,
+                f"refused the {spec.name} sonar's ping: {why}", throttle_duration_sec=5.0
             )
-            return True
-        return False
+        return bool(why)
 
     def _on_range(self, spec: SonarSpec, msg: Range) -> None:
         if self._refused_ping(spec, float(msg.range)):

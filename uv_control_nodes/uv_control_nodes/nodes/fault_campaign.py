@@ -378,8 +378,9 @@ def bad_message(
     elif topic == "/joy":
         if kind in ("frame", "stale", "future"):
             return None  # joystick drivers stamp with wall time and name frames as they like
-        axes = [x] * 8 if kind in BAD else [0.5] * 40
-        msg = Joy(axes=axes, buttons=[0] * (8 if kind in BAD else 40))
+        # Wrong length: fewer axes than the mapping reads (more are a bigger pad: harmless).
+        axes = [x] * 8 if kind in BAD else [0.5]
+        msg = Joy(axes=axes, buttons=[0] * (8 if kind in BAD else 1))
     elif "/sonar_ping/" in topic:
         if kind == "length":
             return None

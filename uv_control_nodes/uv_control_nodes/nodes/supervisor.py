@@ -71,6 +71,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu
 
+from uv_control_nodes.core.measurement import depth_problem, fix_problem, rotation_problem
 from uv_control_nodes.core.modes import AUTOMATIC, SOURCES, TELEOP, Mode, parse_mode
 from uv_control_nodes.core.supervisor import Capabilities, Supervisor, SupervisorConfig
 from uv_control_nodes.nodes.setpoint_relay import SetpointRelay
@@ -84,7 +85,7 @@ from uv_msgs.msg import (
     SupervisorStatus,
 )
 from uv_msgs.srv import SetMode, SetSetpoint
-from uv_sim_node.core.contracts import wrench_problem
+from uv_sim_node.core.contracts import Kind, Refusal, wrench_problem
 from uv_sim_node.core.errors import ConfigError
 from uv_sim_node.core.kinematics import quaternion_to_euler, warm_up
 from uv_sim_node.core.scenario import publish_every
@@ -246,9 +247,11 @@ class SupervisorNode(Node):
         q = msg.orientation
         self._wall()
         self.core.on_link("imu", t)
-        valid = all(map(math.isfinite, (q.x, q.y, q.z, q.w)))
-        self.core.on_sensor("imu", t, valid)
-        if valid and q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w > 0.5:
+        why = rotation_problem((q.x, q.y, q.z, q.w))
+        if why:
+            self._refuse("/surface/imu", why)
+        self.core.on_sensor("imu", t, not why)
+        if not why:
             self.core.on_attitude(quaternion_to_euler(np.array([q.x, q.y, q.z, q.w])))
         out = self.core.keepalive(t)
         # While the world is held at t = 0 the teleop (or the command player) answers the
@@ -266,15 +269,24 @@ class SupervisorNode(Node):
 
     def _on_depth(self, msg: Depth) -> None:
         self._wall()
-        self.core.on_sensor("depth", stamp_s(msg.header.stamp), math.isfinite(msg.depth))
+        why = depth_problem(float(msg.depth))
+        if why:
+            self._refuse("/surface/depth", why)
+        self.core.on_sensor("depth", stamp_s(msg.header.stamp), not why)
         self._publish_status_if_due()
 
     def _on_fix(self, msg: PointStamped) -> None:
         p = msg.point
-        valid = all(map(math.isfinite, (p.x, p.y, p.z)))
+        why = fix_problem(float(p.x), float(p.y), float(p.z))
+        if why:
+            self._refuse("/surface/position_fix", why)
         self._wall()
-        self.core.on_sensor("position_fix", stamp_s(msg.header.stamp), valid)
+        self.core.on_sensor("position_fix", stamp_s(msg.header.stamp), not why)
         self._publish_status_if_due()
+
+    def _refuse(self, topic: str, why: str) -> None:
+        """A sample that is no reading: not fresh for its sensor's timeout, and said (throttled)."""
+        self.part.gate.refuse(topic, Refusal(Kind.VALUE, f"refused {topic}: {why}"))
 
     def _on_status(self, source: str, msg: Any, clearance: float) -> None:
         t = stamp_s(msg.header.stamp)

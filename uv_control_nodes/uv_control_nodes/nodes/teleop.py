@@ -48,6 +48,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, Joy
 
+from uv_control_nodes.core.measurement import rotation_problem
 from uv_control_nodes.core.modes import Mode, parse_mode
 from uv_control_nodes.core.supervisor import INTERVENTION
 from uv_control_nodes.core.teleop import Teleop, TeleopConfig, load_mapping
@@ -169,6 +170,11 @@ class TeleopNode(Node):
         self._act()
 
     def _on_joy(self, msg: Joy) -> None:
+        why = self.core.joy_problem(list(msg.axes))
+        if why:
+            # The last good sticks stand until joy_timeout zeroes them.
+            self.get_logger().warning(f"refused /joy: {why}", throttle_duration_sec=5.0)
+            return
         t = self.now_ns * 1e-9
         for mode in self.core.on_joy(t, list(msg.axes), list(msg.buttons)):
             self._request(mode.value, "teleop")
@@ -189,14 +195,10 @@ class TeleopNode(Node):
 
     def _on_imu(self, msg: Imu) -> None:
         q = np.array([msg.orientation.x, msg.orientation.y, msg.orientation.z, msg.orientation.w])
-        norm = float(np.linalg.norm(q))
-        if not (math.isfinite(norm) and norm > 0.5):
-            # A quaternion with no orientation (NaN, zero): the heading stays the last good one
-            # (it had stopped the node: found by the fault campaign).
-            self.get_logger().warning(
-                f"ignored /surface/imu: orientation {q.tolist()} is not a rotation",
-                throttle_duration_sec=5.0,
-            )
+        why = rotation_problem(q.tolist())
+        if why:
+            # The heading stays the last good one (a NaN one had stopped the node).
+            self.get_logger().warning(f"ignored /surface/imu: {why}", throttle_duration_sec=5.0)
             return
         self.heading = float(quaternion_to_euler(q)[2])
 
