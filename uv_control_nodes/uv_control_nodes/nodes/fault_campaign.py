@@ -41,6 +41,7 @@ from geometry_msgs.msg import PointStamped
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 from rosbags.highlevel import AnyReader
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, Joy, Range
@@ -207,7 +208,11 @@ class Observer:
     def __init__(self, domain: int) -> None:
         self.rclpy = rclpy
         self.context = Context()
-        rclpy.init(context=self.context, domain_id=domain)
+        # Ctrl-C is the campaign's to handle (stop the graph, write what it has), not rclpy's:
+        # its handler shut the context down and left the campaign waiting on a dead node.
+        rclpy.init(
+            context=self.context, domain_id=domain, signal_handler_options=SignalHandlerOptions.NO
+        )
         self.node = rclpy.create_node("fault_campaign", context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
@@ -945,7 +950,11 @@ def _soak(args: argparse.Namespace) -> int:
     )
     campaign_ = Campaign(out)
     started = time.monotonic()
-    verdicts = campaign_.run(run)
+    try:
+        verdicts = campaign_.run(run)
+    except KeyboardInterrupt:
+        _log(f"soak interrupted after {(time.monotonic() - started) / 60:.1f} min: no summary")
+        return 130
     wall = time.monotonic() - started
     growth = _memory_growth(campaign_.memory, args.every)
     lines = [
@@ -1018,6 +1027,7 @@ def main(argv: list[str] | None = None) -> int:
     started = time.monotonic()
     n_faults = sum(len(r.faults) for r in runs)
     done = 0
+    interrupted = False
     for i, run in enumerate(runs, 1):
         _log(
             f"run {i}/{len(runs)} {run.name} ({len(run.faults)} faults; {done}/{n_faults} done, "
@@ -1028,6 +1038,13 @@ def main(argv: list[str] | None = None) -> int:
         except (UvError, OSError) as exc:
             _log(f"{run.name}: {exc}")
             verdicts = [campaign_._failed(f, str(exc)) for f in run.faults]
+        except KeyboardInterrupt:
+            # The run's graph is stopped by its own cleanup; what the finished runs found stands.
+            _log(
+                f"interrupted in {run.name}: the table has the {done} faults of the runs before it"
+            )
+            interrupted = True
+            break
         for v in verdicts:
             _log(
                 f"  {'ok  ' if v.handled else 'LEAK'} {v.fault.name}: {v.seen}"
@@ -1044,6 +1061,8 @@ def main(argv: list[str] | None = None) -> int:
     _log(
         f"{len(campaign_.verdicts)} faults in {time.monotonic() - started:.0f} s; results in {out}"
     )
+    if interrupted:
+        return 130
     return 0 if all(v.handled for v in campaign_.verdicts) else 1
 
 
