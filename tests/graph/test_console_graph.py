@@ -27,7 +27,7 @@ import pytest
 from rich.cells import cell_len
 from sensor_msgs.msg import Imu
 
-from tests.graph.harness import LATEST, Graph, executable
+from tests.graph.harness import LATEST, QOS, Graph, executable
 from uv_msgs.msg import BottomFollowStatus, VehicleState
 from uv_sim_node.core.kinematics import quaternion_to_euler
 
@@ -154,6 +154,19 @@ def console(graph: Graph, *args: str) -> subprocess.Popen[str]:
     return proc
 
 
+def _sim_at(heard: list[tuple[float, float]], wall: float) -> float:
+    """The world's sim time last heard at ``wall`` (s, monotonic)."""
+    return max((t for w, t in heard if w <= wall), default=0.0)
+
+
+def _rate(heard: list[tuple[float, float]], since: float, until: float) -> float:
+    """The world's real-time factor over the wall times ``since`` to ``until``."""
+    inside = [(w, t) for w, t in heard if since <= w <= until]
+    if len(inside) < 2 or inside[-1][0] <= inside[0][0]:
+        return 0.0
+    return (inside[-1][1] - inside[0][1]) / (inside[-1][0] - inside[0][0])
+
+
 def reap() -> None:
     while _spawned:
         proc = _spawned.pop()
@@ -169,6 +182,14 @@ NO_TMUX = "tmux missing: a fresh scripts/setup.sh installs it, or apt-get instal
 def test_console_on_the_supervised_graph(graph: Graph, tmp_path: Path) -> None:
     """Every verb against the real graph; the live display in tmux follows what it publishes."""
     states: list[VehicleState] = graph.collect(VehicleState, "/sim/state")
+    # (wall s, sim s) as the world's states came: what the console is to show, the world's own
+    # pace (realtime pacing: a loaded machine's world slips and catches up).
+    heard: list[tuple[float, float]] = []
+    graph.observer().create_subscription(
+        VehicleState, "/sim/state",
+        lambda m: heard.append((time.monotonic(), m.header.stamp.sec + m.header.stamp.nanosec * 1e-9)),  # noqa: E501
+        QOS,
+    )  # fmt: skip
     imu: list[Imu] = []
     graph.observer().create_subscription(Imu, "/surface/imu", imu.append, LATEST)
     began = time.monotonic()
@@ -217,11 +238,19 @@ def test_console_on_the_supervised_graph(graph: Graph, tmp_path: Path) -> None:
         sim0, sim1 = _number(r"sim (\d+\.\d+) s", text0), _number(r"sim (\d+\.\d+) s", text1)
         assert sim0 is not None, text0
         assert sim1 is not None, text1
-        rate = (sim1 - sim0) / (wall1 - wall0)
-        assert 0.6 * RTF < rate < 1.4 * RTF, f"sim time on screen went {rate:.2f}x:\n{text1}"
+        # The screen follows the world, whatever its pace: its sim time moved as the world's
+        # did over the same wall time, within a refresh (0.2 s) at either end; its RTF is the
+        # world's over the console's 2 s window.
+        world = _sim_at(heard, wall1) - _sim_at(heard, wall0)
+        pace = _rate(heard, wall1 - 2.0, wall1)
+        slack = 2 * 0.2 * max(1.0, pace) + 0.1
+        assert abs((sim1 - sim0) - world) <= slack, (
+            f"sim time on screen moved {sim1 - sim0:.2f} s, the world {world:.2f} s:\n{text1}"
+        )
+        assert world > 0.3 * RTF * (wall1 - wall0), f"the world stood still ({world:.2f} s)"
         shown_rtf = _number(r"RTF (\d+\.\d+)x", text1)
         assert shown_rtf is not None, text1
-        assert abs(shown_rtf - RTF) < 0.3 * RTF, text1
+        assert abs(shown_rtf - pace) < 0.35 * max(1.0, pace), f"world {pace:.2f}x:\n{text1}"
         q = imu[-1].orientation
         yaw = math.degrees(quaternion_to_euler([q.x, q.y, q.z, q.w])[2])
         on_screen = _number(r"yaw\s+([+-]\d+\.\d)°", text1)
