@@ -59,6 +59,7 @@ from uv_control_nodes.core.measurement import (
     implausible_depth,
     interpolate,
     ping_problem,
+    rotation_problem,
 )
 from uv_control_nodes.core.supervisor import control_section
 from uv_control_nodes.nodes.supervised import Supervision
@@ -304,6 +305,14 @@ class ControllerShell(Node):
     def _on_imu(self, msg: Imu) -> None:
         now_ns = stamp_ns(msg.header.stamp)
         q, w = msg.orientation, msg.angular_velocity
+        why = rotation_problem((q.x, q.y, q.z, q.w))
+        if not why and not all(map(math.isfinite, (w.x, w.y, w.z))):
+            why = f"angular velocity {[w.x, w.y, w.z]} is not finite"
+        if why:
+            # Refused at the door: interpolated with the next good sample, a NaN quaternion
+            # made the sample "no update" and the supervisor fell back (fault campaign).
+            self.get_logger().warning(f"refused /surface/imu: {why}", throttle_duration_sec=5.0)
+            return
         sample = (now_ns, np.array([q.x, q.y, q.z, q.w]), np.array([w.x, w.y, w.z]))
         prev, self.prev_imu = self.prev_imu, sample
         if not self.supervision.active:
