@@ -1005,8 +1005,15 @@ def _memory_growth(
     return out
 
 
+def _interrupt(_signum: int, _frame: object) -> None:
+    raise KeyboardInterrupt
+
+
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
+    # A SIGTERM (kill, a CI's stop) is a Ctrl-C: the graph stopped cleanly, the table written.
+    # (Started in the background by a shell, SIGINT is ignored: kill it with SIGTERM.)
+    signal.signal(signal.SIGTERM, _interrupt)
     if args.run_one:
         return _run_one(args.run_one, Path(args.out))
     if args.soak:
