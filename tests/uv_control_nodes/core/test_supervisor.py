@@ -135,6 +135,21 @@ def test_a_nan_demand_is_dropped(rcv150: Capabilities) -> None:
     assert_array_equal(sup.on_demand("orientation", 0.2, W), [0, 0, 0, 0, 0, 60])
 
 
+def test_a_late_demand_does_not_take_the_newest_ones_place(rcv150: Capabilities) -> None:
+    """A demand stamped before the source's newest is dropped: kept, it would make the source
+    look silent since its stamp (the fault campaign's 60 s old one: a fallback at once)."""
+    sup = _in(Mode.POSITION, rcv150)
+    for k in range(1, 31):
+        _alive(sup, 0.1 * k, fix=True)
+        assert sup.on_demand("position", 0.1 * k, W) is not None
+    assert "older than position's newest demand (3.000 s)" in sup.late_demand("position", 0.0)
+    assert sup.late_demand("position", 3.0) == ""
+    assert sup.on_demand("position", 0.0, [2 * w for w in W]) is None
+    sup.tick(3.5)
+    assert sup.state().mode is Mode.POSITION  # 0.5 s since the newest: not silent
+    assert_array_equal(sup.on_demand("position", 3.6, W)[:3], W[:3])
+
+
 def test_every_transition_is_accepted(alvin: Capabilities) -> None:
     """From every mode to every mode (ALVIN allows all five): accepted, owner the requester,
     the forwarding table of the new mode in force."""

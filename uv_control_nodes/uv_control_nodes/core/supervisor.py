@@ -598,6 +598,8 @@ class Supervisor:
         w = np.asarray(wrench, dtype=float).reshape(6)
         if not np.all(np.isfinite(w)):
             return None  # never NaN to a thruster: a bad demand is dropped
+        if self.late_demand(source, t):
+            return None
         self._demands[source] = _Demand(t, w)
         self._heard(f"demand:{source}")
         self.tick(t)
@@ -611,6 +613,18 @@ class Supervisor:
         if not any(r.source == source for r in self._routes):
             return None
         return self._combine(t)
+
+    def late_demand(self, source: str, t: float) -> str:
+        """Why a demand of ``source`` stamped ``t`` is not its newest ("" when it is).
+
+        A late (or replayed) demand must not take the newest one's place: its stamp would
+        make the source look silent since then (a 60 s old one made orientation fall back
+        'silent ... for 36 s': fault campaign).
+        """
+        d = self._demands.get(source)
+        if d is not None and t < d.t:
+            return f"stamp {t:.3f} s is older than {source}'s newest demand ({d.t:.3f} s)"
+        return ""
 
     def keepalive(self, t: float) -> FloatArray | None:
         """In manual with no fresh teleop demand: the zero wrench that keeps the watchdog fed.

@@ -306,6 +306,9 @@ class SupervisorNode(Node):
         refusal = wrench_problem(self._topic(source), wrench.tolist())
         if refusal is not None:
             self.part.gate.refuse(self._topic(source), refusal)  # the core drops it too
+        late = self.core.late_demand(source, stamp_s(msg.header.stamp))
+        if late:
+            self._refuse(self._topic(source), late)  # the core drops it too
         out = self.core.on_demand(source, stamp_s(msg.header.stamp), wrench)
         if out is not None:
             self._forward(out, msg.header.stamp)
