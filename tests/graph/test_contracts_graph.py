@@ -43,6 +43,11 @@ def test_wrong_frame_stale_and_future_messages_are_refused(graph: Graph) -> None
     surface_imu: list[Imu] = graph.collect(Imu, "/surface/imu")
     cmd = Commander(graph)
     node = graph.observer()
+    # The bad messages' publishers are made now, seconds before their one message: a writer
+    # that knows its reader may still be unknown to it (discovery runs both ways), and a
+    # one-shot message sent in between was lost on a loaded machine.
+    imu_pub = node.create_publisher(Imu, "/vehicle/imu", QOS)
+    thr_pub = node.create_publisher(ThrusterCommand, "/vehicle/thruster_command", QOS)
     cmd.wait_ready()
     # Good commands at 20 Hz of wall time keep the watchdog (1 s) fed throughout.
     node.create_timer(0.05, lambda: cmd.send(GOOD))
@@ -51,7 +56,6 @@ def test_wrong_frame_stale_and_future_messages_are_refused(graph: Graph) -> None
     assert all(c.header.frame_id == "base_link_frd" for c in commands)
 
     # 1. An IMU in the wrong frame, on the vehicle side: the link is its first reader.
-    imu_pub = node.create_publisher(Imu, "/vehicle/imu", QOS)
     bad_imu = Imu()
     bad_imu.header.frame_id = "map"
     _stamp(bad_imu, cmd.now())
@@ -65,7 +69,6 @@ def test_wrong_frame_stale_and_future_messages_are_refused(graph: Graph) -> None
     _stamp(stale, cmd.now() - 5.0)
     stale_seq = stale.seq
     # 3. A thruster command 1e9 s ahead, straight to the simulator.
-    thr_pub = node.create_publisher(ThrusterCommand, "/vehicle/thruster_command", QOS)
     future = ThrusterCommand()
     future.header.frame_id = "base_link_frd"
     _stamp(future, cmd.now() + 1e9)

@@ -82,7 +82,10 @@ def test_a_client_sees_the_ground_truth(graph: Graph) -> None:
     topics = [SCENE, TF, TERRAIN, "/sim/state", "/vehicle/sonar/C"]
     got = watch(f"ws://127.0.0.1:{port}", topics, 20.0,
                 until=lambda r: len(r.messages.get(SCENE, [])) >= 30)  # fmt: skip
-    graph.spin_for(0.5)  # the test's own DDS queues catch up with what the client saw
+    # The test's own /sim/state catches up with what the client saw: through the newest stamp
+    # of its transforms (a fixed 0.5 s wait lost the race on a loaded machine).
+    newest = max((stamp_ns(m["transforms"][1]) for _t, m in _decoded(got, TF)), default=0)
+    graph.spin_until(lambda: bool(states) and _ns(states[-1].header.stamp) >= newest, 20.0)
     assert got.subprotocol == SUBPROTOCOL
     assert got.server_info["op"] == "serverInfo"
     assert "time" in got.server_info["capabilities"]
