@@ -82,7 +82,10 @@ from uv_sim_node.nodes.shell import LATCHED
 PREFIX = "[faults] "
 GATE = "/faults/gate"
 FIRST = 6.0  # s of sim time before the first fault: the loop settled, the mode in force
-SYNC_TIMEOUT = 2.0  # s of wall time the world waits for a silent participant (default 10)
+SYNC_TIMEOUT = 10.0
+"""s of wall time the world waits for a silent participant before it goes on without it (the
+default): at 2 s, a live node starved at a load of 15 was taken for a dead one (the soak)."""
+HOLD_S = 2.0  # s of sim time a mode accepted again must hold to count as recovered
 INJECTED_SEQ = 4_000_000_000
 """The body_seq of the campaign's bad thruster commands (the interpreter's count from 1)."""
 REFUSAL_WORDS = ("no update", "clip", "refus", "reject", "invalid", "not finite", "ignor", "bad ")
@@ -792,6 +795,18 @@ class Campaign:
             if ok:
                 break
         what = f"mode {mode}" + (f" (after {obs.now - t0:.1f} s)" if ok else "")
+        if ok:
+            # Accepted is not recovered until it holds: a restarted controller dropped by the
+            # world made position fall back 0.01 s after it was accepted (the soak).
+            obs.spin_until(lambda: obs.mode == mode, 10.0)  # the status saying so
+            until = obs.now + HOLD_S
+            obs.spin_until(lambda: obs.now >= until or obs.mode != mode, 30.0)
+            if obs.mode != mode:
+                ok = False
+                fell = obs.status[-1][2] if obs.status else ""
+                reason = (
+                    f"accepted, then fell back to {obs.mode or '?'} within {HOLD_S:g} s: {fell}"
+                )
         rec.requests.append((what, ok, reason))
 
     def _inject(
