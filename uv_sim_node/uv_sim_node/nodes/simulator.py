@@ -213,6 +213,7 @@ class SimulatorNode(Node):
         self.slipped = 0.0
         self.wall_start = 0.0
         self.started = False
+        self.asked = False  # t = 0's sensors published with every awaited subscriber there
         self.finished = False
         self._publish_clock()
         self.get_logger().info(
@@ -306,7 +307,12 @@ class SimulatorNode(Node):
                 # listens: the surface answers at once, and a recorder not yet subscribed
                 # would lack its answers (fault campaign: the bag short of 6 commands).
                 self._publish_sensors()
+                self.asked = True
             return False
+        if not self.asked:
+            # t = 0 is heard by everyone once, even when nothing had to be asked for (an open
+            # loop run's bag began at 0.02 s: a two-view GIF a frame short).
+            self._publish_sensors()
         self.started = True
         self.wall_start = time.monotonic()
         return True
