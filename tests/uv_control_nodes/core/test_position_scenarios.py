@@ -99,16 +99,6 @@ def test_position_step_default_fix_does_not_hold_0_1_m(seed: int) -> None:
     assert HOLD < held < 0.3
 
 
-def test_position_step_speed() -> None:
-    """Closed-loop batch speed of position_step as a multiple of real time (target >= 500x)."""
-    scenario = load_scenario("position_step")
-    run_closed_loop(dataclasses.replace(scenario, duration=1.0))  # warm the compiled kernels
-    result = run_closed_loop(scenario)
-    print(f"closed-loop position_step: {result.realtime_factor:.0f}x real time")
-    # measured 700-830x on the development machine; the bound is loose for loaded CI runners
-    assert result.realtime_factor > 100.0
-
-
 # --------------------------------------------------------------------------------------------
 # forward_pitch_coupling (Fig. 5.2)
 

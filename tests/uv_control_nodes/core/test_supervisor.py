@@ -528,3 +528,37 @@ def test_only_the_allowed_requesters_may_switch_modes_or_send_set_points(
     assert Supervisor(rcv150).check_requester("anyone") == ""
     with pytest.raises(ConfigError, match="allowed_requesters"):
         SupervisorConfig(allowed_requesters=("console", " spaced"))
+
+
+def test_a_mode_accepted_on_a_lagging_clock_gets_its_grace_from_the_next_advance(
+    rcv150: Capabilities,
+) -> None:
+    """In sync a request is served between rounds, on the clock of the last round's messages:
+    the world may be a second on. The new mode's source is not silent for that second; its
+    source_timeout runs from the clock's next advance (the soak's restart fell back 0.01 s
+    after the mode was accepted). On a clock that keeps up (the next advance within half the
+    timeout) nothing changes: the timeout runs from the acceptance."""
+    sup = Supervisor(rcv150, SupervisorConfig(stall_tolerance=0.0))
+    _alive(sup, 11.5, fix=True)
+    assert sup.request_mode("position", "console", ALL).accepted  # at 11.5, the world at 12.5
+    _alive(sup, 12.51, fix=True)
+    sup.tick(12.51)
+    assert sup.state().mode is Mode.POSITION
+    _alive(sup, 13.4, fix=True)
+    sup.tick(13.4)
+    assert sup.state().mode is Mode.POSITION  # 0.89 s since the advance
+    _alive(sup, 13.52, fix=True)
+    sup.tick(13.52)
+    assert sup.state().mode is Mode.MANUAL
+    assert "silent: position" in sup.state().last_fallback_reason
+
+    sup = Supervisor(rcv150, SupervisorConfig(stall_tolerance=0.0))
+    _alive(sup, 11.5, fix=True)
+    assert sup.request_mode("position", "console", ALL).accepted
+    for t in (11.6, 12.0, 12.4):
+        _alive(sup, t, fix=True)
+        sup.tick(t)
+    assert sup.state().mode is Mode.POSITION
+    _alive(sup, 12.52, fix=True)
+    sup.tick(12.52)
+    assert sup.state().mode is Mode.MANUAL  # 1.02 s after the acceptance: silent

@@ -302,6 +302,7 @@ class Supervisor:
             raise ConfigError("mode", f"not available: {why}", self.mode.value)
         self._t = self.t0
         self._mode_since = self.t0
+        self._mode_fresh = False  # no advance of the clock yet since the mode changed
         # Wall time (s, any epoch) now and when each stream was last heard: see stall_tolerance.
         self._wall = math.nan
         self._walls: dict[str, float] = {}
@@ -662,6 +663,14 @@ class Supervisor:
         return out
 
     def _check(self) -> None:
+        if self._mode_fresh and self._t > self._mode_since:  # the first advance since
+            self._mode_fresh = False
+            if self._t - self._mode_since > 0.5 * self.config.source_timeout:
+                # The mode was accepted while this clock lagged the world's (in sync a
+                # request is served between rounds, the sensors held to a round's end): its
+                # grace starts now, or its source looks silent since then (the soak: position
+                # fell back 0.01 s after it was accepted, "no command for 1.01 s").
+                self._mode_since = self._t
         if self.mode is Mode.MANUAL:
             return
         reason = ""
@@ -775,6 +784,7 @@ class Supervisor:
         self.mode = mode
         self.owner = owner
         self._mode_since = self._t
+        self._mode_fresh = True
         self._heard("mode")
         self._routes = self._in_force(mode)
         self._health = {}
